@@ -1,0 +1,107 @@
+"""Leapfrog pieces: kicks, drifts, predictions and the viscosity switch (code units)."""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(parallel=True, cache=True)
+def kick(active, vel, acc, dt):
+    """``v += a dt`` for the active particles."""
+    for a in prange(active.size):
+        i = active[a]
+        for k in range(3):
+            vel[i, k] += acc[i, k] * dt
+
+
+@njit(parallel=True, cache=True)
+def kick_scalar(active, value, rate, dt):
+    """``value += rate dt`` for the active particles (internal energy)."""
+    for a in prange(active.size):
+        i = active[a]
+        value[i] += rate[i] * dt
+
+
+@njit(parallel=True, cache=True)
+def predict(active, base, rate, dt, out):
+    """``out = base + rate dt`` (vectors or scalars): the predicted velocity or energy."""
+    for a in prange(active.size):
+        i = active[a]
+        out[i] = base[i] + rate[i] * dt
+
+
+@njit(parallel=True, cache=True)
+def drift(pos, vel, dt, lower, period):
+    """``x += v dt`` for all particles, wrapped into the box on periodic axes."""
+    n = pos.shape[0]
+    for i in prange(n):
+        for k in range(3):
+            x = pos[i, k] + vel[i, k] * dt
+            L = period[k]
+            if L > 0.0:
+                x = lower[k] + (x - lower[k]) % L
+            pos[i, k] = x
+
+
+@njit(parallel=True, cache=True)
+def support_radius(h, support, out):
+    """``out = support * h``."""
+    for i in prange(h.size):
+        out[i] = support * h[i]
+
+
+@njit(parallel=True, cache=True)
+def viscosity_switch(active, alpha, div_v, h, sound_speed, alpha_min, alpha_max, decay, dt):
+    """Morris & Monaghan (1997) switch, integrated implicitly so alpha stays in [alpha_min, alpha_max].
+
+    ``d alpha/dt = -(alpha - alpha_min)/tau + max(-div v, 0) (alpha_max - alpha)``,
+    ``tau = h / (decay c_s)``.
+    """
+    for a in prange(active.size):
+        i = active[a]
+        inv_tau = decay * sound_speed[i] / h[i]
+        source = max(-div_v[i], 0.0)
+        alpha[i] = (alpha[i] + dt * (alpha_min * inv_tau + source * alpha_max)) / (1.0 + dt * (inv_tau + source))
+
+
+@njit(parallel=True, cache=True)
+def hydro_timestep(active, h, vsig_max, courant, out):
+    """Courant time step ``C h / v_sig`` of the active particles (inf where v_sig is 0)."""
+    for a in prange(active.size):
+        i = active[a]
+        v = vsig_max[i]
+        out[i] = courant * h[i] / v if v > 0.0 else np.inf
+
+
+@njit(parallel=True, cache=True)
+def force_timestep(active, length, acc, factor, out):
+    """``out = min(out, C_f sqrt(length / |a|))`` of the active particles."""
+    for a in prange(active.size):
+        i = active[a]
+        amag = math.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2)
+        if amag > 0.0:
+            dt = factor * math.sqrt(length[i] / amag)
+            if dt < out[i]:
+                out[i] = dt
+
+
+@njit(parallel=True, cache=True)
+def permute_vector(values, order, scratch):
+    """Reorder the rows of an (N, 3) array in place: ``values[:] = values[order]``."""
+    n = order.size
+    for i in prange(n):
+        for k in range(3):
+            scratch[i, k] = values[order[i], k]
+    for i in prange(n):
+        for k in range(3):
+            values[i, k] = scratch[i, k]
+
+
+@njit(parallel=True, cache=True)
+def permute_scalar(values, order, scratch):
+    """Reorder an (N,) array in place: ``values[:] = values[order]``."""
+    n = order.size
+    for i in prange(n):
+        scratch[i] = values[order[i]]
+    for i in prange(n):
+        values[i] = scratch[i]

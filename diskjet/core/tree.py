@@ -1,0 +1,333 @@
+"""A Morton-ordered octree for neighbour search (and, later, gravity).
+
+Particles are sorted along the Morton (Z-order) curve; every node of the tree
+is then a contiguous range ``[start, start + count)`` of the sorted particles.
+Nodes are stored in depth-first pre-order, so a walk needs no stack: from node
+``i`` one goes to ``i + 1`` to open it and to ``next[i]`` to skip its subtree.
+Chains of nodes with a single child are collapsed (a node always has two or
+more children), which keeps the tree shallow for strongly clustered sets: the
+number of nodes is below ``2 N / leaf_size + 1`` in practice and never above
+``2 N``.
+
+Each node holds the tight bounding box of its particles and the largest
+kernel support radius in it, which the symmetric (``max(R_i, R_j)``) force
+search needs.
+
+Periodic boxes: ``period[k] > 0`` makes axis ``k`` periodic with that period;
+all distances then use the minimum image.  Positions must already be wrapped
+into the box.
+"""
+import numpy as np
+from numba import njit, prange
+
+#: bits per axis in a Morton key (3 * 21 = 63 bits)
+MORTON_BITS = 21
+
+
+@njit(inline="always", cache=True)
+def _spread_bits(v):
+    # insert two zero bits between each of the 21 low bits of v
+    v = v & np.uint64(0x1FFFFF)
+    v = (v | (v << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
+    v = (v | (v << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
+    v = (v | (v << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
+    v = (v | (v << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
+    v = (v | (v << np.uint64(2))) & np.uint64(0x1249249249249249)
+    return v
+
+
+@njit(parallel=True, cache=True)
+def morton_keys(pos, lower, size):
+    """Morton keys (uint64) of positions inside the cube ``[lower, lower + size)``."""
+    n = pos.shape[0]
+    keys = np.empty(n, dtype=np.uint64)
+    scale = (2.0 ** MORTON_BITS) / size
+    top = 2 ** MORTON_BITS - 1
+    for i in prange(n):
+        key = np.uint64(0)
+        for k in range(3):
+            c = int((pos[i, k] - lower[k]) * scale)
+            c = min(max(c, 0), top)
+            key |= _spread_bits(np.uint64(c)) << np.uint64(k)
+        keys[i] = key
+    return keys
+
+
+@njit(cache=True)
+def _lower_bound(keys, lo, hi, value):
+    # first index in [lo, hi) with keys[index] >= value
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _highest_bit(x):
+    b = 0
+    while x > np.uint64(1):
+        x >>= np.uint64(1)
+        b += 1
+    return b
+
+
+@njit(cache=True)
+def build_nodes(keys, leaf_size):
+    """Node ranges of the octree over sorted Morton keys.
+
+    Returns ``(start, count, next, n_nodes)``; arrays are sized 2N + 1 and only
+    the first ``n_nodes`` entries are meaningful.
+    """
+    n = keys.size
+    cap = 2 * n + 1
+    start = np.empty(cap, dtype=np.int64)
+    count = np.empty(cap, dtype=np.int64)
+    parent = np.empty(cap, dtype=np.int64)
+    stack_s = np.empty(64 * 8 + 8, dtype=np.int64)
+    stack_e = np.empty(64 * 8 + 8, dtype=np.int64)
+    stack_p = np.empty(64 * 8 + 8, dtype=np.int64)
+    top = 0
+    stack_s[0] = 0
+    stack_e[0] = n
+    stack_p[0] = -1
+    top = 1
+    n_nodes = 0
+    child_s = np.empty(8, dtype=np.int64)
+    child_e = np.empty(8, dtype=np.int64)
+    while top > 0:
+        top -= 1
+        s = stack_s[top]
+        e = stack_e[top]
+        node = n_nodes
+        n_nodes += 1
+        start[node] = s
+        count[node] = e - s
+        parent[node] = stack_p[top]
+        if e - s <= leaf_size:
+            continue
+        diff = keys[s] ^ keys[e - 1]
+        if diff == np.uint64(0):
+            continue  # identical keys: cannot be split further
+        group = _highest_bit(diff) // 3
+        shift = np.uint64(3 * group)
+        prefix = (keys[s] >> (shift + np.uint64(3))) << (shift + np.uint64(3))
+        nchild = 0
+        lo = s
+        for octant in range(8):
+            upper = prefix + (np.uint64(octant + 1) << shift)
+            hi = _lower_bound(keys, lo, e, upper) if octant < 7 else e
+            if hi > lo:
+                child_s[nchild] = lo
+                child_e[nchild] = hi
+                nchild += 1
+            lo = hi
+        # push in reverse so the first child is popped (and numbered) first
+        for c in range(nchild - 1, -1, -1):
+            stack_s[top] = child_s[c]
+            stack_e[top] = child_e[c]
+            stack_p[top] = node
+            top += 1
+    size = np.ones(n_nodes, dtype=np.int64)
+    for node in range(n_nodes - 1, 0, -1):
+        size[parent[node]] += size[node]
+    nxt = np.empty(n_nodes, dtype=np.int64)
+    for node in range(n_nodes):
+        nxt[node] = node + size[node]
+    return start[:n_nodes].copy(), count[:n_nodes].copy(), nxt
+
+
+@njit(cache=True)
+def node_bounds(pos, support_radius, start, count, nxt):
+    """Tight bounding boxes and the largest support radius of every node (bottom-up)."""
+    n_nodes = start.size
+    lower = np.empty((n_nodes, 3))
+    upper = np.empty((n_nodes, 3))
+    rmax = np.empty(n_nodes)
+    for node in range(n_nodes - 1, -1, -1):
+        if nxt[node] == node + 1:  # leaf
+            s = start[node]
+            for k in range(3):
+                lower[node, k] = pos[s, k]
+                upper[node, k] = pos[s, k]
+            r = support_radius[s]
+            for j in range(s + 1, s + count[node]):
+                for k in range(3):
+                    x = pos[j, k]
+                    if x < lower[node, k]:
+                        lower[node, k] = x
+                    if x > upper[node, k]:
+                        upper[node, k] = x
+                if support_radius[j] > r:
+                    r = support_radius[j]
+            rmax[node] = r
+        else:
+            c = node + 1
+            for k in range(3):
+                lower[node, k] = lower[c, k]
+                upper[node, k] = upper[c, k]
+            r = rmax[c]
+            c = nxt[c]
+            while c < nxt[node]:
+                for k in range(3):
+                    if lower[c, k] < lower[node, k]:
+                        lower[node, k] = lower[c, k]
+                    if upper[c, k] > upper[node, k]:
+                        upper[node, k] = upper[c, k]
+                if rmax[c] > r:
+                    r = rmax[c]
+                c = nxt[c]
+            rmax[node] = r
+    return lower, upper, rmax
+
+
+@njit(inline="always", cache=True)
+def box_distance2(x, y, z, lower, upper, node, period):
+    """Squared distance from a point to a node's box (minimum image on periodic axes)."""
+    d2 = 0.0
+    for k in range(3):
+        c = x if k == 0 else (y if k == 1 else z)
+        lo = lower[node, k]
+        hi = upper[node, k]
+        d = 0.0
+        if c < lo:
+            d = lo - c
+        elif c > hi:
+            d = c - hi
+        L = period[k]
+        if L > 0.0 and d > 0.0:
+            # the image of the point on the other side of the box may be closer
+            if c < lo:
+                d = min(d, max(c + L - hi, 0.0))
+            else:
+                d = min(d, max(lo - (c - L), 0.0))
+        d2 += d * d
+    return d2
+
+
+@njit(inline="always", cache=True)
+def min_image(dx, L):
+    """Minimum-image separation along an axis with period L (L <= 0: not periodic)."""
+    if L > 0.0:
+        if dx > 0.5 * L:
+            dx -= L
+        elif dx < -0.5 * L:
+            dx += L
+    return dx
+
+
+@njit(cache=True)
+def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out_r2):
+    """Indices j (and squared distances) with |r_ij| < radius, particle i included.
+
+    Writes at most ``out_idx.size`` entries and returns the total number found, so
+    a caller whose buffer was too small can grow it and call again.
+    """
+    x = pos[i, 0]
+    y = pos[i, 1]
+    z = pos[i, 2]
+    r2max = radius * radius
+    cap = out_idx.size
+    found = 0
+    n_nodes = start.size
+    node = 0
+    while node < n_nodes:
+        if box_distance2(x, y, z, lower, upper, node, period) < r2max:
+            if nxt[node] == node + 1:
+                for j in range(start[node], start[node] + count[node]):
+                    dx = min_image(pos[j, 0] - x, period[0])
+                    dy = min_image(pos[j, 1] - y, period[1])
+                    dz = min_image(pos[j, 2] - z, period[2])
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < r2max:
+                        if found < cap:
+                            out_idx[found] = j
+                            out_r2[found] = r2
+                        found += 1
+                node = nxt[node]
+            else:
+                node += 1
+        else:
+            node = nxt[node]
+    return found
+
+
+@njit(cache=True)
+def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                     out_idx, out_r2):
+    """Indices j with |r_ij| < max(R_i, R_j), where R is each particle's support radius."""
+    x = pos[i, 0]
+    y = pos[i, 1]
+    z = pos[i, 2]
+    cap = out_idx.size
+    found = 0
+    n_nodes = start.size
+    node = 0
+    while node < n_nodes:
+        reach = max(radius_i, rmax[node])
+        if box_distance2(x, y, z, lower, upper, node, period) < reach * reach:
+            if nxt[node] == node + 1:
+                for j in range(start[node], start[node] + count[node]):
+                    dx = min_image(pos[j, 0] - x, period[0])
+                    dy = min_image(pos[j, 1] - y, period[1])
+                    dz = min_image(pos[j, 2] - z, period[2])
+                    r2 = dx * dx + dy * dy + dz * dz
+                    rj = max(radius_i, support_radius[j])
+                    if r2 < rj * rj:
+                        if found < cap:
+                            out_idx[found] = j
+                            out_r2[found] = r2
+                        found += 1
+                node = nxt[node]
+            else:
+                node += 1
+        else:
+            node = nxt[node]
+    return found
+
+
+class Tree:
+    """Octree over particles that are already in Morton order.
+
+    Build it with :func:`sort_order` (the permutation that puts a particle set
+    in Morton order) and then ``Tree(sorted_positions, support_radius, ...)``.
+    Attributes are plain arrays (code units): ``start``, ``count``, ``next``,
+    ``lower``, ``upper`` (node boxes), ``rmax`` (largest support radius) and
+    ``period`` (3,).
+    """
+
+    def __init__(self, pos, support_radius, period, leaf_size=16, keys=None):
+        self.period = np.asarray(period, dtype=np.float64)
+        if keys is None:
+            keys = morton_keys(pos, *bounding_cube(pos))
+        self.start, self.count, self.next = build_nodes(keys, leaf_size)
+        self.lower, self.upper, self.rmax = node_bounds(pos, support_radius, self.start, self.count, self.next)
+        self.n_nodes = self.start.size
+
+    def refit(self, pos, support_radius):
+        """Recompute node boxes after particles moved, keeping the topology (code units)."""
+        self.lower, self.upper, self.rmax = node_bounds(pos, support_radius, self.start, self.count, self.next)
+
+    @property
+    def arrays(self):
+        """The arrays a compiled walk takes, in order."""
+        return self.start, self.count, self.next, self.lower, self.upper, self.rmax, self.period
+
+
+def bounding_cube(pos):
+    """Lower corner and edge of a cube that contains all positions (code units)."""
+    lower = pos.min(axis=0)
+    size = float((pos.max(axis=0) - lower).max())
+    size = size * (1.0 + 1e-9) + 1e-300
+    return lower, size
+
+
+def sort_order(pos):
+    """Permutation that puts particles in Morton order, and the sorted keys."""
+    keys = morton_keys(pos, *bounding_cube(pos))
+    # 'stable' is a merge sort that is fast on the nearly sorted keys of a
+    # particle set that was sorted at the previous step
+    order = np.argsort(keys, kind="stable")
+    return order, keys[order]

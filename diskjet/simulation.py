@@ -1,0 +1,429 @@
+"""The Simulation: owns the particle state, the physics pieces and the integrator.
+
+The state is a dict of float64 arrays in code units.  Each step is a
+kick-drift-kick leapfrog::
+
+    v_half = v + a dt/2                     (u likewise, adiabatic runs)
+    x     += v_half dt
+    (Morton reorder, tree, density, EOS, forces at x with the predicted v_half + a dt/2)
+    v      = v_half + a_new dt/2
+
+Only the passes the scene switched on run, and only their arrays exist: with
+``hydro=None`` there is no tree, density or force pass; an isothermal run has
+no energy equation; a run without viscosity has no alpha array.  Nothing
+Python-level runs per particle inside the step loop: every pass is a compiled
+``prange`` loop.
+"""
+import time as wallclock
+
+import astropy.units as u
+import numpy as np
+
+from .core import density as core_density
+from .core import eos as core_eos
+from .core import forces as core_forces
+from .core import integrate as core_integrate
+from .core.tree import Tree, sort_order
+from .parameters import Parameter, Piece
+from .particles import Particles
+from .physics.boundary import PeriodicBox
+from .physics.hydro import Hydro
+from .units import UnitSystem
+
+
+class TimeStepping(Piece):
+    """Time-step control.
+
+    Parameters
+    ----------
+    courant : float
+        Courant factor C in ``dt = C h / v_sig``.
+    force : float
+        Factor C_f in ``dt = C_f sqrt(h / |a|)``.
+    max_step : Quantity [time] or None
+        Upper limit on the step.
+    fixed_step : Quantity [time] or None
+        Use this step throughout instead of the criteria (for convergence studies).
+    growth : float
+        Largest factor by which the step may grow from one step to the next.
+    """
+
+    parameters = (
+        Parameter("courant", "number", 0.3, minimum=0.0, strict=True, doc="Courant factor C (dt = C h / v_sig)"),
+        Parameter("force", "number", 0.25, minimum=0.0, strict=True, doc="force factor C_f (dt = C_f sqrt(h/|a|))"),
+        Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest allowed step"),
+        Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant step (overrides criteria)"),
+        Parameter("growth", "number", 2.0, minimum=1.0, doc="largest growth factor of dt per step"),
+    )
+
+
+class SimulationError(RuntimeError):
+    """The integration cannot go on (non-converged smoothing lengths, collapsed step...)."""
+
+
+class Simulation:
+    """A particle simulation that a script can drive.
+
+    Parameters
+    ----------
+    particles : Particles
+        Initial conditions (copied into the simulation's unit system).
+    units : UnitSystem, optional
+        Code units (default: the particles' units).
+    hydro : Hydro or None
+        Gas dynamics; None runs no SPH pass at all.
+    boundary : PeriodicBox or None
+        Periodic box; None is open space.
+    timestepping : TimeStepping or None
+        Step control (default ``TimeStepping()``).
+
+    Examples
+    --------
+    A uniform periodic box of isothermal gas:
+
+    >>> import numpy as np, astropy.units as u, diskjet
+    >>> g = (np.arange(8) + 0.5) / 8
+    >>> pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3) * u.pc
+    >>> particles = diskjet.Particles(position=pos, velocity=np.zeros(pos.shape) * u.km / u.s,
+    ...                               mass=1 * u.M_sun)
+    >>> sim = diskjet.Simulation(particles, units=diskjet.UnitSystem(length=u.pc, mass=u.M_sun),
+    ...     hydro=diskjet.Hydro(eos=diskjet.Isothermal(sound_speed=1 * u.km / u.s)),
+    ...     boundary=diskjet.PeriodicBox(lower=[0, 0, 0] * u.pc, upper=[1, 1, 1] * u.pc))
+    >>> sim.evolve(t_end=0.1 * u.Myr)
+    >>> round(float(sim.time.to_value(u.Myr)), 6)
+    0.1
+    >>> sim.particles.density.unit.physical_type
+    PhysicalType('mass density')
+    """
+
+    def __init__(self, particles, units=None, hydro=None, boundary=None, timestepping=None):
+        if not isinstance(particles, Particles):
+            raise TypeError(f"particles must be diskjet.Particles, got {type(particles).__name__}")
+        self.units = units if units is not None else particles.units
+        if not isinstance(self.units, UnitSystem):
+            raise TypeError(f"units must be a diskjet.UnitSystem, got {self.units!r}")
+        if hydro is not None and not isinstance(hydro, Hydro):
+            raise TypeError(f"hydro must be diskjet.Hydro or None, got {hydro!r}")
+        if boundary is not None and not isinstance(boundary, PeriodicBox):
+            raise TypeError(f"boundary must be diskjet.PeriodicBox or None, got {boundary!r}")
+        self.hydro = hydro
+        self.boundary = boundary
+        self.timestepping = timestepping if timestepping is not None else TimeStepping()
+        if not isinstance(self.timestepping, TimeStepping):
+            raise TypeError(f"timestepping must be diskjet.TimeStepping or None, got {self.timestepping!r}")
+
+        arrays = particles.to_units(self.units)
+        n = arrays["mass"].size
+        self.n = n
+        self._state = arrays
+        self._time = 0.0
+        self.steps_taken = 0
+        self.particle_updates = 0
+        self.wall_time = 0.0
+        self._dt_next = None
+        self._active = np.arange(n, dtype=np.int64)
+
+        if boundary is not None:
+            self._box_lower, self._period = boundary.code(self.units)
+            core_integrate.drift(arrays["position"], np.zeros_like(arrays["position"]), 0.0,
+                                 self._box_lower, self._period)
+        else:
+            self._box_lower, self._period = np.zeros(3), np.zeros(3)
+
+        self.timestep_code = self._timestep_code()
+        arrays["acceleration"] = np.zeros((n, 3))
+        if hydro is not None:
+            self._setup_hydro(arrays, n)
+        self._initialised = False
+
+    # ---------------------------------------------------------------- set-up
+    def _timestep_code(self):
+        ts = self.timestepping
+        to = self.units.to_code
+        return {
+            "courant": ts.courant,
+            "force": ts.force,
+            "growth": ts.growth,
+            "max": to(ts.max_step, "time", "TimeStepping.max_step") if ts.max_step is not None else np.inf,
+            "fixed": to(ts.fixed_step, "time", "TimeStepping.fixed_step") if ts.fixed_step is not None else None,
+        }
+
+    def _setup_hydro(self, arrays, n):
+        hydro = self.hydro
+        self._eos_kind, self._eos_params = hydro.eos.code(self.units)
+        self._energy_on = hydro.evolves_energy
+        if self._energy_on and "internal_energy" not in arrays:
+            raise ValueError("an adiabatic EOS evolves the internal energy: give Particles(internal_energy=...)")
+        if self._energy_on and np.any(arrays["internal_energy"] < 0):
+            bad = np.nonzero(arrays["internal_energy"] < 0)[0][:10]
+            raise ValueError(f"internal_energy must be non-negative; particle(s) {list(bad)} are negative")
+        for name in ("density", "omega", "div_v", "pressure", "sound_speed", "support_radius"):
+            arrays[name] = np.zeros(n)
+        arrays["n_neighbours"] = np.zeros(n, dtype=np.int64)
+        arrays["status"] = np.zeros(n, dtype=np.int64)
+        arrays["vsig_max"] = np.zeros(n)
+        arrays["velocity_predicted"] = np.zeros((n, 3))
+        if self._energy_on:
+            arrays["du_dt"] = np.zeros(n)
+            arrays["internal_energy_predicted"] = np.zeros(n)
+        visc = hydro.viscosity
+        self._viscosity_on = visc is not None
+        if visc is not None and visc.switch is not None:
+            arrays["alpha"] = np.full(n, visc.alpha_min)
+        self._alpha_constant = visc.alpha if visc is not None else 0.0
+        self._beta = visc.beta if visc is not None else 0.0
+        self._conductivity_alpha = hydro.conductivity.alpha_u if hydro.conductivity is not None else 0.0
+        self._no_alpha = np.zeros(1)
+        self._no_energy = np.zeros(1)
+        self._scratch_vector = np.empty((n, 3))
+        self._scratch_scalar = np.empty(n)
+        self._scratch_int = np.empty(n, dtype=np.int64)
+        self._dt_particles = np.empty(n)
+        self.tree = None
+
+    # -------------------------------------------------------------- accessors
+    @property
+    def particles(self):
+        """The live particle state, with Quantity accessors (:class:`Particles`)."""
+        return Particles._view(self._state, self.units)
+
+    @property
+    def time(self):
+        """Simulated time, Quantity [time]."""
+        return self.units.to_physical(self._time, "time")
+
+    @property
+    def time_code(self):
+        """Simulated time in code units (float)."""
+        return self._time
+
+    @property
+    def kinetic_energy(self):
+        """Total kinetic energy, Quantity [energy]."""
+        s = self._state
+        return self.units.to_physical(0.5 * float(np.sum(s["mass"][:, None] * s["velocity"] ** 2)), "energy")
+
+    @property
+    def thermal_energy(self):
+        """Total thermal energy ``sum m u`` (adiabatic runs; 0 otherwise), Quantity [energy]."""
+        s = self._state
+        if "internal_energy" not in s or self.hydro is None or not self.hydro.evolves_energy:
+            return self.units.to_physical(0.0, "energy")
+        return self.units.to_physical(float(np.sum(s["mass"] * s["internal_energy"])), "energy")
+
+    @property
+    def total_energy(self):
+        """Kinetic plus thermal energy, Quantity [energy]."""
+        return self.kinetic_energy + self.thermal_energy
+
+    @property
+    def momentum(self):
+        """Total linear momentum, Quantity [momentum] (3,)."""
+        s = self._state
+        return self.units.to_physical(np.sum(s["mass"][:, None] * s["velocity"], axis=0), "momentum")
+
+    @property
+    def timestep(self):
+        """The step the next call to :meth:`step` will take, Quantity [time]."""
+        self._ensure_initialised()
+        return self.units.to_physical(self._dt_next, "time")
+
+    # ------------------------------------------------------------ the passes
+    def _reorder(self):
+        """Sort every per-particle array along the Morton curve; return the sorted keys."""
+        s = self._state
+        order, keys = sort_order(s["position"])
+        for name, values in s.items():
+            if values.ndim == 2:
+                core_integrate.permute_vector(values, order, self._scratch_vector)
+            elif values.dtype == np.int64:
+                core_integrate.permute_scalar(values, order, self._scratch_int)
+            else:
+                core_integrate.permute_scalar(values, order, self._scratch_scalar)
+        return keys
+
+    def _hydro_forces(self, velocity, internal_energy, dt):
+        """Tree, density, EOS, viscosity switch (over ``dt``) and hydro forces at the current positions.
+
+        ``velocity`` and ``internal_energy`` are state arrays (they are reordered with the rest).
+        """
+        s = self._state
+        hydro = self.hydro
+        keys = self._reorder()
+        support = hydro.support
+        first = "smoothing_length" not in s
+        if first:
+            s["smoothing_length"] = np.zeros(self.n)
+            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
+        else:
+            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
+        tree = Tree(s["position"], s["support_radius"], self._period, keys=keys)
+        if first:
+            core_density.estimate_smoothing_length(s["mass"], hydro.h_fact, tree.start, tree.count, tree.next,
+                                                   tree.lower, tree.upper, s["smoothing_length"])
+        active = self._active
+        core_density.density_pass(active, s["position"], velocity, s["mass"], s["smoothing_length"],
+                                  hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, 50,
+                                  tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.period,
+                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
+        if np.any(s["status"][active] != 0):
+            bad = active[s["status"][active] != 0]
+            raise SimulationError(f"smoothing length did not converge for particle id(s) "
+                                  f"{list(s['ids'][bad][:10])} at time {self.time}")
+        core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
+        tree.refit(s["position"], s["support_radius"])
+        self.tree = tree
+        core_eos.eos_pass(active, self._eos_kind, self._eos_params, s["position"], s["density"],
+                          internal_energy, s["pressure"], s["sound_speed"])
+        if "alpha" in s and dt > 0.0:
+            visc = hydro.viscosity
+            core_integrate.viscosity_switch(active, s["alpha"], s["div_v"], s["smoothing_length"],
+                                            s["sound_speed"], visc.alpha_min, visc.alpha, visc.decay, dt)
+        alpha = s.get("alpha", self._no_alpha)
+        du_dt = s.get("du_dt", self._no_energy)
+        core_forces.hydro_force_pass(active, s["position"], velocity, s["mass"], s["smoothing_length"],
+                                     s["support_radius"], s["density"], s["omega"], s["pressure"],
+                                     s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
+                                     self._viscosity_on, self._alpha_constant, self._beta,
+                                     self._conductivity_alpha, self._energy_on,
+                                     tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
+                                     tree.period, s["acceleration"], du_dt, s["vsig_max"])
+
+    def _compute_forces(self, velocity, internal_energy, dt=0.0):
+        self._state["acceleration"][...] = 0.0
+        if self.hydro is not None:
+            self._hydro_forces(velocity, internal_energy, dt)
+
+    def _next_timestep(self, previous):
+        ts = self.timestep_code
+        if ts["fixed"] is not None:
+            return ts["fixed"]
+        s = self._state
+        dt = ts["max"]
+        if self.hydro is not None:
+            core_integrate.hydro_timestep(self._active, s["smoothing_length"], s["vsig_max"], ts["courant"],
+                                          self._dt_particles)
+            core_integrate.force_timestep(self._active, s["smoothing_length"], s["acceleration"], ts["force"],
+                                          self._dt_particles)
+            dt = min(dt, float(self._dt_particles.min()))
+        if previous is not None:
+            dt = min(dt, ts["growth"] * previous)
+        if not np.isfinite(dt):
+            raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
+                                  "TimeStepping(max_step=...) or fixed_step")
+        return dt
+
+    def _ensure_initialised(self):
+        if self._initialised:
+            return
+        s = self._state
+        u_now = s.get("internal_energy", self._no_energy) if self.hydro is not None else None
+        self._compute_forces(s["velocity"], u_now)
+        self._dt_next = self._next_timestep(None)
+        self._initialised = True
+
+    # ------------------------------------------------------------- stepping
+    def step(self, dt=None):
+        """Advance by one kick-drift-kick step.
+
+        Parameters
+        ----------
+        dt : Quantity [time], optional
+            Step to take (default: the step from the time-step criteria).
+        """
+        started = wallclock.perf_counter()
+        self._ensure_initialised()
+        dt_code = self._dt_next if dt is None else self.units.to_code(dt, "time", "dt")
+        self._step_code(dt_code)
+        self.wall_time += wallclock.perf_counter() - started
+
+    def _step_code(self, dt):
+        s = self._state
+        active = self._active
+        half = 0.5 * dt
+        vel = s["velocity"]
+        acc = s["acceleration"]
+        core_integrate.kick(active, vel, acc, half)
+        energy_on = self.hydro is not None and self._energy_on
+        if energy_on:
+            core_integrate.kick_scalar(active, s["internal_energy"], s["du_dt"], half)
+        core_integrate.drift(s["position"], vel, dt, self._box_lower, self._period)
+        if self.hydro is not None:
+            core_integrate.predict(active, vel, acc, half, s["velocity_predicted"])
+            if energy_on:
+                core_integrate.predict(active, s["internal_energy"], s["du_dt"], half,
+                                       s["internal_energy_predicted"])
+                u_eval = s["internal_energy_predicted"]
+            else:
+                u_eval = s.get("internal_energy", self._no_energy)
+            self._compute_forces(s["velocity_predicted"], u_eval, dt)
+        else:
+            self._compute_forces(vel, None)
+        core_integrate.kick(active, vel, s["acceleration"], half)
+        if energy_on:
+            core_integrate.kick_scalar(active, s["internal_energy"], s["du_dt"], half)
+        self._time += dt
+        self.steps_taken += 1
+        self.particle_updates += active.size
+        self._dt_next = self._next_timestep(dt)
+
+    def evolve(self, t_end, dt=None, progress=False, callback=None):
+        """Integrate until ``t_end`` (the last step is shortened to land on it exactly).
+
+        Parameters
+        ----------
+        t_end : Quantity [time]
+            Absolute simulated time to reach.
+        dt : Quantity [time], optional
+            Fixed step (default: the time-step criteria).
+        progress : bool or tqdm-like
+            Show a progress bar (simulated time, steps, particle updates per second).
+        callback : callable, optional
+            Called as ``callback(sim)`` after every step.
+        """
+        target = self.units.to_code(t_end, "time", "t_end")
+        fixed = None if dt is None else self.units.to_code(dt, "time", "dt")
+        self._ensure_initialised()
+        bar = _progress_bar(progress, self, target)
+        started = wallclock.perf_counter()
+        updates0 = self.particle_updates
+        try:
+            while self._time < target * (1 - 1e-14) and target - self._time > 1e-300:
+                step_start = wallclock.perf_counter()
+                step = fixed if fixed is not None else self._dt_next
+                remaining = target - self._time
+                if step >= remaining * (1 - 1e-12):
+                    step = remaining
+                elif step > 0.5 * remaining and fixed is None:
+                    step = 0.5 * remaining  # avoid a tiny last step
+                self._step_code(step)
+                self.wall_time += wallclock.perf_counter() - step_start
+                if callback is not None:
+                    callback(self)
+                if bar is not None:
+                    elapsed = max(wallclock.perf_counter() - started, 1e-9)
+                    bar.n = min(self._time, target)
+                    bar.set_postfix(steps=self.steps_taken,
+                                    updates_per_s=f"{(self.particle_updates - updates0) / elapsed:.3g}",
+                                    refresh=False)
+                    bar.refresh()
+        finally:
+            if bar is not None and bar is not progress:
+                bar.close()
+
+    def __repr__(self):
+        pieces = [f"hydro={self.hydro!r}" if self.hydro else "hydro=None",
+                  f"boundary={self.boundary!r}" if self.boundary else "boundary=None"]
+        return f"<Simulation: {self.n} particles at t = {self.time:.6g}, {', '.join(pieces)}>"
+
+
+def _progress_bar(progress, sim, target):
+    if not progress:
+        return None
+    if progress is not True:
+        return progress
+    from tqdm.auto import tqdm
+
+    unit = sim.units.time
+    return tqdm(total=target, initial=sim.time_code, unit="t",
+                bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [" + f"x {unit:.4g}" + "] {elapsed}<{remaining}{postfix}")

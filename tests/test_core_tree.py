@@ -1,0 +1,122 @@
+"""Tree neighbour search against brute force (exact equality of neighbour sets)."""
+import numpy as np
+import pytest
+
+from diskjet.core import tree
+
+
+def brute_force(pos, i, radius, period):
+    d = pos - pos[i]
+    for k in range(3):
+        if period[k] > 0:
+            d[:, k] -= period[k] * np.round(d[:, k] / period[k])
+    r2 = (d ** 2).sum(axis=1)
+    return set(np.nonzero(r2 < radius ** 2)[0])
+
+
+def brute_force_symmetric(pos, i, radii, period):
+    d = pos - pos[i]
+    for k in range(3):
+        if period[k] > 0:
+            d[:, k] -= period[k] * np.round(d[:, k] / period[k])
+    r2 = (d ** 2).sum(axis=1)
+    reach = np.maximum(radii[i], radii)
+    return set(np.nonzero(r2 < reach ** 2)[0])
+
+
+def clustered_disk(n, rng):
+    """Disk-like set: Sigma ~ 1/R from R = 0.01 to 1, thin, so density spans > 1000:1."""
+    radius = 0.01 * (100.0 ** rng.random(n))
+    phi = rng.random(n) * 2 * np.pi
+    z = 0.05 * radius * rng.standard_normal(n)
+    return np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
+
+
+def sorted_tree(pos, radii, period, leaf_size=16):
+    order, keys = tree.sort_order(pos)
+    pos = np.ascontiguousarray(pos[order])
+    radii = np.ascontiguousarray(radii[order])
+    return pos, radii, tree.Tree(pos, radii, period, leaf_size=leaf_size, keys=keys)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "clustered"])
+@pytest.mark.parametrize("leaf_size", [1, 16])
+def test_gather_equals_brute_force(kind, leaf_size):
+    rng = np.random.default_rng(42)
+    n = 3000
+    pos = rng.random((n, 3)) if kind == "uniform" else clustered_disk(n, rng)
+    period = np.zeros(3)
+    if kind == "uniform":
+        radii = 0.05 + 0.1 * rng.random(n)
+    else:
+        # adaptive radii that follow the local spacing, as smoothing lengths do
+        r = np.hypot(pos[:, 0], pos[:, 1])
+        radii = 0.2 * r * (1 + rng.random(n))
+    pos, radii, t = sorted_tree(pos, radii, period, leaf_size)
+    idx = np.empty(n, dtype=np.int64)
+    r2 = np.empty(n)
+    for i in rng.choice(n, 300, replace=False):
+        nf = tree.gather(i, radii[i], pos, t.start, t.count, t.next, t.lower, t.upper, t.period, idx, r2)
+        assert set(idx[:nf]) == brute_force(pos, i, radii[i], period)
+        nf = tree.gather_symmetric(i, radii[i], pos, radii, t.start, t.count, t.next, t.lower, t.upper,
+                                   t.rmax, t.period, idx, r2)
+        assert set(idx[:nf]) == brute_force_symmetric(pos, i, radii, period)
+
+
+def test_clustered_set_has_large_density_contrast():
+    rng = np.random.default_rng(1)
+    pos = clustered_disk(20000, rng)
+    r = np.hypot(pos[:, 0], pos[:, 1])
+    # number density ~ Sigma / H ~ R^-1 / R  -> R^-2 over a factor 100 in R
+    inner = (r < 0.02).sum() / (np.pi * (0.02 ** 2 - 0.01 ** 2) * 0.05 * 0.015)
+    outer = (r > 0.5).sum() / (np.pi * (1 - 0.25) * 0.05 * 0.75)
+    assert inner / outer > 1000
+
+
+def test_periodic_minimum_image():
+    rng = np.random.default_rng(3)
+    n = 2000
+    period = np.array([1.0, 0.5, 0.0])
+    pos = rng.random((n, 3)) * np.array([1.0, 0.5, 2.0])
+    radii = 0.03 + 0.1 * rng.random(n)
+    pos, radii, t = sorted_tree(pos, radii, period)
+    idx = np.empty(n, dtype=np.int64)
+    r2 = np.empty(n)
+    for i in range(0, n, 7):
+        nf = tree.gather(i, radii[i], pos, t.start, t.count, t.next, t.lower, t.upper, t.period, idx, r2)
+        assert set(idx[:nf]) == brute_force(pos, i, radii[i], period)
+        nf = tree.gather_symmetric(i, radii[i], pos, radii, t.start, t.count, t.next, t.lower, t.upper,
+                                   t.rmax, t.period, idx, r2)
+        assert set(idx[:nf]) == brute_force_symmetric(pos, i, radii, period)
+
+
+def test_buffer_overflow_reports_true_count():
+    rng = np.random.default_rng(5)
+    pos = rng.random((500, 3))
+    radii = np.full(500, 10.0)
+    pos, radii, t = sorted_tree(pos, radii, np.zeros(3))
+    idx = np.empty(10, dtype=np.int64)
+    r2 = np.empty(10)
+    assert tree.gather(0, 10.0, pos, t.start, t.count, t.next, t.lower, t.upper, t.period, idx, r2) == 500
+
+
+def test_tree_structure_covers_every_particle_once():
+    rng = np.random.default_rng(7)
+    pos = clustered_disk(5000, rng)
+    pos, radii, t = sorted_tree(pos, np.full(5000, 0.01), np.zeros(3))
+    leaves = [n for n in range(t.n_nodes) if t.next[n] == n + 1]
+    covered = np.concatenate([np.arange(t.start[n], t.start[n] + t.count[n]) for n in leaves])
+    assert np.array_equal(np.sort(covered), np.arange(5000))
+    assert t.n_nodes <= 2 * 5000
+    # every particle lies inside its leaf's box
+    for n in leaves[::10]:
+        p = pos[t.start[n]:t.start[n] + t.count[n]]
+        assert np.all(p >= t.lower[n]) and np.all(p <= t.upper[n])
+
+
+def test_identical_keys_do_not_loop_forever():
+    pos = np.zeros((40, 3))
+    pos[:, 0] = np.arange(40) * 1e-12  # closer than the key resolution
+    pos[-1] = 1.0
+    _, _, t = sorted_tree(pos, np.full(40, 0.1), np.zeros(3))
+    assert t.count[0] == 40
