@@ -1,0 +1,240 @@
+"""Scene registry and scene files.
+
+A scene is initial conditions plus physics: a function that takes validated
+parameters and a UnitSystem and returns a :class:`diskjet.Simulation`.  Scenes
+declare their parameters (with physical types and defaults) so that scene
+files are validated, ``diskjet scenes`` lists them, and the reference docs are
+generated from the same declarations.
+
+A scene file is TOML; quantities are strings::
+
+    scene = "shock_tube"
+    title = "Sod problem"            # optional
+
+    [units]                          # optional: the scene's default code units otherwise
+    length = "1 cm"
+    mass = "1 g"
+    time = "1 s"                     # omit for G = 1
+
+    [parameters]                     # the scene's own parameters
+    left_density = "1 g/cm3"
+
+    [run]                            # how long and how often to write
+    t_end = "0.2 s"
+    n_snapshots = 10
+"""
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import astropy.units as u
+
+from ..parameters import Parameter, resolve
+from ..units import UnitSystem
+
+#: parameters of the [run] table, common to every scene
+RUN_PARAMETERS = (
+    Parameter("t_end", "time", None, doc="simulated time to reach (scene default if omitted)"),
+    Parameter("n_snapshots", "integer", 10, minimum=1, doc="number of snapshot intervals (snapshots at t=0 and "
+                                                            "n_snapshots equally spaced times)"),
+    Parameter("courant", "number", 0.3, minimum=0.0, strict=True, doc="Courant factor"),
+    Parameter("force_factor", "number", 0.25, minimum=0.0, strict=True, doc="force time-step factor"),
+    Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest time step"),
+    Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant time step (overrides criteria)"),
+    Parameter("threads", "integer", None, minimum=1, doc="Numba threads (default: all cores)"),
+)
+
+TOP_LEVEL_KEYS = ("scene", "title", "units", "parameters", "run")
+UNIT_KEYS = ("length", "mass", "time", "magnetic_field")
+
+
+@dataclass
+class SceneSpec:
+    """A built-in scene: its parameters, default units, output units and builder."""
+
+    name: str
+    doc: str
+    parameters: tuple
+    build: object
+    default_units: dict
+    output_units: dict
+    default_t_end: str
+
+    def describe(self):
+        """Multi-line reference: the scene's doc and every parameter with its default."""
+        lines = [f"{self.name}: {self.doc}", f"  default units: {self.default_units}",
+                 f"  default t_end: {self.default_t_end}"]
+        lines += [f"  {p.describe()}" for p in self.parameters]
+        return "\n".join(lines)
+
+
+SCENES = {}
+
+
+def register(name, doc, parameters, default_units, output_units, default_t_end):
+    """Decorator that registers a builder ``build(values, units, timestepping) -> Simulation`` as a scene."""
+
+    def decorate(build):
+        SCENES[name] = SceneSpec(name, doc, tuple(parameters), build, dict(default_units), dict(output_units),
+                                 default_t_end)
+        return build
+
+    return decorate
+
+
+def _suggest(key, valid):
+    hint = difflib.get_close_matches(key, list(valid), n=1)
+    return f"; did you mean {hint[0]!r}?" if hint else ""
+
+
+@dataclass
+class Scene:
+    """A loaded scene: validated parameters, units and run settings.
+
+    Attributes
+    ----------
+    spec : SceneSpec
+        The built-in scene this file uses.
+    parameters : dict
+        Validated scene parameters (Quantities for physical ones).
+    run : dict
+        Validated ``[run]`` settings.
+    units : UnitSystem
+        Code units.
+    title : str
+    text : str
+        The scene file as written (stored in output files).
+    """
+
+    spec: SceneSpec
+    parameters: dict
+    run: dict
+    units: UnitSystem
+    title: str
+    text: str
+    source: str = ""
+    overrides: list = field(default_factory=list)
+
+    @property
+    def name(self):
+        """Name of the built-in scene."""
+        return self.spec.name
+
+    @property
+    def t_end(self):
+        """Simulated end time, Quantity [time]."""
+        return self.run["t_end"]
+
+    def build(self):
+        """Make the :class:`diskjet.Simulation` of this scene."""
+        from ..simulation import TimeStepping
+
+        timestepping = TimeStepping(courant=self.run["courant"], force=self.run["force_factor"],
+                                    max_step=self.run["max_step"], fixed_step=self.run["fixed_step"])
+        return self.spec.build(self.parameters, self.units, timestepping)
+
+
+def _parse_override(text):
+    if "=" not in text:
+        raise ValueError(f"--set expects key=value, got {text!r}")
+    key, value = text.split("=", 1)
+    key = key.strip()
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return key, parsed
+
+
+def apply_overrides(document, overrides, spec):
+    """Apply ``key=value`` strings to a scene document (dict).
+
+    ``key`` is ``table.name`` (``parameters.left_density``, ``run.t_end``,
+    ``units.length``) or a bare name looked up in the scene's parameters,
+    then in ``[run]``.
+    """
+    for text in overrides:
+        key, value = _parse_override(text)
+        if "." in key:
+            table, name = key.split(".", 1)
+            if table not in ("parameters", "run", "units"):
+                raise ValueError(f"--set {key}: unknown table {table!r}{_suggest(table, ('parameters', 'run', 'units'))}")
+        else:
+            name = key
+            if name in {p.name for p in spec.parameters}:
+                table = "parameters"
+            elif name in {p.name for p in RUN_PARAMETERS}:
+                table = "run"
+            elif name in ("title",):
+                document["title"] = value
+                continue
+            else:
+                valid = [p.name for p in spec.parameters] + [p.name for p in RUN_PARAMETERS]
+                raise ValueError(f"--set {key}: scene {spec.name!r} has no parameter {key!r}{_suggest(key, valid)}")
+        document.setdefault(table, {})[name] = value
+    return document
+
+
+def scene_from_document(document, text="", source="", overrides=()):
+    """Validate a scene document (the parsed TOML) and return a :class:`Scene`."""
+    for key in document:
+        if key not in TOP_LEVEL_KEYS:
+            raise ValueError(f"scene file {source or ''} has an unknown key {key!r}{_suggest(key, TOP_LEVEL_KEYS)} "
+                             f"(valid top-level keys: {', '.join(TOP_LEVEL_KEYS)})")
+    name = document.get("scene")
+    if name is None:
+        raise ValueError(f"scene file {source} must name its scene, e.g. scene = \"shock_tube\" "
+                         f"(built-in scenes: {', '.join(SCENES)})")
+    if name not in SCENES:
+        raise ValueError(f"unknown scene {name!r}{_suggest(name, SCENES)} (built-in scenes: {', '.join(SCENES)})")
+    spec = SCENES[name]
+    document = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
+    apply_overrides(document, overrides, spec)
+    for table in ("units", "parameters", "run"):
+        if table in document and not isinstance(document[table], dict):
+            raise ValueError(f"[{table}] must be a table of key = value pairs, got {document[table]!r}")
+    unit_table = {**spec.default_units, **document.get("units", {})}
+    for key in unit_table:
+        if key not in UNIT_KEYS:
+            raise ValueError(f"[units] has no key {key!r}{_suggest(key, UNIT_KEYS)} (valid: {', '.join(UNIT_KEYS)})")
+    units = UnitSystem(**{k: v for k, v in unit_table.items() if v is not None})
+    parameters = resolve(spec.parameters, document.get("parameters", {}), f"{name}.parameters")
+    run = resolve(RUN_PARAMETERS, document.get("run", {}), "run")
+    if run["t_end"] is None:
+        run["t_end"] = u.Quantity(spec.default_t_end)
+    title = document.get("title", f"diskjet {name}")
+    return Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
+                 overrides=list(overrides))
+
+
+def load_scene(path_or_name, overrides=()):
+    """Load a scene file (TOML) or a built-in scene by name, with optional ``key=value`` overrides.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A ``.toml`` file, or the name of a built-in scene (its defaults).
+    overrides : sequence of str
+        ``key=value`` strings as given to ``diskjet run --set``.
+
+    Returns
+    -------
+    Scene
+    """
+    path = Path(path_or_name)
+    if path.suffix == ".toml" or path.exists():
+        if not path.exists():
+            raise FileNotFoundError(f"scene file {str(path)!r} does not exist")
+        text = path.read_text()
+        try:
+            document = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as error:
+            raise ValueError(f"scene file {str(path)!r} is not valid TOML: {error}") from None
+        return scene_from_document(document, text=text, source=str(path), overrides=overrides)
+    name = str(path_or_name)
+    if name not in SCENES:
+        raise ValueError(f"{name!r} is neither a scene file nor a built-in scene{_suggest(name, SCENES)} "
+                         f"(built-in scenes: {', '.join(SCENES)})")
+    text = f'scene = "{name}"\n'
+    return scene_from_document({"scene": name}, text=text, source=f"built-in:{name}", overrides=overrides)
