@@ -261,10 +261,12 @@ class Simulation:
         if first:
             core_density.estimate_smoothing_length(s["mass"], hydro.h_fact, tree.start, tree.count, tree.next,
                                                    tree.lower, tree.upper, s["smoothing_length"])
+            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
+            tree.refit(s["position"], s["support_radius"])
         active = self._active
-        core_density.density_pass(active, s["position"], velocity, s["mass"], s["smoothing_length"],
+        core_density.density_pass(tree.leaves, s["position"], velocity, s["mass"], s["smoothing_length"],
                                   hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, 50,
-                                  tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.period,
+                                  tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
                                   s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
         if np.any(s["status"][active] != 0):
             bad = active[s["status"][active] != 0]
@@ -273,6 +275,8 @@ class Simulation:
         core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
         tree.refit(s["position"], s["support_radius"])
         self.tree = tree
+        if np.any(self._period > 0):
+            self._check_minimum_image(tree)
         core_eos.eos_pass(active, self._eos_kind, self._eos_params, s["position"], s["density"],
                           internal_energy, s["pressure"], s["sound_speed"])
         if "alpha" in s and dt > 0.0:
@@ -281,13 +285,27 @@ class Simulation:
                                             s["sound_speed"], visc.alpha_min, visc.alpha, visc.decay, dt)
         alpha = s.get("alpha", self._no_alpha)
         du_dt = s.get("du_dt", self._no_energy)
-        core_forces.hydro_force_pass(active, s["position"], velocity, s["mass"], s["smoothing_length"],
+        core_forces.hydro_force_pass(tree.leaves, s["position"], velocity, s["mass"], s["smoothing_length"],
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
                                      self._viscosity_on, self._alpha_constant, self._beta,
                                      self._conductivity_alpha, self._energy_on,
                                      tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
                                      tree.period, s["acceleration"], du_dt, s["vsig_max"])
+
+    def _check_minimum_image(self, tree):
+        # each pair must have a single periodic image inside the kernel: R + half a leaf < L / 2
+        s = self._state
+        leaves = tree.leaves
+        extent = (tree.upper[leaves] - tree.lower[leaves]).max(axis=0)
+        reach = float(s["support_radius"].max())
+        for k in np.nonzero(self._period > 0)[0]:
+            if reach + 0.5 * extent[k] >= 0.5 * self._period[k]:
+                worst = s["ids"][np.argmax(s["support_radius"])]
+                raise SimulationError(
+                    f"the kernel support ({reach:.4g} code lengths, particle id {worst}) is too large for the "
+                    f"periodic box: axis {'xyz'[k]} has period {self._period[k]:.4g}, and the support plus "
+                    f"half a tree leaf must stay below half of it; use a larger box or more particles")
 
     def _compute_forces(self, velocity, internal_energy, dt=0.0):
         self._state["acceleration"][...] = 0.0
@@ -349,6 +367,7 @@ class Simulation:
             core_integrate.kick_scalar(active, s["internal_energy"], s["du_dt"], half)
         core_integrate.drift(s["position"], vel, dt, self._box_lower, self._period)
         if self.hydro is not None:
+            core_integrate.predict_smoothing_length(s["smoothing_length"], s["div_v"], dt)
             core_integrate.predict(active, vel, acc, half, s["velocity_predicted"])
             if energy_on:
                 core_integrate.predict(active, s["internal_energy"], s["du_dt"], half,

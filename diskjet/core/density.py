@@ -5,26 +5,28 @@ For each active particle ``i`` the pass finds ``h_i`` such that
     rho_i = sum_j m_j W(r_ij, h_i)    and    rho_i = m_i (h_fact / h_i)^3
 
 by Newton-Raphson on ``f(h) = rho_sum(h) - m_i (h_fact/h)^3`` with a bisection
-fallback, and returns the grad-h term
+fallback (it converges for every particle or reports it), and returns the grad-h term
 
     Omega_i = 1 + h_i / (3 rho_i) sum_j m_j dW_ij(h_i)/dh_i
 
 and the velocity divergence ``div v_i = -1/(Omega_i rho_i) sum_j m_j v_ij . grad_i W_ij(h_i)``
-used by the viscosity switch.  Neighbours are gathered once into a per-chunk
-buffer with a margin, so the Newton iterations reuse them.
+used by the viscosity switch.  The tree is walked once per leaf: the walk
+collects candidates for all particles of the leaf (with a margin on the
+support radius), each particle filters its own neighbour list from them, and
+the Newton iterations reuse that list.
 
 Code units throughout.
 """
 import numpy as np
 from numba import njit, prange
 
-from .kernels import kernel_dwdh, kernel_dwdr, kernel_w
-from .tree import gather, min_image
+from .kernels import kernel_dwdr, kernel_w_dwdh_dwdr
+from .tree import gather, gather_leaf, min_image
 
 #: relative margin of the neighbour cache radius over the current support radius
-_CACHE_MARGIN = 1.15
-#: particles per parallel chunk (one buffer allocation per chunk)
-CHUNK = 64
+_CACHE_MARGIN = 1.05
+#: leaves per parallel chunk (one set of buffers per chunk)
+LEAF_CHUNK = 4
 
 STATUS_OK = 0
 STATUS_NOT_CONVERGED = 1
@@ -37,127 +39,164 @@ def _sums(kernel, h, support, idx, r2, nfound, mass):
     rsup2 = (support * h) ** 2
     for k in range(nfound):
         if r2[k] < rsup2:
-            r = np.sqrt(r2[k])
             m = mass[idx[k]]
-            rho += m * kernel_w(kernel, r, h)
-            drho_dh += m * kernel_dwdh(kernel, r, h)
+            w, dwdh, _ = kernel_w_dwdh_dwdr(kernel, np.sqrt(r2[k]), h)
+            rho += m * w
+            drho_dh += m * dwdh
     return rho, drho_dh
 
 
-@njit(parallel=True, cache=True)
-def density_pass(active, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
-                 start, count, nxt, lower, upper, period,
-                 rho, omega, div_v, n_neighbours, status):
-    """Update ``h``, ``rho``, ``omega``, ``div_v`` and ``n_neighbours`` of the active particles in place.
+@njit(cache=True)
+def _regather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2):
+    # per-particle search when a smoothing length outgrows the leaf's candidate list
+    nfound = gather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2)
+    if nfound > idx.size:
+        idx = np.empty(2 * nfound, dtype=np.int64)
+        r2 = np.empty(2 * nfound)
+        nfound = gather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2)
+    return nfound, idx, r2
 
+
+@njit(cache=True)
+def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations, pos, mass,
+             start, count, nxt, lower, upper, period, idx, r2, nfound, cache_radius):
+    """Newton-Raphson (then bisection) for h_i.
+
+    Returns ``(h, converged, rho_sum, drho_dh, idx, r2, nfound)`` with the sums at the returned h.
+    """
+    hi = h_start
+    for it in range(max_iterations):
+        if support * hi > cache_radius:
+            cache_radius = _CACHE_MARGIN * support * hi
+            nfound, idx, r2 = _regather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
+        rho_sum, drho_dh = _sums(kernel, hi, support, idx, r2, nfound, mass)
+        rho_h = m_i * (h_fact / hi) ** 3
+        f = rho_sum - rho_h
+        df = drho_dh + 3.0 * rho_h / hi
+        if df > 0.0:
+            h_new = hi - f / df
+        else:
+            h_new = 2.0 * hi if f < 0.0 else 0.5 * hi
+        h_new = min(max(h_new, 0.5 * hi), 2.0 * hi)
+        if abs(h_new - hi) < tolerance * hi:
+            # keep hi: the sums just computed belong to it
+            return hi, True, rho_sum, drho_dh, idx, r2, nfound
+        hi = h_new
+    # bisection on f(h), negative for small h and positive for large h
+    h_lo = hi
+    h_hi = hi
+    for expand in range(200):
+        rho_sum, drho_dh = _sums(kernel, h_lo, support, idx, r2, nfound, mass)
+        if rho_sum - m_i * (h_fact / h_lo) ** 3 < 0.0:
+            break
+        h_lo *= 0.5
+    for expand in range(200):
+        if support * h_hi > cache_radius:
+            cache_radius = _CACHE_MARGIN * support * h_hi
+            nfound, idx, r2 = _regather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
+        rho_sum, drho_dh = _sums(kernel, h_hi, support, idx, r2, nfound, mass)
+        if rho_sum - m_i * (h_fact / h_hi) ** 3 > 0.0:
+            break
+        h_hi *= 2.0
+    for bis in range(200):
+        hm = 0.5 * (h_lo + h_hi)
+        rho_sum, drho_dh = _sums(kernel, hm, support, idx, r2, nfound, mass)
+        if rho_sum - m_i * (h_fact / hm) ** 3 < 0.0:
+            h_lo = hm
+        else:
+            h_hi = hm
+        if h_hi - h_lo < tolerance * h_lo:
+            break
+    hm = 0.5 * (h_lo + h_hi)
+    rho_sum, drho_dh = _sums(kernel, hm, support, idx, r2, nfound, mass)
+    return hm, h_hi - h_lo < tolerance * h_lo, rho_sum, drho_dh, idx, r2, nfound
+
+
+@njit(parallel=True, cache=True)
+def density_pass(leaves, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
+                 start, count, nxt, lower, upper, rmax, period,
+                 rho, omega, div_v, n_neighbours, status):
+    """Update ``h``, ``rho``, ``omega``, ``div_v`` and ``n_neighbours`` of the particles in ``leaves`` in place.
+
+    The tree's ``rmax`` must hold the support radii of the current ``h``.
     ``status[i]`` is set to ``STATUS_NOT_CONVERGED`` for a particle whose
     smoothing length could not be found; the caller raises with its id.
     """
-    n_active = active.size
-    n_chunks = (n_active + CHUNK - 1) // CHUNK
+    n_leaves = leaves.size
+    n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     for chunk in prange(n_chunks):
-        cap = 256
+        cap = 512
+        cand_idx = np.empty(cap, dtype=np.int64)
+        cand_dx = np.empty((3, cap))
         idx = np.empty(cap, dtype=np.int64)
         r2 = np.empty(cap)
-        for a in range(chunk * CHUNK, min((chunk + 1) * CHUNK, n_active)):
-            i = active[a]
-            m_i = mass[i]
-            hi = h[i]
-            cache_radius = _CACHE_MARGIN * support * hi
-            nfound = gather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
-            while nfound > cap:
-                cap = 2 * nfound
+        d2 = np.empty(cap)
+        for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
+            leaf = leaves[li]
+            reach = _CACHE_MARGIN * rmax[leaf]
+            n_cand = gather_leaf(leaf, reach, False, pos, start, count, nxt, lower, upper, rmax, period,
+                                 cand_idx, cand_dx)
+            if n_cand > cap:
+                cap = 2 * n_cand
+                cand_idx = np.empty(cap, dtype=np.int64)
+                cand_dx = np.empty((3, cap))
                 idx = np.empty(cap, dtype=np.int64)
                 r2 = np.empty(cap)
-                nfound = gather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
-            converged = False
-            # Newton-Raphson with steps limited to a factor 2 either way
-            for it in range(max_iterations):
-                if support * hi > cache_radius:
-                    cache_radius = _CACHE_MARGIN * support * hi
-                    nfound = gather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
-                    while nfound > cap:
-                        cap = 2 * nfound
-                        idx = np.empty(cap, dtype=np.int64)
-                        r2 = np.empty(cap)
-                        nfound = gather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
-                rho_sum, drho_dh = _sums(kernel, hi, support, idx, r2, nfound, mass)
-                rho_h = m_i * (h_fact / hi) ** 3
-                f = rho_sum - rho_h
-                df = drho_dh + 3.0 * rho_h / hi
-                if df > 0.0:
-                    h_new = hi - f / df
-                else:
-                    h_new = 2.0 * hi if f < 0.0 else 0.5 * hi
-                h_new = min(max(h_new, 0.5 * hi), 2.0 * hi)
-                if abs(h_new - hi) < tolerance * hi:
-                    hi = h_new
-                    converged = True
-                    break
-                hi = h_new
-            if not converged:
-                # bisection on f(h), which is negative for small h and positive for large h
-                h_lo = hi
-                h_hi = hi
-                for expand in range(200):
-                    rho_sum, drho_dh = _sums(kernel, h_lo, support, idx, r2, nfound, mass)
-                    if rho_sum - m_i * (h_fact / h_lo) ** 3 < 0.0:
-                        break
-                    h_lo *= 0.5
-                for expand in range(200):
-                    if support * h_hi > cache_radius:
-                        cache_radius = _CACHE_MARGIN * support * h_hi
-                        nfound = gather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
-                        while nfound > cap:
-                            cap = 2 * nfound
-                            idx = np.empty(cap, dtype=np.int64)
-                            r2 = np.empty(cap)
-                            nfound = gather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx,
-                                            r2)
-                    rho_sum, drho_dh = _sums(kernel, h_hi, support, idx, r2, nfound, mass)
-                    if rho_sum - m_i * (h_fact / h_hi) ** 3 > 0.0:
-                        break
-                    h_hi *= 2.0
-                for bis in range(200):
-                    hm = 0.5 * (h_lo + h_hi)
-                    rho_sum, drho_dh = _sums(kernel, hm, support, idx, r2, nfound, mass)
-                    if rho_sum - m_i * (h_fact / hm) ** 3 < 0.0:
-                        h_lo = hm
-                    else:
-                        h_hi = hm
-                    if h_hi - h_lo < tolerance * h_lo:
-                        converged = True
-                        break
-                hi = 0.5 * (h_lo + h_hi)
-            status[i] = 0 if converged else STATUS_NOT_CONVERGED
-            # final sums at the converged h
-            rsup = support * hi
-            rsup2 = rsup * rsup
-            rho_sum = 0.0
-            drho_dh = 0.0
-            dv = 0.0
-            nn = 0
-            for k in range(nfound):
-                if r2[k] < rsup2:
-                    j = idx[k]
-                    r = np.sqrt(r2[k])
-                    m = mass[j]
-                    rho_sum += m * kernel_w(kernel, r, hi)
-                    drho_dh += m * kernel_dwdh(kernel, r, hi)
-                    nn += 1
-                    if r > 0.0:
-                        dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-                        dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-                        dz = min_image(pos[i, 2] - pos[j, 2], period[2])
-                        vr = ((vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy
-                              + (vel[i, 2] - vel[j, 2]) * dz)
-                        dv += m * vr * kernel_dwdr(kernel, r, hi) / r
-            h[i] = hi
-            rho[i] = rho_sum
-            om = 1.0 + hi / (3.0 * rho_sum) * drho_dh
-            omega[i] = om
-            div_v[i] = -dv / (om * rho_sum)
-            n_neighbours[i] = nn
+                d2 = np.empty(cap)
+                n_cand = gather_leaf(leaf, reach, False, pos, start, count, nxt, lower, upper, rmax, period,
+                                     cand_idx, cand_dx)
+            cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
+            cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
+            cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+            for i in range(start[leaf], start[leaf] + count[leaf]):
+                hi = h[i]
+                cache_radius = min(_CACHE_MARGIN * support * hi, reach)
+                c2 = cache_radius * cache_radius
+                xi = pos[i, 0] - cx
+                yi = pos[i, 1] - cy
+                zi = pos[i, 2] - cz
+                if idx.size < n_cand:
+                    idx = np.empty(cap, dtype=np.int64)
+                    r2 = np.empty(cap)
+                # distances first (a loop the compiler vectorises), then the compaction
+                for k in range(n_cand):
+                    dx = xi - cand_dx[0, k]
+                    dy = yi - cand_dx[1, k]
+                    dz = zi - cand_dx[2, k]
+                    d2[k] = dx * dx + dy * dy + dz * dz
+                nfound = 0
+                for k in range(n_cand):
+                    if d2[k] < c2:
+                        idx[nfound] = cand_idx[k]
+                        r2[nfound] = d2[k]
+                        nfound += 1
+                hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(i, hi, mass[i], kernel, support, h_fact, tolerance,
+                                                          max_iterations, pos, mass, start, count, nxt, lower,
+                                                          upper, period, idx, r2, nfound, cache_radius)
+                status[i] = 0 if converged else STATUS_NOT_CONVERGED
+                # velocity divergence at the accepted h
+                rsup2 = (support * hi) ** 2
+                dv = 0.0
+                nn = 0
+                for k in range(nfound):
+                    if r2[k] < rsup2:
+                        j = idx[k]
+                        r = np.sqrt(r2[k])
+                        m = mass[j]
+                        nn += 1
+                        if r > 0.0:
+                            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+                            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+                            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+                            vr = ((vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy
+                                  + (vel[i, 2] - vel[j, 2]) * dz)
+                            dv += m * vr * kernel_dwdr(kernel, r, hi) / r
+                h[i] = hi
+                rho[i] = rho_sum
+                om = 1.0 + hi / (3.0 * rho_sum) * drho_dh
+                omega[i] = om
+                div_v[i] = -dv / (om * rho_sum)
+                n_neighbours[i] = nn
 
 
 @njit(cache=True)

@@ -25,105 +25,108 @@ Artificial conductivity (Price 2008), all pairs, adiabatic runs only::
     du_i/dt += sum_j m_j alpha_u v_sig,u (u_i - u_j) / rho_bar_ij F_bar_ij,  v_sig,u = sqrt(|P_i - P_j| / rho_bar_ij)
 
 The pass also returns the largest signal velocity seen by each particle, for the
-Courant time step.  Code units throughout.
+Courant time step.  The acceleration is *added* to ``acc``, so other
+force passes (gravity, ...) can share the array.  Code units throughout.
 """
 import numpy as np
 from numba import njit, prange
 
-from .density import CHUNK
+from .density import LEAF_CHUNK
 from .kernels import kernel_dwdr
-from .tree import gather_symmetric, min_image
+from .tree import gather_leaf
 
 
 @njit(parallel=True, cache=True)
-def hydro_force_pass(active, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
+def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
                      kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on,
                      start, count, nxt, lower, upper, rmax, period,
                      acc, du_dt, vsig_max):
-    """Overwrite ``acc``, ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the active particles.
+    """Overwrite ``acc``, ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the particles in ``leaves``.
 
     ``radius`` is each particle's support radius ``support * h`` (the tree's
     ``rmax`` is built from it).  ``alpha`` holds per-particle viscosity parameters when a switch is used
     (``alpha.size == pos.shape[0]``); otherwise ``alpha_constant`` applies to all.
     """
-    n_active = active.size
-    n_chunks = (n_active + CHUNK - 1) // CHUNK
+    n_leaves = leaves.size
+    n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     per_particle_alpha = alpha.size == pos.shape[0]
     for chunk in prange(n_chunks):
-        cap = 256
-        idx = np.empty(cap, dtype=np.int64)
-        r2 = np.empty(cap)
-        for a in range(chunk * CHUNK, min((chunk + 1) * CHUNK, n_active)):
-            i = active[a]
-            h_i = h[i]
-            radius_i = radius[i]
-            nfound = gather_symmetric(i, radius_i, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                                      idx, r2)
-            while nfound > cap:
-                cap = 2 * nfound
-                idx = np.empty(cap, dtype=np.int64)
-                r2 = np.empty(cap)
-                nfound = gather_symmetric(i, radius_i, pos, radius, start, count, nxt, lower, upper, rmax,
-                                          period, idx, r2)
-            rho_i = rho[i]
-            p_term_i = pressure[i] / (omega[i] * rho_i * rho_i)
-            c_i = sound_speed[i]
-            alpha_i = alpha[i] if per_particle_alpha else alpha_constant
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            du = 0.0
-            vsig_i = c_i
-            for k in range(nfound):
-                j = idx[k]
-                if j == i:
-                    continue
-                r = np.sqrt(r2[k])
-                if r == 0.0:
-                    continue
-                dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-                dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-                dz = min_image(pos[i, 2] - pos[j, 2], period[2])
-                inv_r = 1.0 / r
-                ex = dx * inv_r
-                ey = dy * inv_r
-                ez = dz * inv_r
-                h_j = h[j]
-                f_i = kernel_dwdr(kernel, r, h_i)
-                f_j = kernel_dwdr(kernel, r, h_j)
-                m_j = mass[j]
-                rho_j = rho[j]
-                p_term_j = pressure[j] / (omega[j] * rho_j * rho_j)
-                w = ((vel[i, 0] - vel[j, 0]) * ex + (vel[i, 1] - vel[j, 1]) * ey
-                     + (vel[i, 2] - vel[j, 2]) * ez)
-                fp = -m_j * (p_term_i * f_i + p_term_j * f_j)
-                if energy_on:
-                    du += p_term_i * m_j * w * f_i
-                c_j = sound_speed[j]
-                f_bar = 0.5 * (f_i + f_j)
-                rho_bar = 0.5 * (rho_i + rho_j)
-                if viscosity_on and w < 0.0:
-                    vsig = c_i + c_j - beta * w
-                    alpha_ij = 0.5 * (alpha_i + (alpha[j] if per_particle_alpha else alpha_constant))
-                    visc = -0.5 * alpha_ij * vsig * w / rho_bar
-                    fp -= m_j * visc * f_bar
+        cap = 512
+        cand_idx = np.empty(cap, dtype=np.int64)
+        cand_dx = np.empty((3, cap))
+        for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
+            leaf = leaves[li]
+            n_cand = gather_leaf(leaf, rmax[leaf], True, pos, start, count, nxt, lower, upper, rmax, period,
+                                 cand_idx, cand_dx)
+            if n_cand > cap:
+                cap = 2 * n_cand
+                cand_idx = np.empty(cap, dtype=np.int64)
+                cand_dx = np.empty((3, cap))
+                n_cand = gather_leaf(leaf, rmax[leaf], True, pos, start, count, nxt, lower, upper, rmax, period,
+                                     cand_idx, cand_dx)
+            cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
+            cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
+            cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+            for i in range(start[leaf], start[leaf] + count[leaf]):
+                h_i = h[i]
+                radius_i = radius[i]
+                xi = pos[i, 0] - cx
+                yi = pos[i, 1] - cy
+                zi = pos[i, 2] - cz
+                rho_i = rho[i]
+                p_term_i = pressure[i] / (omega[i] * rho_i * rho_i)
+                c_i = sound_speed[i]
+                alpha_i = alpha[i] if per_particle_alpha else alpha_constant
+                ax = 0.0
+                ay = 0.0
+                az = 0.0
+                du = 0.0
+                vsig_i = c_i
+                for k in range(n_cand):
+                    j = cand_idx[k]
+                    dx = xi - cand_dx[0, k]
+                    dy = yi - cand_dx[1, k]
+                    dz = zi - cand_dx[2, k]
+                    r2 = dx * dx + dy * dy + dz * dz
+                    reach = max(radius_i, radius[j])
+                    if r2 >= reach * reach or j == i or r2 == 0.0:
+                        continue
+                    r = np.sqrt(r2)
+                    inv_r = 1.0 / r
+                    ex = dx * inv_r
+                    ey = dy * inv_r
+                    ez = dz * inv_r
+                    f_i = kernel_dwdr(kernel, r, h_i)
+                    f_j = kernel_dwdr(kernel, r, h[j])
+                    m_j = mass[j]
+                    rho_j = rho[j]
+                    p_term_j = pressure[j] / (omega[j] * rho_j * rho_j)
+                    w = ((vel[i, 0] - vel[j, 0]) * ex + (vel[i, 1] - vel[j, 1]) * ey
+                         + (vel[i, 2] - vel[j, 2]) * ez)
+                    fp = -m_j * (p_term_i * f_i + p_term_j * f_j)
                     if energy_on:
-                        du += 0.5 * m_j * visc * w * f_bar
-                    if vsig > vsig_i:
-                        vsig_i = vsig
-                else:
+                        du += p_term_i * m_j * w * f_i
+                    c_j = sound_speed[j]
+                    f_bar = 0.5 * (f_i + f_j)
+                    rho_bar = 0.5 * (rho_i + rho_j)
                     vsig = c_i + c_j - beta * min(w, 0.0)
                     if vsig > vsig_i:
                         vsig_i = vsig
-                if energy_on and conductivity_alpha > 0.0:
-                    vsig_u = np.sqrt(abs(pressure[i] - pressure[j]) / rho_bar)
-                    du += m_j * conductivity_alpha * vsig_u * (u[i] - u[j]) / rho_bar * f_bar
-                ax += fp * ex
-                ay += fp * ey
-                az += fp * ez
-            acc[i, 0] = ax
-            acc[i, 1] = ay
-            acc[i, 2] = az
-            if energy_on:
-                du_dt[i] = du
-            vsig_max[i] = vsig_i
+                    if viscosity_on and w < 0.0:
+                        alpha_ij = 0.5 * (alpha_i + (alpha[j] if per_particle_alpha else alpha_constant))
+                        visc = -0.5 * alpha_ij * vsig * w / rho_bar
+                        fp -= m_j * visc * f_bar
+                        if energy_on:
+                            du += 0.5 * m_j * visc * w * f_bar
+                    if energy_on and conductivity_alpha > 0.0:
+                        vsig_u = np.sqrt(abs(pressure[i] - pressure[j]) / rho_bar)
+                        du += m_j * conductivity_alpha * vsig_u * (u[i] - u[j]) / rho_bar * f_bar
+                    ax += fp * ex
+                    ay += fp * ey
+                    az += fp * ez
+                acc[i, 0] += ax
+                acc[i, 1] += ay
+                acc[i, 2] += az
+                if energy_on:
+                    du_dt[i] = du
+                vsig_max[i] = vsig_i

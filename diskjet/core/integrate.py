@@ -105,3 +105,10 @@ def permute_scalar(values, order, scratch):
         scratch[i] = values[order[i]]
     for i in prange(n):
         values[i] = scratch[i]
+
+
+@njit(parallel=True, cache=True)
+def predict_smoothing_length(h, div_v, dt):
+    """``h *= exp(div_v dt / 3)`` (continuity equation): the Newton iteration then starts close to its root."""
+    for i in prange(h.size):
+        h[i] *= math.exp(div_v[i] * dt / 3.0)

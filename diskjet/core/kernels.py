@@ -109,6 +109,16 @@ def kernel_dwdh(kernel, r, h):
     return -(3.0 * f + q * df) / (h * h * h * h)
 
 
+@njit(inline="always", cache=True)
+def kernel_w_dwdh_dwdr(kernel, r, h):
+    """``W``, ``dW/dh`` and ``dW/dr`` from one evaluation of the kernel shape."""
+    q = r / h
+    f, df = shape(kernel, q)
+    inv_h3 = 1.0 / (h * h * h)
+    inv_h4 = inv_h3 / h
+    return f * inv_h3, -(3.0 * f + q * df) * inv_h4, df * inv_h4
+
+
 @njit(cache=True)
 def kernel_table(kernel, q):
     """Vectorised ``sigma f(q)`` and ``sigma df/dq`` over an array of q (for tests and plots)."""

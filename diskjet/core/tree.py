@@ -22,6 +22,9 @@ from numba import njit, prange
 
 #: bits per axis in a Morton key (3 * 21 = 63 bits)
 MORTON_BITS = 21
+#: largest number of particles in a leaf; neighbour searches walk the tree once
+#: per leaf, so leaves of a few tens of particles amortise the walk best
+LEAF_SIZE = 32
 
 
 @njit(inline="always", cache=True)
@@ -288,6 +291,57 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
     return found
 
 
+@njit(inline="always", cache=True)
+def box_box_distance2(lower, upper, a, b, period):
+    """Squared distance between the boxes of nodes a and b (minimum image on periodic axes)."""
+    d2 = 0.0
+    for k in range(3):
+        gap = max(lower[b, k] - upper[a, k], lower[a, k] - upper[b, k], 0.0)
+        L = period[k]
+        if L > 0.0 and gap > 0.0:
+            gap = min(gap, max(lower[b, k] - L - upper[a, k], lower[a, k] - (upper[b, k] - L), 0.0),
+                      max(lower[b, k] + L - upper[a, k], lower[a, k] - (upper[b, k] + L), 0.0))
+        d2 += gap * gap
+    return d2
+
+
+@njit(cache=True)
+def gather_leaf(leaf, reach, symmetric, pos, start, count, nxt, lower, upper, rmax, period,
+                out_idx, out_dx):
+    """Candidate neighbours of every particle of one leaf, found in one walk.
+
+    A node is opened when its box comes within ``reach`` of the leaf's box
+    (``max(reach, rmax[node])`` if ``symmetric``).  For each candidate j the
+    minimum-image offset ``x_j - centre`` from the leaf centre is stored in
+    ``out_dx[:, k]`` (axis first, so the per-particle scans run over contiguous memory), so a particle i of the leaf gets ``r_ij = (x_i - centre) - out_dx``.
+    Writes at most ``out_idx.size`` candidates and returns how many there are.
+    """
+    cap = out_idx.size
+    cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
+    cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
+    cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+    found = 0
+    n_nodes = start.size
+    node = 0
+    while node < n_nodes:
+        r = max(reach, rmax[node]) if symmetric else reach
+        if box_box_distance2(lower, upper, leaf, node, period) < r * r:
+            if nxt[node] == node + 1:
+                for j in range(start[node], start[node] + count[node]):
+                    if found < cap:
+                        out_idx[found] = j
+                        out_dx[0, found] = min_image(pos[j, 0] - cx, period[0])
+                        out_dx[1, found] = min_image(pos[j, 1] - cy, period[1])
+                        out_dx[2, found] = min_image(pos[j, 2] - cz, period[2])
+                    found += 1
+                node = nxt[node]
+            else:
+                node += 1
+        else:
+            node = nxt[node]
+    return found
+
+
 class Tree:
     """Octree over particles that are already in Morton order.
 
@@ -298,13 +352,15 @@ class Tree:
     ``period`` (3,).
     """
 
-    def __init__(self, pos, support_radius, period, leaf_size=16, keys=None):
+    def __init__(self, pos, support_radius, period, leaf_size=LEAF_SIZE, keys=None):
         self.period = np.asarray(period, dtype=np.float64)
         if keys is None:
             keys = morton_keys(pos, *bounding_cube(pos))
         self.start, self.count, self.next = build_nodes(keys, leaf_size)
         self.lower, self.upper, self.rmax = node_bounds(pos, support_radius, self.start, self.count, self.next)
         self.n_nodes = self.start.size
+        #: leaf node ids, in Morton order
+        self.leaves = np.nonzero(self.next == np.arange(1, self.n_nodes + 1))[0].astype(np.int64)
 
     def refit(self, pos, support_radius):
         """Recompute node boxes after particles moved, keeping the topology (code units)."""

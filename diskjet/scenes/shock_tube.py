@@ -31,7 +31,7 @@ PARAMETERS = (
     Parameter("half_length", "length", "1 cm", minimum=0, strict=True, doc="the tube spans -half_length..half_length"),
     Parameter("n_x", "integer", 64, minimum=4,
               doc="particle spacings across one half of the tube on the denser side (resolution)"),
-    Parameter("n_yz", "integer", 8, minimum=2, doc="fcc cells across y and z on the denser side"),
+    Parameter("n_yz", "integer", 10, minimum=2, doc="fcc cells across y and z on the denser side"),
     Parameter("alpha", "number", 1.0, minimum=0.0, doc="artificial viscosity alpha (maximum of the switch)"),
     Parameter("alpha_min", "number", 0.1, minimum=0.0, doc="floor of the viscosity switch"),
     Parameter("alpha_u", "number", 1.0, minimum=0.0, doc="artificial conductivity (0 turns it off)"),
