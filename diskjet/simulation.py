@@ -26,6 +26,7 @@ from .core import integrate as core_integrate
 from .core.tree import Tree, sort_order
 from .parameters import Parameter, Piece
 from .particles import Particles
+from .physics.base import PhysicsPiece
 from .physics.boundary import PeriodicBox
 from .physics.hydro import Hydro
 from .units import UnitSystem
@@ -96,7 +97,8 @@ class Simulation:
     PhysicalType('mass density')
     """
 
-    def __init__(self, particles, units=None, hydro=None, boundary=None, timestepping=None):
+    def __init__(self, particles, units=None, hydro=None, boundary=None, timestepping=None,
+                 central_mass=None, self_gravity=None, field=None):
         if not isinstance(particles, Particles):
             raise TypeError(f"particles must be diskjet.Particles, got {type(particles).__name__}")
         self.units = units if units is not None else particles.units
@@ -108,6 +110,16 @@ class Simulation:
             raise TypeError(f"boundary must be diskjet.PeriodicBox or None, got {boundary!r}")
         self.hydro = hydro
         self.boundary = boundary
+        self.central_mass = central_mass
+        self.self_gravity = self_gravity
+        self.field = field
+        self._pieces = []
+        for keyword, piece in (("central_mass", central_mass), ("self_gravity", self_gravity), ("field", field)):
+            if piece is None:
+                continue
+            if not isinstance(piece, PhysicsPiece):
+                raise TypeError(f"{keyword} must be a diskjet physics piece or None, got {piece!r}")
+            self._pieces.append(piece)
         self.timestepping = timestepping if timestepping is not None else TimeStepping()
         if not isinstance(self.timestepping, TimeStepping):
             raise TypeError(f"timestepping must be diskjet.TimeStepping or None, got {self.timestepping!r}")
@@ -134,6 +146,8 @@ class Simulation:
         arrays["acceleration"] = np.zeros((n, 3))
         if hydro is not None:
             self._setup_hydro(arrays, n)
+        for piece in self._pieces:
+            piece.bind(self)
         self._initialised = False
 
     # ---------------------------------------------------------------- set-up
@@ -311,6 +325,38 @@ class Simulation:
         self._state["acceleration"][...] = 0.0
         if self.hydro is not None:
             self._hydro_forces(velocity, internal_energy, dt)
+        for piece in self._pieces:
+            piece.accelerate(self, velocity)
+
+    def _half_kick(self, dt_half):
+        s = self._state
+        if not any(piece.half_kick(self, dt_half) for piece in self._pieces):
+            core_integrate.kick(self._active, s["velocity"], s["acceleration"], dt_half)
+        for piece in self._pieces:
+            piece.kick(self, dt_half)
+        if self.hydro is not None and self._energy_on:
+            core_integrate.kick_scalar(self._active, s["internal_energy"], s["du_dt"], dt_half)
+
+    def _remove_particles(self, remove):
+        """Drop the particles where the boolean mask ``remove`` is True from every state array.
+
+        Pieces that take particles away (accretion onto a sink, escape) call
+        this after doing their bookkeeping; ids of the others are unchanged.
+        """
+        keep = ~np.asarray(remove, dtype=bool)
+        if keep.all():
+            return
+        s = self._state
+        for name in list(s):
+            s[name] = np.ascontiguousarray(s[name][keep])
+        n = int(keep.sum())
+        self.n = n
+        self._active = np.arange(n, dtype=np.int64)
+        if self.hydro is not None:
+            self._scratch_vector = np.empty((n, 3))
+            self._scratch_scalar = np.empty(n)
+            self._scratch_int = np.empty(n, dtype=np.int64)
+            self._dt_particles = np.empty(n)
 
     def _next_timestep(self, previous):
         ts = self.timestep_code
@@ -323,7 +369,10 @@ class Simulation:
                                           self._dt_particles)
             core_integrate.force_timestep(self._active, s["smoothing_length"], s["acceleration"], ts["force"],
                                           self._dt_particles)
-            dt = min(dt, float(self._dt_particles.min()))
+            if self.n:
+                dt = min(dt, float(self._dt_particles.min()))
+        for piece in self._pieces:
+            dt = min(dt, piece.timestep(self))
         if previous is not None:
             dt = min(dt, ts["growth"] * previous)
         if not np.isfinite(dt):
@@ -357,19 +406,19 @@ class Simulation:
 
     def _step_code(self, dt):
         s = self._state
-        active = self._active
         half = 0.5 * dt
-        vel = s["velocity"]
-        acc = s["acceleration"]
-        core_integrate.kick(active, vel, acc, half)
-        energy_on = self.hydro is not None and self._energy_on
-        if energy_on:
-            core_integrate.kick_scalar(active, s["internal_energy"], s["du_dt"], half)
-        core_integrate.drift(s["position"], vel, dt, self._box_lower, self._period)
+        self._half_kick(half)
+        core_integrate.drift(s["position"], s["velocity"], dt, self._box_lower, self._period)
+        for piece in self._pieces:
+            piece.drift(self, dt)
+        for piece in self._pieces:
+            piece.after_drift(self)
+        s = self._state  # pieces may have removed particles
+        active = self._active
         if self.hydro is not None:
             core_integrate.predict_smoothing_length(s["smoothing_length"], s["div_v"], dt)
-            core_integrate.predict(active, vel, acc, half, s["velocity_predicted"])
-            if energy_on:
+            core_integrate.predict(active, s["velocity"], s["acceleration"], half, s["velocity_predicted"])
+            if self._energy_on:
                 core_integrate.predict(active, s["internal_energy"], s["du_dt"], half,
                                        s["internal_energy_predicted"])
                 u_eval = s["internal_energy_predicted"]
@@ -377,10 +426,8 @@ class Simulation:
                 u_eval = s.get("internal_energy", self._no_energy)
             self._compute_forces(s["velocity_predicted"], u_eval, dt)
         else:
-            self._compute_forces(vel, None)
-        core_integrate.kick(active, vel, s["acceleration"], half)
-        if energy_on:
-            core_integrate.kick_scalar(active, s["internal_energy"], s["du_dt"], half)
+            self._compute_forces(s["velocity"], None)
+        self._half_kick(half)
         self._time += dt
         self.steps_taken += 1
         self.particle_updates += active.size
