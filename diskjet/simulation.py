@@ -133,6 +133,7 @@ class Simulation:
         self.particle_updates = 0
         self.wall_time = 0.0
         self._dt_next = None
+        self.tree = None
         self._active = np.arange(n, dtype=np.int64)
 
         if boundary is not None:
