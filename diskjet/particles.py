@@ -75,9 +75,10 @@ class Particles:
 
     def __init__(self, position, velocity, mass, smoothing_length=None, internal_energy=None,
                  charge_to_mass=None, ids=None, units=None):
-        position = require_quantity(position, "length", "position")
-        velocity = require_quantity(velocity, "velocity", "velocity")
-        mass = require_quantity(mass, "mass", "mass")
+        # non-finite values are reported below with the particles they belong to
+        position = require_quantity(position, "length", "position", finite=False)
+        velocity = require_quantity(velocity, "velocity", "velocity", finite=False)
+        mass = require_quantity(mass, "mass", "mass", finite=False)
         if position.ndim != 2 or position.shape[1] != 3:
             raise ValueError(f"position must have shape (N, 3), got {position.shape}")
         n = position.shape[0]
@@ -87,8 +88,8 @@ class Particles:
             raise ValueError(f"velocity must have shape ({n}, 3) like position, got {velocity.shape}")
         self.units = units if units is not None else _default_units(position, mass)
         arrays = {
-            "position": self.units.to_code(position, "length", "position"),
-            "velocity": self.units.to_code(velocity, "velocity", "velocity"),
+            "position": np.array(position.to_value(self.units.unit("length")), dtype=np.float64),
+            "velocity": np.array(velocity.to_value(self.units.unit("velocity")), dtype=np.float64),
             "mass": self._per_particle(mass, "mass", n),
         }
         if smoothing_length is not None:
@@ -115,8 +116,9 @@ class Particles:
 
     def _per_particle(self, value, kind, n, name=None):
         name = name or kind
-        quantity = require_quantity(value, kind, name)
-        code = np.asarray(self.units.to_code(quantity, kind, name), dtype=np.float64)
+        quantity = require_quantity(value, kind, name, finite=False)
+        with np.errstate(invalid="ignore"):
+            code = np.asarray(quantity.to_value(self.units.unit(kind)), dtype=np.float64)
         if code.ndim == 0:
             code = np.full(n, float(code))
         if code.shape != (n,):
