@@ -46,6 +46,32 @@ def _sums(kernel, h, support, idx, r2, nfound, mass):
     return rho, drho_dh
 
 
+@njit(inline="always", cache=True)
+def _sums_and_divergence(i, kernel, h, support, idx, r2, nfound, mass, pos, vel, period):
+    # density, dRho/dh, the divergence sum and the neighbour count in one loop
+    rho = 0.0
+    drho_dh = 0.0
+    dv = 0.0
+    nn = 0
+    rsup2 = (support * h) ** 2
+    for k in range(nfound):
+        if r2[k] < rsup2:
+            j = idx[k]
+            m = mass[j]
+            r = np.sqrt(r2[k])
+            w, dwdh, dwdr = kernel_w_dwdh_dwdr(kernel, r, h)
+            rho += m * w
+            drho_dh += m * dwdh
+            nn += 1
+            if r > 0.0:
+                dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+                dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+                dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+                vr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
+                dv += m * vr * dwdr / r
+    return rho, drho_dh, dv, nn
+
+
 @njit(cache=True)
 def _regather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2):
     # per-particle search when a smoothing length outgrows the leaf's candidate list
@@ -134,7 +160,7 @@ def density_pass(leaves, pos, vel, mass, h, kernel, support, h_fact, tolerance, 
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
             reach = _CACHE_MARGIN * rmax[leaf]
-            n_cand = gather_leaf(leaf, reach, False, pos, start, count, nxt, lower, upper, rmax, period,
+            n_cand = gather_leaf(leaf, reach, False, pos, h, start, count, nxt, lower, upper, rmax, period,
                                  cand_idx, cand_dx)
             if n_cand > cap:
                 cap = 2 * n_cand
@@ -143,7 +169,7 @@ def density_pass(leaves, pos, vel, mass, h, kernel, support, h_fact, tolerance, 
                 idx = np.empty(cap, dtype=np.int64)
                 r2 = np.empty(cap)
                 d2 = np.empty(cap)
-                n_cand = gather_leaf(leaf, reach, False, pos, start, count, nxt, lower, upper, rmax, period,
+                n_cand = gather_leaf(leaf, reach, False, pos, h, start, count, nxt, lower, upper, rmax, period,
                                      cand_idx, cand_dx)
             cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
@@ -170,27 +196,19 @@ def density_pass(leaves, pos, vel, mass, h, kernel, support, h_fact, tolerance, 
                         idx[nfound] = cand_idx[k]
                         r2[nfound] = d2[k]
                         nfound += 1
-                hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(i, hi, mass[i], kernel, support, h_fact, tolerance,
-                                                          max_iterations, pos, mass, start, count, nxt, lower,
-                                                          upper, period, idx, r2, nfound, cache_radius)
+                # the predicted h is usually already converged: test it with one fused loop
+                rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
+                                                                pos, vel, period)
+                rho_h = mass[i] * (h_fact / hi) ** 3
+                df = drho_dh + 3.0 * rho_h / hi
+                converged = df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df
+                if not converged:
+                    hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(
+                        i, hi, mass[i], kernel, support, h_fact, tolerance, max_iterations, pos, mass, start, count,
+                        nxt, lower, upper, period, idx, r2, nfound, cache_radius)
+                    rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
+                                                                    pos, vel, period)
                 status[i] = 0 if converged else STATUS_NOT_CONVERGED
-                # velocity divergence at the accepted h
-                rsup2 = (support * hi) ** 2
-                dv = 0.0
-                nn = 0
-                for k in range(nfound):
-                    if r2[k] < rsup2:
-                        j = idx[k]
-                        r = np.sqrt(r2[k])
-                        m = mass[j]
-                        nn += 1
-                        if r > 0.0:
-                            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-                            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-                            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
-                            vr = ((vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy
-                                  + (vel[i, 2] - vel[j, 2]) * dz)
-                            dv += m * vr * kernel_dwdr(kernel, r, hi) / r
                 h[i] = hi
                 rho[i] = rho_sum
                 om = 1.0 + hi / (3.0 * rho_sum) * drho_dh

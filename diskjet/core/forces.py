@@ -56,13 +56,13 @@ def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, so
         cand_dx = np.empty((3, cap))
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
-            n_cand = gather_leaf(leaf, rmax[leaf], True, pos, start, count, nxt, lower, upper, rmax, period,
+            n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
                                  cand_idx, cand_dx)
             if n_cand > cap:
                 cap = 2 * n_cand
                 cand_idx = np.empty(cap, dtype=np.int64)
                 cand_dx = np.empty((3, cap))
-                n_cand = gather_leaf(leaf, rmax[leaf], True, pos, start, count, nxt, lower, upper, rmax, period,
+                n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
                                      cand_idx, cand_dx)
             cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])

@@ -306,20 +306,25 @@ def box_box_distance2(lower, upper, a, b, period):
 
 
 @njit(cache=True)
-def gather_leaf(leaf, reach, symmetric, pos, start, count, nxt, lower, upper, rmax, period,
+def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
                 out_idx, out_dx):
     """Candidate neighbours of every particle of one leaf, found in one walk.
 
-    A node is opened when its box comes within ``reach`` of the leaf's box
-    (``max(reach, rmax[node])`` if ``symmetric``).  For each candidate j the
-    minimum-image offset ``x_j - centre`` from the leaf centre is stored in
-    ``out_dx[:, k]`` (axis first, so the per-particle scans run over contiguous memory), so a particle i of the leaf gets ``r_ij = (x_i - centre) - out_dx``.
-    Writes at most ``out_idx.size`` candidates and returns how many there are.
+    A particle j is a candidate when it lies within ``reach`` of the leaf's box
+    (within ``max(reach, radius[j])`` if ``symmetric``, ``radius`` being each
+    particle's support radius).  For each candidate the minimum-image offset
+    ``x_j - centre`` from the leaf centre is stored in ``out_dx[:, k]`` (axis
+    first, so the per-particle scans run over contiguous memory), so a particle
+    i of the leaf gets ``r_ij = (x_i - centre) - out_dx[:, k]``.  Writes at
+    most ``out_idx.size`` candidates and returns how many there are.
     """
     cap = out_idx.size
     cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
     cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
     cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+    hx = 0.5 * (upper[leaf, 0] - lower[leaf, 0])
+    hy = 0.5 * (upper[leaf, 1] - lower[leaf, 1])
+    hz = 0.5 * (upper[leaf, 2] - lower[leaf, 2])
     found = 0
     n_nodes = start.size
     node = 0
@@ -328,12 +333,21 @@ def gather_leaf(leaf, reach, symmetric, pos, start, count, nxt, lower, upper, rm
         if box_box_distance2(lower, upper, leaf, node, period) < r * r:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
-                    if found < cap:
-                        out_idx[found] = j
-                        out_dx[0, found] = min_image(pos[j, 0] - cx, period[0])
-                        out_dx[1, found] = min_image(pos[j, 1] - cy, period[1])
-                        out_dx[2, found] = min_image(pos[j, 2] - cz, period[2])
-                    found += 1
+                    dx = min_image(pos[j, 0] - cx, period[0])
+                    dy = min_image(pos[j, 1] - cy, period[1])
+                    dz = min_image(pos[j, 2] - cz, period[2])
+                    # distance from j to the leaf's box
+                    gx = max(abs(dx) - hx, 0.0)
+                    gy = max(abs(dy) - hy, 0.0)
+                    gz = max(abs(dz) - hz, 0.0)
+                    rj = max(reach, radius[j]) if symmetric else reach
+                    if gx * gx + gy * gy + gz * gz < rj * rj:
+                        if found < cap:
+                            out_idx[found] = j
+                            out_dx[0, found] = dx
+                            out_dx[1, found] = dy
+                            out_dx[2, found] = dz
+                        found += 1
                 node = nxt[node]
             else:
                 node += 1
