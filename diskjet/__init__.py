@@ -23,3 +23,11 @@ __all__ = [
     "Hydro", "Isothermal", "LocallyIsothermal", "Adiabatic", "Polytropic", "ArtificialViscosity",
     "ArtificialConductivity", "PeriodicBox", "__version__",
 ]
+
+from .physics.fields import (CustomField, DipoleField, FieldSum, HelicalField, Lorentz,  # noqa: E402
+                             MagneticField, SplitMonopoleField, ToroidalField, UniformField, VerticalField,
+                             charge_to_mass_by_region, charge_to_mass_for_magnetisation)
+
+__all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField",
+            "SplitMonopoleField", "HelicalField", "FieldSum", "CustomField", "Lorentz",
+            "charge_to_mass_for_magnetisation", "charge_to_mass_by_region"]
