@@ -6,14 +6,24 @@ from . import __version__
 
 
 def _cmd_run(args):
-    from .run import run_scene
+    from .run import restart_run, run_scene
     from .scenes import load_scene
 
-    scene = load_scene(args.scene, overrides=args.set or [])
-    outdir = args.output or f"diskjet-{scene.name}"
-    result = run_scene(scene, outdir, overwrite=args.overwrite, progress=not args.quiet)
+    if args.restart:
+        if args.scene or args.set or args.output:
+            raise ValueError("--restart OUTDIR continues a run as it was set up; give no scene, -o or --set with it")
+        result = restart_run(args.restart, progress=not args.quiet)
+        name = result.simulation.__class__.__name__
+    else:
+        if not args.scene:
+            raise ValueError("give a scene file or a built-in scene name (see 'diskjet scenes'), "
+                             "or --restart OUTDIR")
+        scene = load_scene(args.scene, overrides=args.set or [])
+        outdir = args.output or f"diskjet-{scene.name}"
+        result = run_scene(scene, outdir, overwrite=args.overwrite, progress=not args.quiet)
+        name = scene.name
     sim = result.simulation
-    print(f"{scene.name}: {sim.n} particles, {sim.steps_taken} steps to t = {sim.time:.6g}, "
+    print(f"{name}: {sim.n} particles, {sim.steps_taken} steps to t = {sim.time:.6g}, "
           f"{sim.particle_updates / max(sim.wall_time, 1e-9):.3g} particle updates/s; wrote {result.snapshots}")
     return 0
 
@@ -36,7 +46,8 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"diskjet {__version__}")
     sub = parser.add_subparsers(dest="command")
     run = sub.add_parser("run", help="run a scene file or a built-in scene")
-    run.add_argument("scene", help="scene file (.toml) or built-in scene name (see 'diskjet scenes')")
+    run.add_argument("scene", nargs="?", help="scene file (.toml) or built-in scene name (see 'diskjet scenes')")
+    run.add_argument("--restart", metavar="OUTDIR", help="continue the run in OUTDIR from its checkpoint")
     run.add_argument("-o", "--output", help="output directory (default: diskjet-SCENE)")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a parameter, e.g. --set n_x=128 --set 'run.t_end=\"0.1 s\"'")

@@ -83,8 +83,46 @@ def write_snapshot(writer, sim, scene):
     writer.write(float(sim.time.to_value(time_unit)), sim._state["ids"], data)
 
 
+CHECKPOINT_FILE = "checkpoint.npz"
+
+
+def _progress(progress, total, unit):
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit=unit, dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} [{elapsed}<{remaining}{postfix}]")
+
+
+def _continue(sim, scene, writer, outdir, first_output, progress):
+    """Evolve to each remaining output time: checkpoint, then snapshot (so a crash between loses nothing)."""
+    from .io.checkpoint import write_checkpoint
+
+    time_unit = output_unit(scene, "time", sim.units)
+    t_end = scene.t_end
+    n_out = scene.run["n_snapshots"]
+    bar = _progress(progress, float(t_end.to_value(time_unit)), time_unit.to_string())
+
+    def show(s):
+        bar.n = float(s.time.to_value(time_unit))
+        rate = s.particle_updates / max(s.wall_time, 1e-9)
+        bar.set_postfix_str(f"steps={s.steps_taken}, {rate:.3g} particle updates/s", refresh=False)
+        bar.update(0)
+
+    try:
+        for k in range(first_output, n_out + 1):
+            sim.evolve(t_end * k / n_out, callback=show if bar is not None else None)
+            write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(),
+                             extra={"next_output": k + 1})
+            write_snapshot(writer, sim, scene)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def run_scene(scene, outdir, overwrite=False, progress=True):
-    """Run a loaded scene to its end time, writing ``OUTDIR/snapshots.nc``.
+    """Run a loaded scene to its end time, writing ``OUTDIR/snapshots.nc`` and a checkpoint.
 
     Parameters
     ----------
@@ -95,23 +133,20 @@ def run_scene(scene, outdir, overwrite=False, progress=True):
         Replace existing output; without it an existing snapshot file is an
         error and is left untouched.
     progress : bool
-        Show a progress bar.
+        Show a progress bar (simulated time, steps, particle updates per second, ETA).
 
     Returns
     -------
     RunResult
     """
-    import astropy.units as u
+    from .io.checkpoint import write_checkpoint
 
     outdir = Path(outdir)
     target = outdir / SNAPSHOT_FILE
     if target.exists() and not overwrite:
-        raise FileExistsError(f"{target} exists; choose another output directory (-o) or pass --overwrite "
-                              "to replace it")
-    if scene.run["threads"] is not None:
-        import numba
-
-        numba.set_num_threads(min(scene.run["threads"], numba.config.NUMBA_NUM_THREADS))
+        raise FileExistsError(f"{target} exists; choose another output directory (-o), continue it with "
+                              f"--restart {outdir}, or pass --overwrite to replace it")
+    _set_threads(scene)
     sim = scene.build()
     sim._ensure_initialised()  # densities and smoothing lengths exist from the first snapshot on
     n_ids = int(sim._state["ids"].max()) + 1
@@ -122,36 +157,49 @@ def run_scene(scene, outdir, overwrite=False, progress=True):
         "source": f"diskjet {__version__}",
         "history": f"{datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds')}: {command}",
         "scene": scene.text + ("".join(f"\n# --set {o}" for o in scene.overrides)),
+        "scene_resolved": scene.resolved_text(),
         "scene_name": scene.name,
         "unit_system": sim.units.describe(),
     }
     outdir.mkdir(parents=True, exist_ok=True)
-    t_end = scene.t_end
-    n_out = scene.run["n_snapshots"]
+    (outdir / "scene.toml").write_text(scene.resolved_text())
     with SnapshotWriter(target, n_ids, _variables(sim, scene), time_unit.to_string(), attrs,
                         overwrite=overwrite) as writer:
+        write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(), extra={"next_output": 1})
         write_snapshot(writer, sim, scene)
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=float(t_end.to_value(time_unit)), unit=time_unit.to_string(), dynamic_ncols=True,
-                       bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} [{elapsed}<{remaining}{postfix}]")
-        try:
-            for k in range(1, n_out + 1):
-                t_out = t_end * k / n_out
-
-                def show(s, bar=bar):
-                    if bar is not None:
-                        bar.n = float(s.time.to_value(time_unit))
-                        rate = s.particle_updates / max(s.wall_time, 1e-9)
-                        bar.set_postfix_str(f"steps={s.steps_taken}, {rate:.3g} particle updates/s", refresh=False)
-                        bar.update(0)
-
-                sim.evolve(t_out, callback=show if bar is not None else None)
-                write_snapshot(writer, sim, scene)
-        finally:
-            if bar is not None:
-                bar.close()
-    (outdir / "scene.toml").write_text(attrs["scene"] + "\n")
+        _continue(sim, scene, writer, outdir, 1, progress)
     return RunResult(outdir=outdir, snapshots=target, simulation=sim)
+
+
+def restart_run(outdir, progress=True):
+    """Continue the run in ``outdir`` from its checkpoint, appending to its snapshot file.
+
+    The continued run is bitwise identical to an uninterrupted one.
+    """
+    import tomllib
+
+    from .io.checkpoint import read_checkpoint, restore
+    from .scenes import scene_from_document
+
+    outdir = Path(outdir)
+    header, state, pieces = read_checkpoint(outdir / CHECKPOINT_FILE)
+    scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"],
+                                source=str(outdir / CHECKPOINT_FILE))
+    _set_threads(scene)
+    sim = restore(scene.build(), header, state, pieces)
+    next_output = header["extra"]["next_output"]
+    writer = SnapshotWriter.append_to(outdir / SNAPSHOT_FILE)
+    try:
+        if writer.n_written < next_output:
+            write_snapshot(writer, sim, scene)  # the crash came between checkpoint and snapshot
+        _continue(sim, scene, writer, outdir, next_output, progress)
+    finally:
+        writer.close()
+    return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim)
+
+
+def _set_threads(scene):
+    if scene.run["threads"] is not None:
+        import numba
+
+        numba.set_num_threads(min(scene.run["threads"], numba.config.NUMBA_NUM_THREADS))

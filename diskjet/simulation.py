@@ -350,7 +350,10 @@ class Simulation:
         s = self._state
         for name in list(s):
             s[name] = np.ascontiguousarray(s[name][keep])
-        n = int(keep.sum())
+        self._resize(int(keep.sum()))
+
+    def _resize(self, n):
+        # work arrays follow the number of particles
         self.n = n
         self._active = np.arange(n, dtype=np.int64)
         if self.hydro is not None:
@@ -358,6 +361,7 @@ class Simulation:
             self._scratch_scalar = np.empty(n)
             self._scratch_int = np.empty(n, dtype=np.int64)
             self._dt_particles = np.empty(n)
+        self.tree = None
 
     def _next_timestep(self, previous):
         ts = self.timestep_code
@@ -433,6 +437,41 @@ class Simulation:
         self.steps_taken += 1
         self.particle_updates += active.size
         self._dt_next = self._next_timestep(dt)
+
+    # ---------------------------------------------------------- checkpoints
+    def save_checkpoint(self, path, scene_text=None):
+        """Write the complete state to ``path`` (a ``.npz`` file, written atomically).
+
+        A simulation restored from it continues bitwise identically to the
+        uninterrupted run (same thread count; the passes do no cross-thread
+        reductions, so in practice any thread count).
+        """
+        from .io.checkpoint import write_checkpoint
+
+        self._ensure_initialised()
+        write_checkpoint(self, path, scene_text=scene_text)
+
+    def load_checkpoint(self, path):
+        """Replace this simulation's state by a checkpoint written by one built the same way."""
+        from .io.checkpoint import read_checkpoint, restore
+
+        restore(self, *read_checkpoint(path))
+        return self
+
+    @classmethod
+    def from_checkpoint(cls, path):
+        """Rebuild a simulation from a checkpoint that holds its scene (runs made from scenes)."""
+        import tomllib
+
+        from .io.checkpoint import read_checkpoint, restore
+        from .scenes import scene_from_document
+
+        header, state, pieces = read_checkpoint(path)
+        if not header.get("scene"):
+            raise ValueError(f"checkpoint {path} holds no scene; build the Simulation as before and call "
+                             "sim.load_checkpoint(path)")
+        scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"], source=str(path))
+        return restore(scene.build(), header, state, pieces)
 
     def evolve(self, t_end, dt=None, progress=False, callback=None):
         """Integrate until ``t_end`` (the last step is shortened to land on it exactly).

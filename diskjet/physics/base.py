@@ -48,3 +48,10 @@ class PhysicsPiece(Piece):
     def potential_energy(self, sim):
         """Potential energy in code units (0 for non-conservative or non-gravitational pieces)."""
         return 0.0
+
+    def checkpoint_state(self, sim):
+        """Arrays and numbers (code units) that restore this piece exactly (``{}`` if it holds no state)."""
+        return {}
+
+    def restore_state(self, sim, state):
+        """Put back what :meth:`checkpoint_state` returned."""

@@ -1,5 +1,5 @@
 """Built-in scenes (initial conditions plus physics) and scene files."""
-from .registry import SCENES, RUN_PARAMETERS, Scene, SceneSpec, load_scene, register
+from .registry import SCENES, RUN_PARAMETERS, Scene, SceneSpec, load_scene, register, scene_from_document
 from . import shock_tube, sedov, uniform_box  # noqa: F401  (registration)
 
-__all__ = ["SCENES", "RUN_PARAMETERS", "Scene", "SceneSpec", "load_scene", "register"]
+__all__ = ["SCENES", "RUN_PARAMETERS", "Scene", "SceneSpec", "load_scene", "register", "scene_from_document"]

@@ -24,6 +24,7 @@ A scene file is TOML; quantities are strings::
     n_snapshots = 10
 """
 import difflib
+import json
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,6 +116,11 @@ class Scene:
     text: str
     source: str = ""
     overrides: list = field(default_factory=list)
+    document: dict = field(default_factory=dict)
+
+    def resolved_text(self):
+        """The scene as a TOML document with the ``--set`` overrides applied (rebuilds the same scene)."""
+        return document_to_toml(self.document)
 
     @property
     def name(self):
@@ -205,7 +211,28 @@ def scene_from_document(document, text="", source="", overrides=()):
         run["t_end"] = u.Quantity(spec.default_t_end)
     title = document.get("title", f"diskjet {name}")
     return Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
-                 overrides=list(overrides))
+                 overrides=list(overrides), document=document)
+
+
+def _toml_value(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise ValueError(f"cannot write {value!r} to a scene file")
+
+
+def document_to_toml(document):
+    """Write a scene document (top-level keys and flat tables) as TOML text."""
+    lines = [f"{key} = {_toml_value(value)}" for key, value in document.items() if not isinstance(value, dict)]
+    for key, table in document.items():
+        if isinstance(table, dict):
+            lines += ["", f"[{key}]"] + [f"{name} = {_toml_value(value)}" for name, value in table.items()]
+    return "\n".join(lines) + "\n"
 
 
 def load_scene(path_or_name, overrides=()):

@@ -1,0 +1,100 @@
+"""Checkpoints: the complete state of a Simulation, so a run can continue exactly.
+
+A checkpoint is a NumPy ``.npz`` file (binary float64, so a restart is bitwise
+exact) holding every per-particle array of the state, the pieces' own state
+(sinks, counters ...) and a JSON header with the time, the next step, the step
+counters, the unit system and, for runs made from a scene, the scene text.
+It is written to a temporary file and moved into place, so a crash while
+writing leaves the previous checkpoint intact.
+"""
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+
+FORMAT = "diskjet-checkpoint-1"
+
+
+def write_checkpoint(sim, path, scene_text=None, extra=None):
+    """Write the state of ``sim`` to ``path`` (atomically).
+
+    Parameters
+    ----------
+    sim : diskjet.Simulation
+    path : str or Path
+    scene_text : str, optional
+        The scene file that built ``sim`` (lets :func:`load_checkpoint` rebuild it).
+    extra : dict, optional
+        JSON-serialisable bookkeeping of the caller (e.g. the next output index).
+    """
+    path = Path(path)
+    arrays = {f"state/{name}": values for name, values in sim._state.items()}
+    for k, piece in enumerate(sim._pieces):
+        for key, value in piece.checkpoint_state(sim).items():
+            arrays[f"piece{k}/{key}"] = np.asarray(value)
+    header = {
+        "format": FORMAT,
+        "diskjet": __version__,
+        "time": sim._time,
+        "dt_next": sim._dt_next,
+        "initialised": sim._initialised,
+        "steps_taken": sim.steps_taken,
+        "particle_updates": sim.particle_updates,
+        "wall_time": sim.wall_time,
+        "units": sim.units.to_dict(),
+        "pieces": [type(p).__name__ for p in sim._pieces],
+        "scene": scene_text,
+        "extra": extra or {},
+    }
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as handle:
+        np.savez(handle, **arrays)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def read_checkpoint(path):
+    """Header (dict), state arrays (dict) and per-piece arrays (list of dicts) of a checkpoint."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    with np.load(path) as data:
+        header = json.loads(bytes(data["header"]).decode())
+        if header.get("format") != FORMAT:
+            raise ValueError(f"{path} is not a diskjet checkpoint (format {header.get('format')!r})")
+        state = {key[6:]: data[key] for key in data.files if key.startswith("state/")}
+        pieces = [dict() for _ in header["pieces"]]
+        for key in data.files:
+            if key.startswith("piece"):
+                index, name = key[5:].split("/", 1)
+                pieces[int(index)][name] = data[key]
+    return header, state, pieces
+
+
+def restore(sim, header, state, pieces):
+    """Put a checkpoint into a Simulation built with the same physics (same pieces, same units)."""
+    names = [type(p).__name__ for p in sim._pieces]
+    if names != header["pieces"]:
+        raise ValueError(f"the checkpoint was written by a simulation with pieces {header['pieces']}, "
+                         f"this one has {names}")
+    from ..units import UnitSystem
+
+    if UnitSystem.from_dict(header["units"]) != sim.units:
+        raise ValueError(f"the checkpoint's units {header['units']} differ from the simulation's {sim.units!r}")
+    sim._state.clear()
+    sim._state.update({name: np.array(values) for name, values in state.items()})
+    sim._resize(sim._state["mass"].size)
+    sim._time = header["time"]
+    sim._dt_next = header["dt_next"]
+    sim._initialised = header["initialised"]
+    sim.steps_taken = header["steps_taken"]
+    sim.particle_updates = header["particle_updates"]
+    sim.wall_time = header["wall_time"]
+    for piece, values in zip(sim._pieces, pieces):
+        piece.restore_state(sim, values)
+    return sim

@@ -1,0 +1,69 @@
+"""Checkpoints: a run split by a restart is bitwise identical to the uninterrupted run."""
+import numpy as np
+import pytest
+
+import diskjet
+import diskjet.run as run_module
+from diskjet.cli import main
+from diskjet.io.snapshots import open_snapshots
+from diskjet.scenes import load_scene
+
+OVERRIDES = ["n_x=24", "run.n_snapshots=4", 'run.t_end="0.1 s"']
+
+
+def test_script_restart_is_bitwise_identical(tmp_path):
+    scene = load_scene("shock_tube", overrides=OVERRIDES)
+    sim = scene.build()
+    sim.evolve(0.04 * scene.t_end.unit)
+    sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())
+    restored = diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
+    sim.evolve(scene.t_end)
+    restored.evolve(scene.t_end)
+    assert restored.steps_taken == sim.steps_taken
+    for name in sim._state:
+        assert np.array_equal(sim._state[name], restored._state[name]), name
+    # the same restart into a simulation built by hand
+    again = scene.build().load_checkpoint(tmp_path / "c.npz")
+    again.evolve(scene.t_end)
+    assert np.array_equal(again._state["position"], sim._state["position"])
+
+
+def test_cli_restart_after_a_crash_matches_uninterrupted(tmp_path, monkeypatch):
+    full = tmp_path / "full"
+    assert main(["run", "shock_tube", "-o", str(full), "-q"] + sum([["--set", o] for o in OVERRIDES], [])) == 0
+
+    crashed = tmp_path / "crashed"
+    original = run_module.write_snapshot
+    calls = {"n": 0}
+
+    def crash_on_third(*args):
+        calls["n"] += 1
+        if calls["n"] == 3:  # after the checkpoint of output 2, before its snapshot
+            raise KeyboardInterrupt
+        return original(*args)
+
+    monkeypatch.setattr(run_module, "write_snapshot", crash_on_third)
+    with pytest.raises(KeyboardInterrupt):
+        main(["run", "shock_tube", "-o", str(crashed), "-q"] + sum([["--set", o] for o in OVERRIDES], []))
+    monkeypatch.setattr(run_module, "write_snapshot", original)
+    assert open_snapshots(crashed / "snapshots.nc").sizes["snapshot"] == 2
+    assert main(["run", "--restart", str(crashed), "-q"]) == 0
+
+    a = open_snapshots(full / "snapshots.nc")
+    b = open_snapshots(crashed / "snapshots.nc")
+    assert a.sizes == b.sizes
+    for name in list(a.data_vars) + ["time"]:
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_checkpoint_from_other_physics_is_refused(tmp_path):
+    scene = load_scene("shock_tube", overrides=OVERRIDES)
+    sim = scene.build()
+    sim.save_checkpoint(tmp_path / "c.npz")
+    other = load_scene("uniform_box", overrides=["n_side=8"]).build()
+    with pytest.raises(ValueError, match="units"):
+        other.load_checkpoint(tmp_path / "c.npz")
+    with pytest.raises(ValueError, match="holds no scene"):
+        diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
+    with pytest.raises(FileNotFoundError):
+        diskjet.Simulation.from_checkpoint(tmp_path / "missing.npz")
