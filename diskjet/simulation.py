@@ -55,11 +55,27 @@ class TimeStepping(Piece):
         Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest allowed step"),
         Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant step (overrides criteria)"),
         Parameter("growth", "number", 2.0, minimum=1.0, doc="largest growth factor of dt per step"),
+        Parameter("min_step", "time", None, minimum=0.0, doc="stop the run if the step falls below this"),
+        Parameter("collapse_factor", "number", 1000.0, minimum=1.0,
+                  doc="stop the run if the step falls by more than this factor in one step"),
     )
 
 
 class SimulationError(RuntimeError):
-    """The integration cannot go on (non-converged smoothing lengths, collapsed step...)."""
+    """The integration cannot go on (non-finite values, non-converged smoothing lengths, collapsed step ...).
+
+    Attributes
+    ----------
+    ids : numpy.ndarray
+        Stable ids of the particles concerned (may be empty).
+    cause : str
+        Short machine-readable cause: "non-finite", "smoothing-length", "timestep-collapse", "minimum-image".
+    """
+
+    def __init__(self, message, ids=(), cause=""):
+        super().__init__(message)
+        self.ids = np.asarray(ids, dtype=np.int64)
+        self.cause = cause
 
 
 class Simulation:
@@ -161,6 +177,8 @@ class Simulation:
             "growth": ts.growth,
             "max": to(ts.max_step, "time", "TimeStepping.max_step") if ts.max_step is not None else np.inf,
             "fixed": to(ts.fixed_step, "time", "TimeStepping.fixed_step") if ts.fixed_step is not None else None,
+            "min": to(ts.min_step, "time", "TimeStepping.min_step") if ts.min_step is not None else 0.0,
+            "collapse": ts.collapse_factor,
         }
 
     def _setup_hydro(self, arrays, n):
@@ -286,7 +304,8 @@ class Simulation:
         if np.any(s["status"][active] != 0):
             bad = active[s["status"][active] != 0]
             raise SimulationError(f"smoothing length did not converge for particle id(s) "
-                                  f"{list(s['ids'][bad][:10])} at time {self.time}")
+                                  f"{list(s['ids'][bad][:10])} at time {self.time}", ids=s["ids"][bad],
+                                  cause="smoothing-length")
         core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
         tree.refit(s["position"], s["support_radius"])
         self.tree = tree
@@ -320,7 +339,8 @@ class Simulation:
                 raise SimulationError(
                     f"the kernel support ({reach:.4g} code lengths, particle id {worst}) is too large for the "
                     f"periodic box: axis {'xyz'[k]} has period {self._period[k]:.4g}, and the support plus "
-                    f"half a tree leaf must stay below half of it; use a larger box or more particles")
+                    f"half a tree leaf must stay below half of it; use a larger box or more particles",
+                    ids=[worst], cause="minimum-image")
 
     def _compute_forces(self, velocity, internal_energy, dt=0.0):
         self._state["acceleration"][...] = 0.0
@@ -436,7 +456,50 @@ class Simulation:
         self._time += dt
         self.steps_taken += 1
         self.particle_updates += active.size
+        self._check_finite()
         self._dt_next = self._next_timestep(dt)
+        self._check_timestep(dt)
+
+    def _check_finite(self):
+        # a few vectorised reductions per step: cheap next to the passes
+        s = self._state
+        for name in ("position", "velocity", "acceleration", "internal_energy", "density"):
+            values = s.get(name)
+            if values is None or np.isfinite(values).all():
+                continue
+            bad = ~np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1)
+            ids = s["ids"][bad]
+            k = np.nonzero(bad)[0][0]
+            detail = ", ".join(f"{key}={s[key][k]}" for key in ("position", "velocity", "density", "smoothing_length",
+                                                              "internal_energy") if key in s)
+            cause = ("a negative or zero internal energy or density (too large a step for a strong shock or "
+                     "rarefaction)" if name in ("internal_energy", "density") else
+                     "an acceleration that diverged (particles on top of each other, or too large a step)")
+            raise SimulationError(f"non-finite {name} for {ids.size} particle(s) at t = {self.time:.6g} "
+                                  f"(step {self.steps_taken}); ids {list(ids[:10])}; first: {detail} (code units). "
+                                  f"Likely cause: {cause}.", ids=ids, cause="non-finite")
+
+    def _check_timestep(self, previous):
+        ts = self.timestep_code
+        if ts["fixed"] is not None:
+            return
+        dt = self._dt_next
+        collapsed = dt < ts["min"] or dt * ts["collapse"] < previous or self._time + dt == self._time
+        if not collapsed:
+            return
+        s = self._state
+        ids = np.empty(0, dtype=np.int64)
+        where = ""
+        if self.hydro is not None and self.n:
+            k = int(np.argmin(self._dt_particles))
+            ids = s["ids"][[k]]
+            where = (f"; the limiting particle is id {ids[0]} at {s['position'][k]} with h = "
+                     f"{s['smoothing_length'][k]:.4g}, v_sig = {s['vsig_max'][k]:.4g}, |a| = "
+                     f"{np.linalg.norm(s['acceleration'][k]):.4g} (code units)")
+        raise SimulationError(f"the time step collapsed from {previous:.4g} to {dt:.4g} code times at "
+                              f"t = {self.time:.6g} (step {self.steps_taken}){where}. Likely cause: a particle "
+                              f"pair that came very close, a density spike or an unresolved shock.", ids=ids,
+                              cause="timestep-collapse")
 
     # ---------------------------------------------------------- checkpoints
     def save_checkpoint(self, path, scene_text=None):
