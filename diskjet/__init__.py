@@ -15,13 +15,13 @@ from .units import UnitError, UnitSystem
 from .particles import Particles
 from .physics.hydro import (Adiabatic, ArtificialConductivity, ArtificialViscosity, Hydro, Isothermal,
                             LocallyIsothermal, Polytropic)
-from .physics.boundary import PeriodicBox
+from .physics.boundary import OpenBoundary, PeriodicBox
 from .simulation import Simulation, SimulationError, TimeStepping
 
 __all__ = [
     "UnitSystem", "UnitError", "Particles", "Simulation", "SimulationError", "TimeStepping",
     "Hydro", "Isothermal", "LocallyIsothermal", "Adiabatic", "Polytropic", "ArtificialViscosity",
-    "ArtificialConductivity", "PeriodicBox", "__version__",
+    "ArtificialConductivity", "PeriodicBox", "OpenBoundary", "__version__",
 ]
 
 from .physics.fields import (CustomField, DipoleField, FieldSum, HelicalField, Lorentz,  # noqa: E402

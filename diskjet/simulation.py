@@ -27,7 +27,7 @@ from .core.tree import Tree, sort_order
 from .parameters import Parameter, Piece
 from .particles import Particles
 from .physics.base import PhysicsPiece
-from .physics.boundary import PeriodicBox
+from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
 from .units import UnitSystem
 
@@ -122,15 +122,17 @@ class Simulation:
             raise TypeError(f"units must be a diskjet.UnitSystem, got {self.units!r}")
         if hydro is not None and not isinstance(hydro, Hydro):
             raise TypeError(f"hydro must be diskjet.Hydro or None, got {hydro!r}")
-        if boundary is not None and not isinstance(boundary, PeriodicBox):
-            raise TypeError(f"boundary must be diskjet.PeriodicBox or None, got {boundary!r}")
+        if boundary is not None and not isinstance(boundary, (PeriodicBox, OpenBoundary)):
+            raise TypeError(f"boundary must be diskjet.PeriodicBox, diskjet.OpenBoundary or None, got {boundary!r}")
         self.hydro = hydro
         self.boundary = boundary
         self.central_mass = central_mass
         self.self_gravity = self_gravity
         self.field = field
         self._pieces = []
-        for keyword, piece in (("central_mass", central_mass), ("self_gravity", self_gravity), ("field", field)):
+        open_boundary = boundary if isinstance(boundary, OpenBoundary) else None
+        for keyword, piece in (("central_mass", central_mass), ("self_gravity", self_gravity), ("field", field),
+                               ("boundary", open_boundary)):
             if piece is None:
                 continue
             if not isinstance(piece, PhysicsPiece):
@@ -152,7 +154,7 @@ class Simulation:
         self.tree = None
         self._active = np.arange(n, dtype=np.int64)
 
-        if boundary is not None:
+        if isinstance(boundary, PeriodicBox):
             self._box_lower, self._period = boundary.code(self.units)
             core_integrate.drift(arrays["position"], np.zeros_like(arrays["position"]), 0.0,
                                  self._box_lower, self._period)

@@ -1,7 +1,8 @@
-"""Boundaries: periodic boxes for test problems."""
+"""Boundaries: periodic boxes for test problems and an open escape sphere for disks."""
 import numpy as np
 
 from ..parameters import Parameter, Piece
+from .base import PhysicsPiece
 
 
 class PeriodicBox(Piece):
@@ -46,3 +47,67 @@ class PeriodicBox(Piece):
         upper = units.to_code(self.upper, "length", "PeriodicBox.upper")
         period = np.where(self.periodic, upper - lower, 0.0)
         return np.asarray(lower, dtype=np.float64), period.astype(np.float64)
+
+
+class OpenBoundary(PhysicsPiece):
+    """Open space with an escape sphere: particles beyond ``escape_radius`` are removed and counted.
+
+    The mass, momentum and angular momentum they carry are kept in
+    ``escaped_*`` counters, so the bookkeeping of a run stays exact.
+
+    Parameters
+    ----------
+    escape_radius : Quantity [length]
+        Radius of the sphere about ``centre`` beyond which particles escape.
+    centre : Quantity [length], shape (3,)
+        Centre of the sphere (default the origin).
+    """
+
+    parameters = (
+        Parameter("escape_radius", "length", required=True, minimum=0, strict=True,
+                  doc="particles beyond this distance from the centre are removed"),
+        Parameter("centre", "length", "0 AU", doc="centre of the escape sphere (3,) or 0"),
+    )
+
+    def bind(self, sim):
+        """Convert to code units and reset the counters."""
+        self._units = sim.units
+        self._radius = sim.units.to_code(self.escape_radius, "length", "OpenBoundary.escape_radius")
+        centre = np.asarray(sim.units.to_code(self.centre, "length", "OpenBoundary.centre"), dtype=np.float64)
+        self._centre = np.broadcast_to(centre, (3,)).copy()
+        self.escaped_mass_code = 0.0
+        self.escaped_count = 0
+        self.escaped_momentum_code = np.zeros(3)
+        self.escaped_angular_momentum_code = np.zeros(3)
+
+    def after_drift(self, sim):
+        """Remove the particles outside the escape sphere, keeping what they carried."""
+        s = sim._state
+        offset = s["position"] - self._centre
+        outside = np.einsum("ij,ij->i", offset, offset) > self._radius ** 2
+        if not outside.any():
+            return
+        m = s["mass"][outside]
+        v = s["velocity"][outside]
+        self.escaped_mass_code += float(m.sum())
+        self.escaped_count += int(outside.sum())
+        self.escaped_momentum_code += (m[:, None] * v).sum(axis=0)
+        self.escaped_angular_momentum_code += (m[:, None] * np.cross(s["position"][outside], v)).sum(axis=0)
+        sim._remove_particles(outside)
+
+    def checkpoint_state(self, sim):
+        """Counters of escaped material."""
+        return {"mass": self.escaped_mass_code, "count": self.escaped_count,
+                "momentum": self.escaped_momentum_code, "angular_momentum": self.escaped_angular_momentum_code}
+
+    def restore_state(self, sim, state):
+        """Counters back from a checkpoint."""
+        self.escaped_mass_code = float(state["mass"])
+        self.escaped_count = int(state["count"])
+        self.escaped_momentum_code = np.array(state["momentum"], dtype=np.float64)
+        self.escaped_angular_momentum_code = np.array(state["angular_momentum"], dtype=np.float64)
+
+    @property
+    def escaped_mass(self):
+        """Mass removed through the escape sphere so far, Quantity [mass] (after ``bind``)."""
+        return self._units.to_physical(self.escaped_mass_code, "mass")
