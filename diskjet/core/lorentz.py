@@ -10,21 +10,25 @@ half kick of the leapfrog is Strang split::
 where ``a`` is every other acceleration (gravity, pressure ...).  The split is
 symmetric, so the whole kick-drift-kick step stays second order and
 time-reversible, and in a pure magnetic field the speed is kept to round-off
-for any step.
+for any step and any number of steps (see :func:`rotate`).
 
 Two rotation angles are offered for ``R``: the exact one, ``|omega_c| dt_half``
-(the gyration phase is exact in a uniform field), and the Boris one,
+(the gyration phase is exact in a uniform field; the drift under a constant
+force is low by ``(|omega_c| dt)^2 / 48``; beyond 0.5 rad per half kick the
+angle saturates, see :func:`rotate`), and the Boris one,
 ``2 atan(|omega_c| dt_half / 2)`` (the phase lags, but the drift of a particle
 under a constant force across a uniform field is exact for any step).
 
 Fields are described by a list of preset components (``kinds``, one row of
 ``params`` each, all in code units) evaluated inside the compiled loops; a
 field of the user's own (a Numba function of position) is added through
-:func:`custom_kernels`, which compiles the same loops around it.
+:func:`custom_kernels`, which compiles the same loops around it.  The field
+is evaluated by :func:`gyration_vectors` into ``omega = (q/m) B`` per
+particle; :func:`rotation_half_kick` reads it, so one evaluation per step
+serves both half kicks at the same positions and the gyration step.
 """
 import math
 
-import numpy as np
 from numba import njit, prange
 
 #: preset component ids (the rows of ``params`` are described in :func:`preset_field`)
@@ -43,6 +47,11 @@ PROFILE_CONSTANT = 2
 EXACT = 0
 BORIS = 1
 
+#: largest rotation angle per half kick that the exact scheme takes as it is [rad]; beyond it the
+#: angle saturates like Boris' (continuously), so an unresolved gyration still drifts the right way
+EXACT_LIMIT = 0.5
+_LIMIT_SCALE = math.tan(0.5 * EXACT_LIMIT) / EXACT_LIMIT
+
 #: number of parameters in one component row
 N_PARAMS = 8
 
@@ -54,6 +63,22 @@ def _sign(x):
     if x < 0.0:
         return -1.0
     return 0.0
+
+
+@njit(cache=True)
+def _inverse_power(x, p):
+    # x^-p, without the general power function for the common indices
+    if p == 1.0:
+        return 1.0 / x
+    if p == 0.0:
+        return 1.0
+    if p == 2.0:
+        return 1.0 / (x * x)
+    if p == 1.5:
+        return 1.0 / (x * math.sqrt(x))
+    if p == 0.5:
+        return 1.0 / math.sqrt(x)
+    return x ** (-p)
 
 
 @njit(cache=True)
@@ -93,63 +118,63 @@ def preset_field(x, y, z, kinds, params):
     bz = 0.0
     for c in range(kinds.size):
         k = kinds[c]
-        p = params[c]
         if k == UNIFORM:
-            bx += p[0]
-            by += p[1]
-            bz += p[2]
+            bx += params[c, 0]
+            by += params[c, 1]
+            bz += params[c, 2]
         elif k == TOROIDAL:
+            b0, r0, p, z0, profile, r_in = (params[c, 0], params[c, 1], params[c, 2], params[c, 3],
+                                            params[c, 4], params[c, 5])
             R = math.sqrt(x * x + y * y)
             if R == 0.0:
                 continue
-            r_in = p[5]
             if R >= r_in:
-                amp = p[0] * (R / p[1]) ** (-p[2])
+                amp = b0 * _inverse_power(R / r0, p)
             else:
-                amp = p[0] * (r_in / p[1]) ** (-p[2]) * (R / r_in)
-            profile = p[4]
+                amp = b0 * _inverse_power(r_in / r0, p) * (R / r_in)
             if profile == PROFILE_TANH:
-                amp *= math.tanh(z / p[3])
+                amp *= math.tanh(z / z0)
             elif profile == PROFILE_SIGN:
                 amp *= _sign(z)
-            # phi_hat = (-y, x, 0) / R
-            bx -= amp * y / R
-            by += amp * x / R
+            # B_phi phi_hat with phi_hat = (-y, x, 0) / R
+            amp /= R
+            bx -= amp * y
+            by += amp * x
         elif k == VERTICAL:
-            if p[2] == 0.0:
-                bz += p[0]
+            b0, r0, p, r_in = params[c, 0], params[c, 1], params[c, 2], params[c, 3]
+            if p == 0.0:
+                bz += b0
             else:
-                R = math.sqrt(x * x + y * y)
-                bz += p[0] * (max(R, p[3]) / p[1]) ** (-p[2])
+                bz += b0 * _inverse_power(max(math.sqrt(x * x + y * y), r_in) / r0, p)
         elif k == DIPOLE:
+            mu, r_in = params[c, 0], params[c, 1]
             r2 = x * x + y * y + z * z
-            r_in = p[1]
             if r2 < r_in * r_in:
-                bz += 2.0 * p[0] / (r_in * r_in * r_in)
+                bz += 2.0 * mu / (r_in * r_in * r_in)
             elif r2 > 0.0:
-                r = math.sqrt(r2)
-                inv3 = 1.0 / (r2 * r)
-                s = 3.0 * p[0] * z * inv3 / r2
-                bx += s * x
-                by += s * y
-                bz += s * z - p[0] * inv3
+                inv3 = 1.0 / (r2 * math.sqrt(r2))
+                radial = 3.0 * mu * z * inv3 / r2
+                bx += radial * x
+                by += radial * y
+                bz += radial * z - mu * inv3
         elif k == SPLIT_MONOPOLE:
+            b0, r0, r_in, z0 = params[c, 0], params[c, 1], params[c, 2], params[c, 3]
             r2 = x * x + y * y + z * z
             if r2 == 0.0:
                 continue
             r = math.sqrt(r2)
-            r_in = p[2]
             if r >= r_in:
-                amp = p[0] * p[1] * p[1] / r2
+                amp = b0 * r0 * r0 / r2
             else:
-                amp = p[0] * (p[1] / r_in) ** 2 * (r / r_in)
-            if p[3] > 0.0:
-                amp *= math.tanh(z / p[3])
+                amp = b0 * (r0 / r_in) ** 2 * (r / r_in)
+            if z0 > 0.0:
+                amp *= math.tanh(z / z0)
             else:
                 amp *= _sign(z)
-            bx += amp * x / r
-            by += amp * y / r
-            bz += amp * z / r
+            amp /= r
+            bx += amp * x
+            by += amp * y
+            bz += amp * z
     return bx, by, bz
 
 
@@ -159,97 +184,173 @@ def _no_custom(x, y, z, kinds, params, scales):
 
 
 @njit(cache=True)
-def rotate(vx, vy, vz, wx, wy, wz, dt, scheme):
+def _two_sum(a, b):
+    # a + b = s + e exactly (Knuth)
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+@njit(cache=True)
+def _two_square(a):
+    # a * a = p + e exactly (Dekker's split; no fused multiply-add needed)
+    p = a * a
+    c = 134217729.0 * a
+    hi = c - (c - a)
+    lo = a - hi
+    return p, ((hi * hi - p) + 2.0 * hi * lo) + lo * lo
+
+
+@njit(cache=True)
+def _norm2(x, y, z):
+    # x^2 + y^2 + z^2 as an unevaluated sum hi + lo, to about 1e-32 relative
+    h1, l1 = _two_square(x)
+    h2, l2 = _two_square(y)
+    h3, l3 = _two_square(z)
+    s, e1 = _two_sum(h1, h2)
+    s, e2 = _two_sum(s, h3)
+    return s, e1 + e2 + l1 + l2 + l3
+
+
+@njit(cache=True)
+def rotate(vx, vy, vz, wx, wy, wz, dt, scheme, residual):
     """Velocity after ``dt`` of ``dv/dt = v x w`` (``w = omega_c``, a code frequency).
 
     ``v`` turns about ``w_hat`` by the angle ``-|w| dt`` (exact) or
     ``-2 atan(|w| dt / 2)`` (Boris), by Rodrigues' formula on the component
-    perpendicular to ``w``; the parallel component is untouched.  The rotated
-    perpendicular component is rescaled to its original length, so the speed
-    is kept to one rounding per call and does not drift systematically.
+    perpendicular to ``w``; the parallel component is kept (bit for bit when
+    ``w`` lies along a coordinate axis).
+
+    The exact angle is used up to ``EXACT_LIMIT`` (0.5 rad per call, a gyration
+    resolved by 6 steps or more); beyond it the angle saturates continuously
+    towards pi like Boris', ``2 atan(k |w| dt)``.  Without this, a gyration that
+    the step does not resolve could turn by about pi per half kick, where the
+    drift of the split kick-rotate-kick under a steady force vanishes and then
+    reverses, and particles would leave their field lines; with it the drift
+    stays within 2% of the guiding-centre value for any step.
+
+    The rounding of a rotation changes ``|v|^2`` by about one unit in the last
+    place, and in a steady gyration these errors are correlated from step to
+    step, so they would add up linearly.  Instead the perpendicular component
+    is rescaled so that the exact ``|v'|^2`` equals ``|v|^2 + residual``, and
+    what the final rounding leaves over is returned as the new residual, to be
+    made up at the next rotation: the speed error stays at round-off level
+    however many steps are taken.
+
+    Returns
+    -------
+    (vx, vy, vz, residual)
+        Rotated velocity and the round-off deficit of ``|v|^2`` still to make up.
     """
     w = math.sqrt(wx * wx + wy * wy + wz * wz)
     if w == 0.0:
-        return vx, vy, vz
+        return vx, vy, vz, residual
     nx = wx / w
     ny = wy / w
     nz = wz / w
-    par = vx * nx + vy * ny + vz * nz
+    # dividing by |n|^2 (1 to rounding) keeps the parallel component from drifting
+    par = (vx * nx + vy * ny + vz * nz) / (nx * nx + ny * ny + nz * nz)
     px = vx - par * nx
     py = vy - par * ny
     pz = vz - par * nz
     p2 = px * px + py * py + pz * pz
     if p2 == 0.0:
-        return vx, vy, vz
+        return vx, vy, vz, residual
+    angle = w * dt
     if scheme == BORIS:
-        angle = 2.0 * math.atan(0.5 * w * dt)
-    else:
-        angle = w * dt
+        angle = 2.0 * math.atan(0.5 * angle)
+    elif angle > EXACT_LIMIT:
+        angle = 2.0 * math.atan(_LIMIT_SCALE * angle)
     c = math.cos(angle)
     s = -math.sin(angle)  # v x w turns v the negative way about w_hat
-    # n x p
-    cx = ny * pz - nz * py
-    cy = nz * px - nx * pz
-    cz = nx * py - ny * px
-    qx = c * px + s * cx
-    qy = c * py + s * cy
-    qz = c * pz + s * cz
-    q2 = qx * qx + qy * qy + qz * qz
-    scale = math.sqrt(p2 / q2)
-    # adding the parallel part back last keeps a field-aligned component bit for bit
-    return par * nx + qx * scale, par * ny + qy * scale, par * nz + qz * scale
-
-
-@njit(cache=True)
-def _kick_one(i, vel, acc, qm, dt_half, bx, by, bz, scheme):
-    q = qm[i]
-    h = 0.5 * dt_half
-    vx = vel[i, 0] + acc[i, 0] * h
-    vy = vel[i, 1] + acc[i, 1] * h
-    vz = vel[i, 2] + acc[i, 2] * h
-    vx, vy, vz = rotate(vx, vy, vz, q * bx, q * by, q * bz, dt_half, scheme)
-    vel[i, 0] = vx + acc[i, 0] * h
-    vel[i, 1] = vy + acc[i, 1] * h
-    vel[i, 2] = vz + acc[i, 2] * h
+    qx = c * px + s * (ny * pz - nz * py)
+    qy = c * py + s * (nz * px - nx * pz)
+    qz = c * pz + s * (nx * py - ny * px)
+    target_hi, target_lo = _norm2(vx, vy, vz)
+    target_lo += residual
+    ox = par * nx + qx
+    oy = par * ny + qy
+    oz = par * nz + qz
+    hi, lo = _norm2(ox, oy, oz)
+    d = 0.5 * ((target_hi - hi) + (target_lo - lo)) / p2
+    # a residual too large for this perpendicular part (v nearly along B) waits for a later step
+    if abs(d) < 1e-8:
+        qx += qx * d
+        qy += qy * d
+        qz += qz * d
+        ox = par * nx + qx
+        oy = par * ny + qy
+        oz = par * nz + qz
+        hi, lo = _norm2(ox, oy, oz)
+    return ox, oy, oz, (target_hi - hi) + (target_lo - lo)
 
 
 @njit(parallel=True, cache=True)
-def magnetic_half_kick(active, pos, vel, acc, qm, dt_half, kinds, params, scheme):
+def rotation_half_kick(active, vel, acc, qm, omega, residual, dt_half, scheme):
     """Half kick of the active particles with the magnetic rotation in its middle.
 
-    Charged particles (``qm != 0``) get ``v += a dt_half/2; rotate(dt_half);
-    v += a dt_half/2`` with the field at their position; neutral ones get the
-    plain kick ``v += a dt_half`` (bit for bit the Simulation's own kick).
+    Charged particles (``qm != 0``) get ``v += a dt_half/2; rotate about
+    omega_c by dt_half; v += a dt_half/2``; neutral ones get the plain kick
+    ``v += a dt_half`` (bit for bit the Simulation's own kick).
 
     Parameters
     ----------
     active : int64 array
         Indices of the particles to kick.
-    pos, vel, acc : float64 arrays (N, 3)
-        Positions [code length], velocities (updated) [code velocity],
-        non-magnetic accelerations [code acceleration].
+    vel, acc : float64 arrays (N, 3)
+        Velocities (updated) [code velocity] and non-magnetic accelerations
+        [code acceleration].
     qm : float64 array (N,)
         Charge-to-mass ratios [code charge-to-mass].
+    omega : float64 array (N, 3)
+        ``omega_c = (q/m) B`` at the particles' positions [code frequency]
+        (from :func:`gyration_vectors`; read only where ``qm != 0``).
+    residual : float64 array (N,)
+        Round-off deficit of ``|v|^2`` left by each particle's last rotation
+        [code velocity^2] (see :func:`rotate`); updated.
     dt_half : float
         Half step [code time].
-    kinds, params : arrays
-        Preset field components (see :func:`preset_field`).
     scheme : int
         EXACT or BORIS rotation angle.
     """
+    h = 0.5 * dt_half
     for a in prange(active.size):
         i = active[a]
         if qm[i] == 0.0:
             for k in range(3):
                 vel[i, k] += acc[i, k] * dt_half
             continue
-        bx, by, bz = preset_field(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params)
-        _kick_one(i, vel, acc, qm, dt_half, bx, by, bz, scheme)
+        vx = vel[i, 0] + acc[i, 0] * h
+        vy = vel[i, 1] + acc[i, 1] * h
+        vz = vel[i, 2] + acc[i, 2] * h
+        vx, vy, vz, residual[i] = rotate(vx, vy, vz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half, scheme,
+                                         residual[i])
+        vel[i, 0] = vx + acc[i, 0] * h
+        vel[i, 1] = vy + acc[i, 1] * h
+        vel[i, 2] = vz + acc[i, 2] * h
 
 
 @njit(parallel=True, cache=True)
-def max_gyrofrequency(active, pos, qm, kinds, params):
-    """Largest ``|omega_c| = |q/m| |B|`` over the active charged particles [code frequency]."""
+def gyration_vectors(active, pos, qm, kinds, params, omega):
+    """``omega[i] = (q/m)_i B(x_i)`` for the active charged particles [code frequency].
+
+    Parameters
+    ----------
+    active : int64 array
+    pos : float64 array (N, 3)
+        Positions [code length].
+    qm : float64 array (N,)
+        Charge-to-mass ratios [code charge-to-mass]; neutral rows of ``omega`` are left as they are.
+    kinds, params : arrays
+        Preset field components (see :func:`preset_field`).
+    omega : float64 array (N, 3)
+        Output.
+
+    Returns
+    -------
+    float
+        The largest ``|omega_c|`` [code frequency] (0 if none is charged).
+    """
     largest = 0.0
     for a in prange(active.size):
         i = active[a]
@@ -257,6 +358,9 @@ def max_gyrofrequency(active, pos, qm, kinds, params):
         if q == 0.0:
             continue
         bx, by, bz = preset_field(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params)
+        omega[i, 0] = q * bx
+        omega[i, 1] = q * by
+        omega[i, 2] = q * bz
         largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
     return largest
 
@@ -281,25 +385,20 @@ def any_charged(qm):
 
 
 class Kernels:
-    """The compiled loops for one field: ``half_kick``, ``max_gyrofrequency`` and ``field_values``.
+    """The compiled field loops of one field: ``gyration_vectors`` and ``field_values``.
 
-    All take ``(..., kinds, params, scales)``; ``scales`` (n_custom, 2) holds,
-    for each user function, the factor from code length to its length unit and
-    the factor from its field unit to the code field.
+    Both take ``(..., kinds, params, scales, out)``; ``scales`` (n_custom, 2)
+    holds, for each user function, the factor from code length to its length
+    unit and the factor from its field unit to the code field.
     """
 
-    def __init__(self, half_kick, max_gyrofrequency, field_values):
-        self.half_kick = half_kick
-        self.max_gyrofrequency = max_gyrofrequency
+    def __init__(self, gyration_vectors, field_values):
+        self.gyration_vectors = gyration_vectors
         self.field_values = field_values
 
 
-def _preset_half_kick(active, pos, vel, acc, qm, dt_half, kinds, params, scales, scheme):
-    magnetic_half_kick(active, pos, vel, acc, qm, dt_half, kinds, params, scheme)
-
-
-def _preset_max(active, pos, qm, kinds, params, scales):
-    return max_gyrofrequency(active, pos, qm, kinds, params)
+def _preset_gyration_vectors(active, pos, qm, kinds, params, scales, omega):
+    return gyration_vectors(active, pos, qm, kinds, params, omega)
 
 
 def _preset_values(pos, kinds, params, scales, out):
@@ -307,7 +406,7 @@ def _preset_values(pos, kinds, params, scales, out):
 
 
 #: the cached loops of preset-only fields
-PRESET_KERNELS = Kernels(_preset_half_kick, _preset_max, _preset_values)
+PRESET_KERNELS = Kernels(_preset_gyration_vectors, _preset_values)
 
 _CUSTOM_CACHE = {}
 
@@ -333,7 +432,7 @@ def _add_custom(head, function, j):
 
 
 def custom_kernels(functions):
-    """Compile the push loops around a field that includes user Numba functions.
+    """Compile the field loops around a field that includes user Numba functions.
 
     Parameters
     ----------
@@ -352,27 +451,19 @@ def custom_kernels(functions):
     field_at = _chain(functions)
 
     @njit(parallel=True)
-    def half_kick(active, pos, vel, acc, qm, dt_half, kinds, params, scales, scheme):
-        for a in prange(active.size):
-            i = active[a]
-            if qm[i] == 0.0:
-                for k in range(3):
-                    vel[i, k] += acc[i, k] * dt_half
-                continue
-            bx, by, bz = field_at(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, scales)
-            _kick_one(i, vel, acc, qm, dt_half, bx, by, bz, scheme)
-
-    @njit(parallel=True)
-    def largest(active, pos, qm, kinds, params, scales):
-        top = 0.0
+    def vectors(active, pos, qm, kinds, params, scales, omega):
+        largest = 0.0
         for a in prange(active.size):
             i = active[a]
             q = qm[i]
             if q == 0.0:
                 continue
             bx, by, bz = field_at(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, scales)
-            top = max(top, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
-        return top
+            omega[i, 0] = q * bx
+            omega[i, 1] = q * by
+            omega[i, 2] = q * bz
+            largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
+        return largest
 
     @njit(parallel=True)
     def values(pos, kinds, params, scales, out):
@@ -382,11 +473,6 @@ def custom_kernels(functions):
             out[i, 1] = by
             out[i, 2] = bz
 
-    kernels = Kernels(half_kick, largest, values)
+    kernels = Kernels(vectors, values)
     _CUSTOM_CACHE[key] = (functions, kernels)  # the functions are kept so their ids stay unique
     return kernels
-
-
-def empty_components():
-    """Component arrays of a field with no preset part."""
-    return np.zeros(0, dtype=np.int64), np.zeros((0, N_PARAMS))

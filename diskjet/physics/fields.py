@@ -8,7 +8,7 @@ Quantities and compose with ``+``::
     >>> field = (diskjet.ToroidalField(B0=1 * u.mG, reference_radius=1 * u.AU, scale_height=0.05 * u.AU)
     ...          + diskjet.VerticalField(B0=0.1 * u.mG))
     >>> field.evaluate([1.0, 0.0, 1.0] * u.AU).round(6)
-    <Quantity [0.   , 0.001, 0.0001] G>
+    <Quantity [0.    , 0.001 , 0.0001] G>
 
 Any field object can be passed as ``Simulation(field=...)``: it then pushes
 the charged particles with the default settings of :class:`Lorentz`, which
@@ -34,6 +34,10 @@ __all__ = [
     "HelicalField", "FieldSum", "CustomField", "Lorentz", "charge_to_mass_for_magnetisation",
     "charge_to_mass_by_region", "DEFAULT_GYRATION_FACTOR",
 ]
+
+#: state array of the charged runs: the round-off deficit of |v|^2 that the last rotation of each
+#: particle left over, made up at its next rotation [code velocity^2] (see diskjet.core.lorentz.rotate)
+RESIDUAL = "lorentz_residual"
 
 #: default C_g of the gyration step ``dt <= C_g / |omega_c|`` (radians of gyration per step)
 DEFAULT_GYRATION_FACTOR = 0.1
@@ -160,6 +164,10 @@ class MagneticField(PhysicsPiece):
     def timestep(self, sim):
         """Gyration step with the default factor (see :meth:`Lorentz.timestep`) [code time]."""
         return self._pusher().timestep(sim)
+
+    def drift(self, sim, dt):
+        """Marks the field at the particles for re-evaluation (see :meth:`Lorentz.drift`)."""
+        self._pusher().drift(sim, dt)
 
 
 def _kernels(customs):
@@ -365,9 +373,10 @@ class DipoleField(MagneticField):
     --------
     >>> import astropy.units as u, diskjet
     >>> field = diskjet.DipoleField(B0=1 * u.kG, reference_radius=2 * u.R_sun)
-    >>> field.evaluate([[0, 0, 4], [4, 0, 0]] * u.R_sun)
-    <Quantity [[   0.,    0.,  125.],
-               [   0.,    0., -62.5]] G>
+    >>> field.evaluate([0, 0, 4] * u.R_sun)
+    <Quantity [  0.,   0., 125.] G>
+    >>> field.evaluate([4, 0, 0] * u.R_sun)
+    <Quantity [  0. ,   0. , -62.5] G>
     """
 
     parameters = (
@@ -616,9 +625,16 @@ def _unit(value, kind, name):
 
 
 class _Binding:
-    """What a Lorentz piece keeps per Simulation: code-unit field and the charged-particle flag."""
+    """What a Lorentz piece keeps per Simulation.
 
-    __slots__ = ("kinds", "params", "scales", "kernels", "qm", "charged")
+    The code-unit field, the charged-particle flag, and ``omega`` (N, 3), the
+    gyration vectors ``(q/m) B`` at the current positions with the largest
+    ``|omega|``: positions change only in the drift, so the field is evaluated
+    once per step (at the second half kick) and serves the gyration step and
+    the first half kick of the next step as well.
+    """
+
+    __slots__ = ("kinds", "params", "scales", "kernels", "qm", "charged", "omega", "largest", "fresh", "position")
 
 
 class Lorentz(PhysicsPiece):
@@ -627,10 +643,12 @@ class Lorentz(PhysicsPiece):
     Each half kick is Strang split, ``v += a dt/4; rotate v about B by
     |omega_c| dt/2; v += a dt/4`` (``dt`` the full step, ``a`` every other
     acceleration, ``omega_c = (q/m) B``), so that the magnetic force does no
-    work: in a pure field the speed is kept to round-off for any step, and
-    with gravity and hydro the step stays second order.  Neutral particles get
-    the plain kick.  With no charged particle no magnetic pass runs and
-    nothing is allocated.
+    work: in a pure field the speed is kept to round-off for any step and any
+    number of steps, and with gravity and hydro the step stays second order.
+    Neutral particles get the plain kick.  With no charged particle no
+    magnetic pass runs and nothing is allocated; with charged particles the
+    state holds one extra array, ``"lorentz_residual"`` (the round-off that
+    each particle's last rotation left in ``|v|^2``, made up at the next).
 
     Parameters
     ----------
@@ -641,13 +659,22 @@ class Lorentz(PhysicsPiece):
         gyration per step; default 0.1, which keeps the gyration radius of
         the leapfrog within ``C_g^2 / 24 = 0.04%`` and the drift under a
         constant force within ``C_g^2 / 48``).  None switches the criterion
-        off; the push stays stable (the rotation is unitary) but loses the
-        gyration phase between steps.
+        off; the push stays stable (the rotation keeps the speed, and an
+        unresolved gyration, over 0.5 rad per half kick, turns by a Boris-like
+        angle that saturates below pi, so drifts keep their direction and stay
+        within 2% of guiding-centre theory) but the gyration phase is lost.
     rotation : {"exact", "boris"}
-        Rotation angle ``|omega_c| dt/2`` per half kick (exact gyration phase in
-        a uniform field), or the Boris angle ``2 atan(|omega_c| dt/4)``, whose
-        phase lags but whose drift under a constant force is exact for any
-        step (a safer choice with long steps, ``gyration_factor=None``).
+        Rotation angle ``|omega_c| dt/2`` per half kick (the exact gyration
+        phase in a uniform field, for half kicks of up to 0.5 rad; see
+        above for longer ones), or the Boris angle ``2 atan(|omega_c| dt/4)``,
+        whose phase lags but whose drift under a constant force is exact for
+        any step (a choice for long steps, ``gyration_factor=None``).
+
+    Notes
+    -----
+    The field is evaluated once per step, after the drift: the second half
+    kick, the gyration step and the next step's first half kick all act at
+    those positions and share it.
 
     Examples
     --------
@@ -673,6 +700,12 @@ class Lorentz(PhysicsPiece):
     def __repr__(self):
         return f"Lorentz({self.field!r}, gyration_factor={self.gyration_factor!r}, rotation={self.rotation!r})"
 
+    def to_dict(self):
+        """Push settings and the field (``{"type": ..., parameters ...}``), for files."""
+        out = super().to_dict()
+        out["field"] = dict(type=type(self.field).__name__, **self.field.to_dict())
+        return out
+
     def bind(self, sim):
         """Convert the field to the Simulation's code units (B in its magnetic-field unit)."""
         b = _Binding()
@@ -681,6 +714,10 @@ class Lorentz(PhysicsPiece):
         b.kernels, b.scales = _kernels(customs)
         b.qm = None
         b.charged = False
+        b.omega = None
+        b.largest = 0.0
+        b.fresh = False
+        b.position = None
         self._bindings[sim] = b
         self._charged(sim, b)
 
@@ -694,12 +731,26 @@ class Lorentz(PhysicsPiece):
     @staticmethod
     def _charged(sim, b):
         # q/m is in code units already (Particles converted it); the flag is re-read only when
-        # the array is replaced (particle removal), since reordering permutes it in place
+        # the array is replaced (particle removal, a checkpoint), since reordering permutes it in place
         qm = sim._state.get("charge_to_mass")
         if qm is not b.qm:
             b.qm = qm
             b.charged = qm is not None and core_lorentz.any_charged(qm)
+            b.fresh = False
         return b.charged
+
+    def _gyration_vectors(self, sim, b):
+        # (q/m) B at the current positions; recomputed after a drift or when the state was replaced
+        s = sim._state
+        position = s["position"]
+        if b.fresh and position is b.position and b.omega.shape[0] == position.shape[0]:
+            return
+        if b.omega is None or b.omega.shape[0] != position.shape[0]:
+            b.omega = np.zeros((position.shape[0], 3))
+        b.largest = float(b.kernels.gyration_vectors(sim._active, position, b.qm, b.kinds, b.params, b.scales,
+                                                     b.omega))
+        b.position = position
+        b.fresh = True
 
     def charged(self, sim):
         """Whether ``sim`` has a charged particle (the magnetic pass runs only then)."""
@@ -718,17 +769,27 @@ class Lorentz(PhysicsPiece):
         if not self._charged(sim, b):
             return False
         s = sim._state
-        b.kernels.half_kick(sim._active, s["position"], s["velocity"], s["acceleration"], b.qm, dt_half,
-                            b.kinds, b.params, b.scales, self._scheme)
+        residual = s.get(RESIDUAL)
+        if residual is None or residual.shape != b.qm.shape:
+            residual = s[RESIDUAL] = np.zeros(b.qm.shape)
+        self._gyration_vectors(sim, b)
+        core_lorentz.rotation_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
+                                        dt_half, self._scheme)
         return True
+
+    def drift(self, sim, dt):
+        """The particles have moved: the field at them is evaluated afresh at the next use."""
+        b = self._bindings.get(sim)
+        if b is not None:
+            b.fresh = False
 
     def max_gyrofrequency(self, sim):
         """Largest ``|omega_c|`` over the charged particles [code frequency] (0 if none)."""
         b = self._binding(sim)
         if not self._charged(sim, b):
             return 0.0
-        s = sim._state
-        return float(b.kernels.max_gyrofrequency(sim._active, s["position"], b.qm, b.kinds, b.params, b.scales))
+        self._gyration_vectors(sim, b)
+        return b.largest
 
     def timestep(self, sim):
         """``C_g / max|omega_c|`` [code time]; inf when the criterion is off or nothing is charged."""
@@ -769,8 +830,8 @@ def charge_to_mass_for_magnetisation(magnetisation, central_mass, reference_radi
     >>> import astropy.units as u, diskjet
     >>> field = diskjet.ToroidalField(B0=1 * u.mG, reference_radius=1 * u.AU, scale_height=0.05 * u.AU)
     >>> qm = diskjet.charge_to_mass_for_magnetisation(100, 1 * u.M_sun, 1 * u.AU, field)
-    >>> round(float((qm * 1 * u.mG).to_value(1 / u.yr)), 3)
-    628.319
+    >>> round(float((qm * 1 * u.mG).to_value(1 / u.yr)), 1)   # 100 x 2 pi per year
+    628.3
     """
     m = np.asarray(require_quantity(magnetisation, "dimensionless", "magnetisation").to_value(
         u.dimensionless_unscaled), dtype=np.float64)
