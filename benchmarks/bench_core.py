@@ -62,7 +62,7 @@ def measure(sim, repeats):
         core_forces.hydro_force_pass(tree.leaves, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], s["internal_energy"], s["alpha"], hydro.kernel_id, True,
-                                     1.0, 2.0, 0.0, True, tree.start, tree.count, tree.next, tree.lower,
+                                     1.0, 2.0, 0.0, True, False, tree.start, tree.count, tree.next, tree.lower,
                                      tree.upper, tree.rmax, tree.period, s["acceleration"], s["du_dt"],
                                      s["vsig_max"])
 

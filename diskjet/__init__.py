@@ -31,3 +31,7 @@ from .physics.fields import (CustomField, DipoleField, FieldSum, HelicalField, L
 __all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField",
             "SplitMonopoleField", "HelicalField", "FieldSum", "CustomField", "Lorentz",
             "charge_to_mass_for_magnetisation", "charge_to_mass_by_region"]
+
+from .physics.gravity import CentralMass, SelfGravity, Sink  # noqa: E402
+
+__all__ += ["Sink", "CentralMass", "SelfGravity"]

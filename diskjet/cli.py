@@ -1,4 +1,4 @@
-"""The ``diskjet`` command: run scenes and list them."""
+"""The ``diskjet`` command: run scenes, list them, check gravity against REBOUND."""
 import argparse
 import sys
 
@@ -15,15 +15,13 @@ def _cmd_run(args):
         result = restart_run(args.restart, progress=not args.quiet)
         name = result.simulation.__class__.__name__
     else:
-        if not args.scene:
-            raise ValueError("give a scene file or a built-in scene name (see 'diskjet scenes'), "
-                             "or --restart OUTDIR")
-        scene = load_scene(args.scene, overrides=args.set or [])
+        # the default scene is the disk and its jet
+        scene = load_scene(args.scene or "accretion_disk", overrides=args.set or [])
         outdir = args.output or f"diskjet-{scene.name}"
         result = run_scene(scene, outdir, overwrite=args.overwrite, progress=not args.quiet)
         name = scene.name
     sim = result.simulation
-    print(f"{name}: {sim.n} particles, {sim.steps_taken} steps to t = {sim.time:.6g}, "
+    print(f"{name}: {sim.n} particles, {sim.steps_taken} steps to t = {sim.time.to(result.time_unit):.6g}, "
           f"{sim.particle_updates / max(sim.wall_time, 1e-9):.3g} particle updates/s; wrote {result.snapshots}")
     return 0
 
@@ -40,13 +38,36 @@ def _cmd_scenes(args):
     return 0
 
 
+def _cmd_validate_gravity(args):
+    from .scenes import load_scene
+    from .validation.rebound import compare_with_rebound, summary_table
+
+    scene = load_scene(args.scene, overrides=args.set or [])
+    sim = scene.build()
+    units = {kind: scene.spec.output_units[kind] for kind in ("length", "time", "velocity")
+             if kind in scene.spec.output_units}
+    ds = compare_with_rebound(sim, scene.t_end, n_outputs=args.outputs, integrator=args.integrator,
+                              gas_as_test_particles=args.test_particles, output_units=units)
+    t_end = sim.time.to(units["time"]) if "time" in units else sim.time
+    print(f"{scene.name}: {sim.n} particles, {ds.sizes['body']} bodies, {int(ds['steps_diskjet'][-1])} diskjet "
+          f"steps to t = {t_end:.6g} against REBOUND {ds.attrs['rebound_version']} ({args.integrator})")
+    if ds.attrs["notes"]:
+        print(f"note: {ds.attrs['notes']}")
+    print(summary_table(ds, rows=args.rows))
+    if args.output:
+        ds.to_netcdf(args.output)
+        print(f"wrote {args.output}")
+    return 0
+
+
 def build_parser():
     """The argument parser of the ``diskjet`` command."""
     parser = argparse.ArgumentParser(prog="diskjet", description="3D SPH accretion disks and pseudo-MHD jets")
     parser.add_argument("--version", action="version", version=f"diskjet {__version__}")
     sub = parser.add_subparsers(dest="command")
     run = sub.add_parser("run", help="run a scene file or a built-in scene")
-    run.add_argument("scene", nargs="?", help="scene file (.toml) or built-in scene name (see 'diskjet scenes')")
+    run.add_argument("scene", nargs="?", help="scene file (.toml) or built-in scene name (see 'diskjet scenes'); "
+                                              "default: accretion_disk")
     run.add_argument("--restart", metavar="OUTDIR", help="continue the run in OUTDIR from its checkpoint")
     run.add_argument("-o", "--output", help="output directory (default: diskjet-SCENE)")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",
@@ -56,6 +77,16 @@ def build_parser():
     run.set_defaults(func=_cmd_run)
     scenes = sub.add_parser("scenes", help="list built-in scenes and their parameters")
     scenes.set_defaults(func=_cmd_scenes)
+    check = sub.add_parser("validate-gravity", help="run a gravity scene against REBOUND and print the differences")
+    check.add_argument("scene", help="scene file (.toml) or built-in scene name (kepler, plummer ...)")
+    check.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    check.add_argument("--outputs", type=int, default=20, help="number of comparison times (default 20)")
+    check.add_argument("--integrator", default="ias15", help="REBOUND integrator of the reference (default ias15)")
+    check.add_argument("--test-particles", action="store_true",
+                       help="treat the particles as massless test particles in REBOUND")
+    check.add_argument("--rows", type=int, default=10, help="rows of the printed table (default 10)")
+    check.add_argument("-o", "--output", help="write the comparison Dataset to this netCDF file")
+    check.set_defaults(func=_cmd_validate_gravity)
     return parser
 
 

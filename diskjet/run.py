@@ -31,6 +31,7 @@ class RunResult:
     outdir: Path
     snapshots: Path
     simulation: object
+    time_unit: object = None
 
 
 def output_unit(scene, kind, units):
@@ -84,6 +85,7 @@ def write_snapshot(writer, sim, scene):
 
 
 CHECKPOINT_FILE = "checkpoint.npz"
+DIAGNOSTICS_FILE = "diagnostics.nc"
 
 
 def _progress(progress, total, unit):
@@ -95,13 +97,64 @@ def _progress(progress, total, unit):
                 bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} [{elapsed}<{remaining}{postfix}]")
 
 
-def _continue(sim, scene, writer, outdir, first_output, progress):
-    """Evolve to each remaining output time: checkpoint, then snapshot (so a crash between loses nothing)."""
+def _diagnostic_unit(scene, kind, units):
+    import astropy.units as u
+
+    if kind == "angle":
+        return u.deg, u.rad
+    if kind == "wall_time":
+        return u.s, u.s
+    if kind == "dimensionless":
+        return u.dimensionless_unscaled, u.dimensionless_unscaled
+    return output_unit(scene, kind, units), units.unit(kind)
+
+
+class DiagnosticsOutput:
+    """The diagnostics time series of a run (``OUTDIR/diagnostics.nc``), in the scene's output units."""
+
+    def __init__(self, scene, sim, path, attrs=None, append=False, rows=None, state=None):
+        from .diagnostics import PROFILES, VARIABLES, radius_edges
+        from .io.timeseries import TimeSeriesWriter
+
+        self.scene = scene
+        self.state = dict(state or {})
+        self.convert = {}
+        variables = {}
+        for name, (kind, long_name) in VARIABLES.items():
+            target, code = _diagnostic_unit(scene, kind, sim.units)
+            self.convert[name] = float(code.to(target))
+            variables[name] = dict(units=target.to_string(), long_name=long_name, axis=PROFILES.get(name))
+        if append:
+            self.writer = TimeSeriesWriter.append_to(path)
+            self.writer.truncate_to(rows)
+        else:
+            length = output_unit(scene, "length", sim.units)
+            edges = radius_edges(scene.parameters, sim.units)
+            centres = 0.5 * (edges[1:] + edges[:-1]) * float(sim.units.unit("length").to(length))
+            axes = {"radius": dict(values=centres, units=length.to_string(), long_name="cylindrical radius")}
+            self.writer = TimeSeriesWriter(path, variables, axes, output_unit(scene, "time", sim.units).to_string(),
+                                           attrs or {}, overwrite=True)
+        self.time_factor = float(sim.units.unit("time").to(output_unit(scene, "time", sim.units)))
+
+    def write(self, sim):
+        row = self.scene.spec.diagnostics(sim, self.scene.parameters, self.state)
+        self.writer.write(sim.time_code * self.time_factor, {k: v * self.convert[k] for k, v in row.items()})
+
+    def close(self):
+        self.writer.close()
+
+
+def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=None):
+    """Evolve to each remaining output time: checkpoint, then snapshot (so a crash between loses nothing).
+
+    With diagnostics, ``diagnostics_per_snapshot`` rows are written per snapshot interval.
+    """
     from .io.checkpoint import write_checkpoint
 
     time_unit = output_unit(scene, "time", sim.units)
     t_end = scene.t_end
     n_out = scene.run["n_snapshots"]
+    per = scene.run["diagnostics_per_snapshot"] if diagnostics is not None else 1
     bar = _progress(progress, float(t_end.to_value(time_unit)), time_unit.to_string())
 
     def show(s):
@@ -112,9 +165,15 @@ def _continue(sim, scene, writer, outdir, first_output, progress):
 
     try:
         for k in range(first_output, n_out + 1):
-            sim.evolve(t_end * k / n_out, callback=show if bar is not None else None)
-            write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(),
-                             extra={"next_output": k + 1})
+            for j in range(1, per + 1):
+                sim.evolve(t_end * ((k - 1) * per + j) / (n_out * per), callback=show if bar is not None else None)
+                if diagnostics is not None and j < per:
+                    diagnostics.write(sim)
+            extra = {"next_output": k + 1}
+            if diagnostics is not None:
+                diagnostics.write(sim)
+                extra.update(diagnostic_rows=diagnostics.writer.n_written, diagnostic_state=diagnostics.state)
+            write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(), extra=extra)
             write_snapshot(writer, sim, scene)
     finally:
         if bar is not None:
@@ -163,12 +222,23 @@ def run_scene(scene, outdir, overwrite=False, progress=True):
     }
     outdir.mkdir(parents=True, exist_ok=True)
     (outdir / "scene.toml").write_text(scene.resolved_text())
-    with SnapshotWriter(target, n_ids, _variables(sim, scene), time_unit.to_string(), attrs,
-                        overwrite=overwrite) as writer:
-        write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(), extra={"next_output": 1})
-        write_snapshot(writer, sim, scene)
-        _continue(sim, scene, writer, outdir, 1, progress)
-    return RunResult(outdir=outdir, snapshots=target, simulation=sim)
+    diagnostics = None
+    if scene.spec.diagnostics is not None:
+        diagnostics = DiagnosticsOutput(scene, sim, outdir / DIAGNOSTICS_FILE, attrs=attrs)
+    try:
+        with SnapshotWriter(target, n_ids, _variables(sim, scene), time_unit.to_string(), attrs,
+                            overwrite=overwrite) as writer:
+            extra = {"next_output": 1}
+            if diagnostics is not None:
+                diagnostics.write(sim)
+                extra.update(diagnostic_rows=diagnostics.writer.n_written, diagnostic_state=diagnostics.state)
+            write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(), extra=extra)
+            write_snapshot(writer, sim, scene)
+            _continue(sim, scene, writer, outdir, 1, progress, diagnostics)
+    finally:
+        if diagnostics is not None:
+            diagnostics.close()
+    return RunResult(outdir=outdir, snapshots=target, simulation=sim, time_unit=time_unit)
 
 
 def restart_run(outdir, progress=True):
@@ -187,15 +257,23 @@ def restart_run(outdir, progress=True):
                                 source=str(outdir / CHECKPOINT_FILE))
     _set_threads(scene)
     sim = restore(scene.build(), header, state, pieces)
-    next_output = header["extra"]["next_output"]
+    extra = header["extra"]
+    next_output = extra["next_output"]
+    diagnostics = None
+    if scene.spec.diagnostics is not None:
+        diagnostics = DiagnosticsOutput(scene, sim, outdir / DIAGNOSTICS_FILE, append=True,
+                                        rows=extra["diagnostic_rows"], state=extra["diagnostic_state"])
     writer = SnapshotWriter.append_to(outdir / SNAPSHOT_FILE)
     try:
         if writer.n_written < next_output:
             write_snapshot(writer, sim, scene)  # the crash came between checkpoint and snapshot
-        _continue(sim, scene, writer, outdir, next_output, progress)
+        _continue(sim, scene, writer, outdir, next_output, progress, diagnostics)
     finally:
         writer.close()
-    return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim)
+        if diagnostics is not None:
+            diagnostics.close()
+    return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim,
+                     time_unit=output_unit(scene, "time", sim.units))
 
 
 def _set_threads(scene):

@@ -207,6 +207,7 @@ class Simulation:
             arrays["alpha"] = np.full(n, visc.alpha_min)
         self._alpha_constant = visc.alpha if visc is not None else 0.0
         self._beta = visc.beta if visc is not None else 0.0
+        self._all_pairs = bool(visc is not None and visc.all_pairs)
         self._conductivity_alpha = hydro.conductivity.alpha_u if hydro.conductivity is not None else 0.0
         self._no_alpha = np.zeros(1)
         self._no_energy = np.zeros(1)
@@ -250,6 +251,12 @@ class Simulation:
     def total_energy(self):
         """Kinetic plus thermal energy, Quantity [energy]."""
         return self.kinetic_energy + self.thermal_energy
+
+    @property
+    def potential_energy(self):
+        """Potential energy of the pieces (gravity) at the current positions, Quantity [energy]."""
+        self._ensure_initialised()
+        return self.units.to_physical(float(sum(piece.potential_energy(self) for piece in self._pieces)), "energy")
 
     @property
     def momentum(self):
@@ -325,7 +332,7 @@ class Simulation:
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
                                      self._viscosity_on, self._alpha_constant, self._beta,
-                                     self._conductivity_alpha, self._energy_on,
+                                     self._conductivity_alpha, self._energy_on, self._all_pairs,
                                      tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
                                      tree.period, s["acceleration"], du_dt, s["vsig_max"])
 

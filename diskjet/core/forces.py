@@ -38,11 +38,13 @@ from .tree import gather_leaf
 
 @njit(parallel=True, cache=True)
 def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
-                     kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on,
+                     kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs,
                      start, count, nxt, lower, upper, rmax, period,
                      acc, du_dt, vsig_max):
     """Overwrite ``acc``, ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the particles in ``leaves``.
 
+    With ``all_pairs`` the viscosity acts on receding pairs too (a shear
+    viscosity for disks, Lodato & Price 2010); it stays dissipative.
     ``radius`` is each particle's support radius ``support * h`` (the tree's
     ``rmax`` is built from it).  ``alpha`` holds per-particle viscosity parameters when a switch is used
     (``alpha.size == pos.shape[0]``); otherwise ``alpha_constant`` applies to all.
@@ -112,7 +114,7 @@ def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, so
                     vsig = c_i + c_j - beta * min(w, 0.0)
                     if vsig > vsig_i:
                         vsig_i = vsig
-                    if viscosity_on and w < 0.0:
+                    if viscosity_on and (w < 0.0 or all_pairs):
                         alpha_ij = 0.5 * (alpha_i + (alpha[j] if per_particle_alpha else alpha_constant))
                         visc = -0.5 * alpha_ij * vsig * w / rho_bar
                         fp -= m_j * visc * f_bar

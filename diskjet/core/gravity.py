@@ -75,9 +75,14 @@ PLUMMER = -1
 NEWTON = -2
 
 #: particles per group of the tree walk (one walk serves them all)
-GROUP_SIZE = 64
+GROUP_SIZE = 128
 #: initial capacity of the interaction lists of a group (they grow as needed)
 _LIST_CAPACITY = 2048
+#: groups per parallel chunk (one set of interaction-list buffers per chunk)
+_GROUP_CHUNK = 8
+#: floating-point licences of the tree walk's inner loops: reassociation lets the
+#: sums vectorise; no assumption that values are finite (masked lanes may not be)
+_FAST = {"reassoc", "contract", "arcp", "afn", "nsz"}
 
 
 # ----------------------------------------------------------------- softening
@@ -230,7 +235,7 @@ def _grad_h_term(mode, r, h_i, h_j, zo_i, zo_j):
 
 
 # ------------------------------------------------------------ direct summation
-@njit(parallel=True, cache=True)
+@njit(parallel=True, error_model="numpy", cache=True)
 def direct_gravity(targets, pos, mass, soft, mode, eps, G, zeta_omega, acc, pot):
     """Exact O(N^2) self-gravity of the ``targets`` from all particles.
 
@@ -399,9 +404,37 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
     return node_mass, node_com, node_quad, node_size
 
 
+@njit(parallel=True, cache=True)
+def pack_nodes(lower, upper, node_mass, node_com, node_quad, node_size, theta, quadrupole):
+    """Node records for :func:`tree_gravity`.
+
+    Returns ``node_box (n, 7)``: lower and upper corners and ``(size/theta)^2``,
+    the squared distance beyond which the node is accepted; and
+    ``node_data (n, 10)``: centre of mass, mass and quadrupole (zeros if
+    ``quadrupole`` is False).  Code units.
+    """
+    n_nodes = node_mass.size
+    node_box = np.empty((n_nodes, 7))
+    node_data = np.empty((n_nodes, 10))
+    for node in prange(n_nodes):
+        for k in range(3):
+            node_box[node, k] = lower[node, k]
+            node_box[node, 3 + k] = upper[node, k]
+            node_data[node, k] = node_com[node, k]
+        node_box[node, 6] = (node_size[node] / theta) ** 2 if theta > 0.0 else np.inf
+        node_data[node, 3] = node_mass[node]
+        for k in range(6):
+            node_data[node, 4 + k] = node_quad[node, k] if quadrupole else 0.0
+    return node_box, node_data
+
+
 @njit(cache=True)
 def walk_groups(count, nxt, group_size):
-    """Nodes that the tree walk treats as groups: the first node along each branch with at most ``group_size`` particles (or a leaf)."""
+    """Nodes the tree walk treats as groups.
+
+    The first node along each branch with at most ``group_size`` particles
+    (or a leaf); together they cover every particle once.
+    """
     n_nodes = count.size
     out = np.empty(n_nodes, dtype=np.int64)
     found = 0
@@ -416,49 +449,203 @@ def walk_groups(count, nxt, group_size):
     return out[:found].copy()
 
 
-@njit(inline="always", cache=True)
-def _point_box_distance2(x, y, z, lower, upper, node):
-    d2 = 0.0
-    for k in range(3):
-        c = x if k == 0 else (y if k == 1 else z)
-        if c < lower[node, k]:
-            d = lower[node, k] - c
-            d2 += d * d
-        elif c > upper[node, k]:
-            d = c - upper[node, k]
-            d2 += d * d
-    return d2
+@njit(fastmath=_FAST, error_model="numpy", cache=True)
+def _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count, nxt, rmax, node_box, node_data,
+                scale_length, scale_mass, nd, pd):
+    """Interaction lists of one group: accepted nodes into ``nd``, particles of opened leaves into ``pd``.
+
+    ``nd`` (float32) holds centres of mass relative to the group's centre in
+    units of ``scale_length``, masses in units of ``scale_mass`` and
+    quadrupoles in ``scale_mass scale_length^2``: single precision is ample
+    for the far field (its error is that of the multipole expansion, 1e-4)
+    and doubles the width of the vector arithmetic.
+
+    Returns ``(n_nodes_listed, n_particles_listed)``, or ``(-1, -1)`` when a
+    list would overflow (the caller grows the buffers and walks again).  The
+    lists are never reallocated inside the walk: a reassigned array in the
+    loop would cost reference counting at every visited node.
+    """
+    n_nodes = start.size
+    correct = zeta_omega.size == pos.shape[0]
+    node_cap = nd.shape[1]
+    part_cap = pd.shape[1]
+    glx = node_box[grp, 0]
+    gly = node_box[grp, 1]
+    glz = node_box[grp, 2]
+    gux = node_box[grp, 3]
+    guy = node_box[grp, 4]
+    guz = node_box[grp, 5]
+    gcx = 0.5 * (glx + gux)
+    gcy = 0.5 * (gly + guy)
+    gcz = 0.5 * (glz + guz)
+    inv_l = 1.0 / scale_length
+    inv_m = 1.0 / scale_mass
+    inv_ml2 = inv_m * inv_l * inv_l
+    n_list = 0
+    p_list = 0
+    node = 0
+    while node < n_nodes:
+        # the decision is computed without branches (a walk is dominated by mispredictions)
+        gap_x = max(node_box[node, 0] - gux, glx - node_box[node, 3], 0.0)
+        gap_y = max(node_box[node, 1] - guy, gly - node_box[node, 4], 0.0)
+        gap_z = max(node_box[node, 2] - guz, glz - node_box[node, 5], 0.0)
+        reach = max(reach_g, rmax[node])
+        separated = gap_x * gap_x + gap_y * gap_y + gap_z * gap_z > reach * reach
+        cx = node_data[node, 0]
+        cy = node_data[node, 1]
+        cz = node_data[node, 2]
+        dx = max(glx - cx, cx - gux, 0.0)
+        dy = max(gly - cy, cy - guy, 0.0)
+        dz = max(glz - cz, cz - guz, 0.0)
+        accept = separated and (dx * dx + dy * dy + dz * dz > node_box[node, 6])
+        if n_list == node_cap:
+            return -1, -1
+        # far field in single precision, scaled to O(1) numbers about the group's centre
+        nd[0, n_list] = np.float32((cx - gcx) * inv_l)
+        nd[1, n_list] = np.float32((cy - gcy) * inv_l)
+        nd[2, n_list] = np.float32((cz - gcz) * inv_l)
+        nd[3, n_list] = np.float32(node_data[node, 3] * inv_m)
+        for k in range(4, 10):
+            q = node_data[node, k] * inv_ml2
+            # below 1e-30 (in units of the root's M L^2) the term is nil, and in single precision it
+            # would be subnormal, which the vector units process a hundred times slower
+            nd[k, n_list] = np.float32(q) if abs(q) > 1e-30 else np.float32(0.0)
+        n_list += 1 if accept else 0
+        if (not accept) and (nxt[node] == node + 1 or node == grp):
+            s = start[node]
+            c = count[node]
+            if p_list + c > part_cap:
+                return -1, -1
+            for j in range(s, s + c):
+                pd[0, p_list] = pos[j, 0]
+                pd[1, p_list] = pos[j, 1]
+                pd[2, p_list] = pos[j, 2]
+                pd[3, p_list] = mass[j]
+                pd[4, p_list] = soft[j] if mode >= 0 else 0.0
+                pd[5, p_list] = zeta_omega[j] if correct else 0.0
+                p_list += 1
+            node = nxt[node]
+        else:
+            node = nxt[node] if accept else node + 1
+    return n_list, p_list
 
 
-@njit(inline="always", cache=True)
-def _box_box_distance2(lower, upper, a, b):
-    d2 = 0.0
-    for k in range(3):
-        gap = max(lower[b, k] - upper[a, k], lower[a, k] - upper[b, k], 0.0)
-        d2 += gap * gap
-    return d2
+@njit(fastmath=_FAST, error_model="numpy", cache=True)
+def _far_field(nd, n_list, xs, ys, zs, eps2):
+    # monopole + quadrupole of the accepted nodes at one point, single precision (scaled units)
+    fx = np.float32(0.0)
+    fy = np.float32(0.0)
+    fz = np.float32(0.0)
+    fphi = np.float32(0.0)
+    for k in range(n_list):
+        dx = xs - nd[0, k]
+        dy = ys - nd[1, k]
+        dz = zs - nd[2, k]
+        r2 = dx * dx + dy * dy + dz * dz + eps2
+        inv_r = np.float32(1.0) / np.sqrt(r2)
+        inv_r2 = inv_r * inv_r
+        inv_r3 = inv_r * inv_r2
+        inv_r5 = inv_r3 * inv_r2
+        qx = nd[4, k] * dx + nd[7, k] * dy + nd[8, k] * dz
+        qy = nd[7, k] * dx + nd[5, k] * dy + nd[9, k] * dz
+        qz = nd[8, k] * dx + nd[9, k] * dy + nd[6, k] * dz
+        dqd = dx * qx + dy * qy + dz * qz
+        radial = -nd[3, k] * inv_r3 - np.float32(2.5) * dqd * inv_r5 * inv_r2
+        fx += radial * dx + qx * inv_r5
+        fy += radial * dy + qy * inv_r5
+        fz += radial * dz + qz * inv_r5
+        fphi -= nd[3, k] * inv_r + np.float32(0.5) * dqd * inv_r5
+    return fx, fy, fz, fphi
 
 
-@njit(cache=True)
-def _grow_rows(a, size):
-    # a larger copy of a (rows, capacity) list
-    out = np.empty((a.shape[0], max(2 * a.shape[1], size)), dtype=a.dtype)
-    out[:, :a.shape[1]] = a
-    return out
+@njit(fastmath=_FAST, error_model="numpy", cache=True)
+def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
+                  node_box, scale_length, scale_mass, nd, pd, near, acc, pot):
+    # forces on the particles of one group from its interaction lists
+    correct = zeta_omega.size == pos.shape[0]
+    eps2 = eps * eps if mode == PLUMMER else 0.0
+    support = kernel_support(mode)
+    # particles of the list that may fall inside the kernel support of a group member
+    n_near = 0
+    if mode >= 0:
+        for k in range(p_list):
+            reach = max(reach_g, support * pd[4, k])
+            dx = max(node_box[grp, 0] - pd[0, k], pd[0, k] - node_box[grp, 3], 0.0)
+            dy = max(node_box[grp, 1] - pd[1, k], pd[1, k] - node_box[grp, 4], 0.0)
+            dz = max(node_box[grp, 2] - pd[2, k], pd[2, k] - node_box[grp, 5], 0.0)
+            if dx * dx + dy * dy + dz * dz < reach * reach:
+                near[n_near] = k
+                n_near += 1
+    gcx = 0.5 * (node_box[grp, 0] + node_box[grp, 3])
+    gcy = 0.5 * (node_box[grp, 1] + node_box[grp, 4])
+    gcz = 0.5 * (node_box[grp, 2] + node_box[grp, 5])
+    inv_l = 1.0 / scale_length
+    eps2_s = np.float32(eps2 * inv_l * inv_l)
+    far_acc = G * scale_mass * inv_l * inv_l
+    far_pot = G * scale_mass * inv_l
+    s_g = start[grp]
+    for i in range(s_g, s_g + count[grp]):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        xs = np.float32((xi - gcx) * inv_l)
+        ys = np.float32((yi - gcy) * inv_l)
+        zs = np.float32((zi - gcz) * inv_l)
+        fx, fy, fz, fphi = _far_field(nd, n_list, xs, ys, zs, eps2_s)
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        phi = 0.0
+        # opened leaves: Newtonian (or Plummer) sum without branches, so that it vectorises ...
+        for k in range(p_list):
+            dx = xi - pd[0, k]
+            dy = yi - pd[1, k]
+            dz = zi - pd[2, k]
+            r2 = dx * dx + dy * dy + dz * dz
+            present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
+            inv = 1.0 / math.sqrt(r2 + eps2 if present else 1.0)
+            m = pd[3, k] if present else 0.0
+            mg = m * inv * inv * inv
+            ax -= mg * dx
+            ay -= mg * dy
+            az -= mg * dz
+            phi -= m * inv
+        h_i = soft[i] if mode >= 0 else 0.0
+        if mode >= 0:
+            # ... then the pairs inside a kernel support are corrected, from the short list of near ones
+            zo_i = zeta_omega[i] if correct else 0.0
+            for n_k in range(n_near):
+                k = near[n_k]
+                dx = xi - pd[0, k]
+                dy = yi - pd[1, k]
+                dz = zi - pd[2, k]
+                r2 = dx * dx + dy * dy + dz * dz
+                reach = support * max(h_i, pd[4, k])
+                if r2 >= reach * reach or r2 == 0.0:
+                    continue
+                g, p = _pair(mode, r2, h_i, pd[4, k], eps)
+                r = math.sqrt(r2)
+                inv = 1.0 / r
+                g -= inv * inv * inv
+                p += inv
+                if correct:
+                    g += _grad_h_term(mode, r, h_i, pd[4, k], zo_i, pd[5, k])
+                m = pd[3, k]
+                ax -= m * g * dx
+                ay -= m * g * dy
+                az -= m * g * dz
+                phi += m * p
+        if correct:
+            phi += mass[i] * self_potential(mode, h_i)
+        acc[i, 0] += G * ax + far_acc * fx
+        acc[i, 1] += G * ay + far_acc * fy
+        acc[i, 2] += G * az + far_acc * fz
+        pot[i] = G * phi + far_pot * fphi
 
 
-@njit(cache=True)
-def _grow(a, size):
-    # a larger copy of a 1D list
-    out = np.empty(max(2 * a.size, size), dtype=a.dtype)
-    out[:a.size] = a
-    return out
-
-
-@njit(parallel=True, fastmath=True, cache=True)
-def tree_gravity(groups, pos, mass, soft, mode, eps, G, theta, quadrupole, zeta_omega, min_reach,
-                 start, count, nxt, lower, upper, rmax, node_mass, node_com, node_quad, node_size,
-                 acc, pot):
+@njit(parallel=True, cache=True)
+def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, start, count, nxt, rmax,
+                 node_box, node_data, acc, pot):
     """Barnes-Hut self-gravity of all particles (monopole + quadrupole), walked per group.
 
     Parameters
@@ -471,17 +658,15 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, theta, quadrupole, zeta_
         Kernel id, ``PLUMMER`` or ``NEWTON``.
     eps : float
         Plummer length [length].
-    G, theta : float
-        Gravitational constant (code units) and opening angle.
-    quadrupole : bool
-        Include the quadrupole moments of accepted nodes.
+    G : float
+        Gravitational constant (code units).
     zeta_omega : array
         ``zeta/Omega`` per particle (grad-h term); size 0 turns it off.
     min_reach : float
         Softened interactions reach at least this far [length] (the tree's ``rmax``
         may come from another set of radii).
-    start, count, nxt, lower, upper, rmax : tree arrays (:class:`diskjet.core.tree.Tree`)
-    node_mass, node_com, node_quad, node_size : from :func:`node_moments`
+    start, count, nxt, rmax : tree arrays (:class:`diskjet.core.tree.Tree`)
+    node_box, node_data : from :func:`pack_nodes` (the opening angle and moments)
     acc : (N, 3) array
         ``a`` is *added* [length/time^2].
     pot : (N,) array
@@ -492,116 +677,32 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, theta, quadrupole, zeta_
     interactions : int
         Number of particle-node plus particle-particle interactions evaluated.
     """
-    n = pos.shape[0]
-    n_nodes = start.size
-    correct = zeta_omega.size == n
-    theta2 = theta * theta
-    eps2 = eps * eps if mode == PLUMMER else 0.0
     total = 0
-    for gi in prange(groups.size):
-        grp = groups[gi]
-        node_cap = _LIST_CAPACITY
-        part_cap = _LIST_CAPACITY
-        nd = np.empty((10, node_cap))   # com x y z, mass, quadrupole xx yy zz xy xz yz
-        pd = np.empty((6, part_cap))    # x y z, mass, h, zeta/omega
-        pj = np.empty(part_cap, dtype=np.int64)
-        n_list = 0
-        p_list = 0
-        reach_g = max(rmax[grp], min_reach)
-        node = 0
-        while node < n_nodes:
-            open_it = True
-            if node != grp:
-                reach = max(reach_g, rmax[node])
-                bb2 = _box_box_distance2(lower, upper, grp, node)
-                if bb2 > reach * reach:
-                    d2 = _point_box_distance2(node_com[node, 0], node_com[node, 1], node_com[node, 2],
-                                              lower, upper, grp)
-                    size = node_size[node]
-                    if size * size < theta2 * d2:
-                        open_it = False
-            if not open_it:
-                if n_list == node_cap:
-                    nd = _grow_rows(nd, n_list + 1)
-                    node_cap = nd.shape[1]
-                nd[0, n_list] = node_com[node, 0]
-                nd[1, n_list] = node_com[node, 1]
-                nd[2, n_list] = node_com[node, 2]
-                nd[3, n_list] = node_mass[node]
-                for k in range(6):
-                    nd[4 + k, n_list] = node_quad[node, k] if quadrupole else 0.0
-                n_list += 1
-                node = nxt[node]
-            elif nxt[node] == node + 1 or node == grp:
-                s = start[node]
-                c = count[node]
-                if p_list + c > part_cap:
-                    pd = _grow_rows(pd, p_list + c)
-                    pj = _grow(pj, p_list + c)
-                    part_cap = pj.size
-                for j in range(s, s + c):
-                    pd[0, p_list] = pos[j, 0]
-                    pd[1, p_list] = pos[j, 1]
-                    pd[2, p_list] = pos[j, 2]
-                    pd[3, p_list] = mass[j]
-                    pd[4, p_list] = soft[j] if mode >= 0 else 0.0
-                    pd[5, p_list] = zeta_omega[j] if correct else 0.0
-                    pj[p_list] = j
-                    p_list += 1
-                node = nxt[node]
-            else:
-                node += 1
-        s_g = start[grp]
-        for i in range(s_g, s_g + count[grp]):
-            xi = pos[i, 0]
-            yi = pos[i, 1]
-            zi = pos[i, 2]
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            phi = 0.0
-            for k in range(n_list):
-                dx = xi - nd[0, k]
-                dy = yi - nd[1, k]
-                dz = zi - nd[2, k]
-                r2 = dx * dx + dy * dy + dz * dz + eps2
-                inv_r2 = 1.0 / r2
-                inv_r = math.sqrt(inv_r2)
-                inv_r3 = inv_r * inv_r2
-                inv_r5 = inv_r3 * inv_r2
-                qx = nd[4, k] * dx + nd[7, k] * dy + nd[8, k] * dz
-                qy = nd[7, k] * dx + nd[5, k] * dy + nd[9, k] * dz
-                qz = nd[8, k] * dx + nd[9, k] * dy + nd[6, k] * dz
-                dqd = dx * qx + dy * qy + dz * qz
-                radial = -nd[3, k] * inv_r3 - 2.5 * dqd * inv_r5 * inv_r2
-                ax += radial * dx + qx * inv_r5
-                ay += radial * dy + qy * inv_r5
-                az += radial * dz + qz * inv_r5
-                phi -= nd[3, k] * inv_r + 0.5 * dqd * inv_r5
-            h_i = soft[i] if mode >= 0 else 0.0
-            zo_i = zeta_omega[i] if correct else 0.0
-            for k in range(p_list):
-                dx = xi - pd[0, k]
-                dy = yi - pd[1, k]
-                dz = zi - pd[2, k]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 == 0.0:
-                    continue
-                g, p = _pair(mode, r2, h_i, pd[4, k], eps)
-                if correct:
-                    g += _grad_h_term(mode, math.sqrt(r2), h_i, pd[4, k], zo_i, pd[5, k])
-                m = pd[3, k]
-                ax -= m * g * dx
-                ay -= m * g * dy
-                az -= m * g * dz
-                phi += m * p
-            if correct:
-                phi += mass[i] * self_potential(mode, h_i)
-            acc[i, 0] += G * ax
-            acc[i, 1] += G * ay
-            acc[i, 2] += G * az
-            pot[i] = G * phi
-        total += count[grp] * (n_list + p_list)
+    # units of the single-precision far field: the root's size and mass
+    scale_length = max(node_box[0, 3] - node_box[0, 0], node_box[0, 4] - node_box[0, 1],
+                       node_box[0, 5] - node_box[0, 2])
+    if scale_length <= 0.0:
+        scale_length = 1.0
+    scale_mass = node_data[0, 3]
+    n_chunks = (groups.size + _GROUP_CHUNK - 1) // _GROUP_CHUNK
+    for chunk in prange(n_chunks):
+        # one set of list buffers per chunk of groups (allocating per group costs page faults)
+        nd = np.empty((10, _LIST_CAPACITY), dtype=np.float32)   # com x y z, mass, quadrupole xx yy zz xy xz yz
+        pd = np.empty((6, _LIST_CAPACITY))    # x y z, mass, h, zeta/omega
+        for gi in range(chunk * _GROUP_CHUNK, min((chunk + 1) * _GROUP_CHUNK, groups.size)):
+            grp = groups[gi]
+            reach_g = max(rmax[grp], min_reach)
+            n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count, nxt,
+                                         rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
+            while n_list < 0:
+                nd = np.empty((10, 2 * nd.shape[1]), dtype=np.float32)
+                pd = np.empty((6, 2 * pd.shape[1]))
+                n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count,
+                                             nxt, rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
+            near = np.empty(p_list if mode >= 0 else 0, dtype=np.int64)
+            _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
+                          node_box, scale_length, scale_mass, nd, pd, near, acc, pot)
+            total += count[grp] * (n_list + p_list)
     return total
 
 
@@ -619,14 +720,14 @@ def softening_zeta(leaves, pos, mass, h, rho, omega, mode, start, count, nxt, lo
         cap = 512
         cand_idx = np.empty(cap, dtype=np.int64)
         cand_dx = np.empty((3, cap))
-        n_cand = gather_leaf(leaf, rmax[leaf], False, pos, start, count, nxt, lower, upper, rmax, period,
+        n_cand = gather_leaf(leaf, rmax[leaf], False, pos, h, start, count, nxt, lower, upper, rmax, period,
                              cand_idx, cand_dx)
         if n_cand > cap:
             cap = 2 * n_cand
             cand_idx = np.empty(cap, dtype=np.int64)
             cand_dx = np.empty((3, cap))
-            n_cand = gather_leaf(leaf, rmax[leaf], False, pos, start, count, nxt, lower, upper, rmax, period, cand_idx,
-                             cand_dx)
+            n_cand = gather_leaf(leaf, rmax[leaf], False, pos, h, start, count, nxt, lower, upper, rmax, period,
+                                 cand_idx, cand_dx)
         cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
         cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
         cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
@@ -648,71 +749,105 @@ def softening_zeta(leaves, pos, mass, h, rho, omega, mode, start, count, nxt, lo
             out[i] = -h_i / (3.0 * rho[i]) * total / omega[i]
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def potential_energy(mass, pot):
-    """``1/2 sum_i m_i pot_i`` (energy, code units) of a specific potential from a self-gravity pass."""
+    """``1/2 sum_i m_i pot_i`` (energy, code units) of a specific potential from a self-gravity pass.
+
+    A serial sum: one pass of two loads per particle, faster than waking threads, and reproducible.
+    """
     e = 0.0
-    for i in prange(mass.size):
+    for i in range(mass.size):
         e += mass[i] * pot[i]
     return 0.5 * e
 
 
 # ------------------------------------------------------------------- sinks
-@njit(parallel=True, cache=True)
-def sink_gas_gravity(pos, mass, acc, sink_pos, sink_mass, sink_h, sink_moving, mode, G):
-    """Pull of the sinks on the particles and the particles' pull on the sinks.
+#: below this many particles the sink passes run on one thread (waking threads costs more)
+SERIAL_BELOW = 2048
 
-    Each sink ``s`` softens its pull with its own length ``sink_h[s]`` (the
-    kernel's ``h`` in kernel modes).  The particles' acceleration is *added* to
-    ``acc``; returns ``(sink_acc (S, 3), energy)``: the reflex acceleration of
-    each sink (zero for sinks with ``sink_moving[s] == False``) and the
-    sink-particle potential energy ``-G sum M_s m_i |phi|``.  Code units.
-    """
-    n = pos.shape[0]
+
+@njit(inline="always", cache=True)
+def _sink_gas_range(lo, hi, pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial):
+    # particles lo..hi-1: pull of the sinks added to acc; reflex sums and energy into partial (S, 4)
     n_sinks = sink_mass.size
-    n_chunks = min(n, 64)
-    partial = np.zeros((max(n_chunks, 1), n_sinks, 4))
-    per_chunk = (n + n_chunks - 1) // max(n_chunks, 1)
+    for i in range(lo, hi):
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for s in range(n_sinks):
+            dx = pos[i, 0] - sink_pos[s, 0]
+            dy = pos[i, 1] - sink_pos[s, 1]
+            dz = pos[i, 2] - sink_pos[s, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 == 0.0:
+                continue
+            h = sink_h[s]
+            if h > 0.0:
+                g, p = softened(mode, math.sqrt(r2), h)
+            else:
+                g, p = softened(NEWTON, math.sqrt(r2), 1.0)
+            f = G * sink_mass[s] * g
+            ax -= f * dx
+            ay -= f * dy
+            az -= f * dz
+            fm = G * mass[i] * g
+            partial[s, 0] += fm * dx
+            partial[s, 1] += fm * dy
+            partial[s, 2] += fm * dz
+            partial[s, 3] += G * sink_mass[s] * mass[i] * p
+        acc[i, 0] += ax
+        acc[i, 1] += ay
+        acc[i, 2] += az
+
+
+@njit(parallel=True, cache=True)
+def _sink_gas_parallel(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial):
+    n = pos.shape[0]
+    n_chunks = partial.shape[0]
+    per_chunk = (n + n_chunks - 1) // n_chunks
     for c in prange(n_chunks):
-        lo = c * per_chunk
-        hi = min(n, lo + per_chunk)
-        for i in range(lo, hi):
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            for s in range(n_sinks):
-                dx = pos[i, 0] - sink_pos[s, 0]
-                dy = pos[i, 1] - sink_pos[s, 1]
-                dz = pos[i, 2] - sink_pos[s, 2]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 == 0.0:
-                    continue
-                h = sink_h[s]
-                if h > 0.0:
-                    g, p = softened(mode, math.sqrt(r2), h)
-                else:
-                    g, p = softened(NEWTON, math.sqrt(r2), 1.0)
-                f = G * sink_mass[s] * g
-                ax -= f * dx
-                ay -= f * dy
-                az -= f * dz
-                fm = G * mass[i] * g
-                partial[c, s, 0] += fm * dx
-                partial[c, s, 1] += fm * dy
-                partial[c, s, 2] += fm * dz
-                partial[c, s, 3] += G * sink_mass[s] * mass[i] * p
-            acc[i, 0] += ax
-            acc[i, 1] += ay
-            acc[i, 2] += az
+        _sink_gas_range(c * per_chunk, min(n, (c + 1) * per_chunk), pos, mass, acc, sink_pos, sink_mass, sink_h,
+                        mode, G, partial[c])
+
+
+@njit(cache=True)
+def _sink_gas_serial(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial):
+    _sink_gas_range(0, pos.shape[0], pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial[0])
+
+
+@njit(cache=True)
+def _sink_reduce(partial, sink_moving):
+    n_sinks = partial.shape[1]
     sink_acc = np.zeros((n_sinks, 3))
     energy = 0.0
-    for c in range(n_chunks):
+    for c in range(partial.shape[0]):
         for s in range(n_sinks):
             if sink_moving[s]:
                 for k in range(3):
                     sink_acc[s, k] += partial[c, s, k]
             energy += partial[c, s, 3]
     return sink_acc, energy
+
+
+def sink_gas_gravity(pos, mass, acc, sink_pos, sink_mass, sink_h, sink_moving, mode, G):
+    """Pull of the sinks on the particles and the particles' pull on the sinks.
+
+    Each sink ``s`` softens its pull with its own length ``sink_h[s]`` (the
+    kernel's ``h`` in kernel modes, the Plummer length otherwise; 0: point
+    mass).  The particles' acceleration is *added* to ``acc``; returns
+    ``(sink_acc (S, 3), energy)``: the reflex acceleration of each sink (zero
+    where ``sink_moving[s]`` is False) and the sink-particle potential energy.
+    The reflex sums are made per chunk of particles in a fixed order, so the
+    result does not depend on the thread count.  Code units.
+    """
+    n = pos.shape[0]
+    if n < SERIAL_BELOW:
+        partial = np.zeros((1, sink_mass.size, 4))
+        _sink_gas_serial(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial)
+    else:
+        partial = np.zeros((64, sink_mass.size, 4))
+        _sink_gas_parallel(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial)
+    return _sink_reduce(partial, sink_moving)
 
 
 @njit(cache=True)
@@ -786,31 +921,45 @@ def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius
     return found
 
 
+@njit(inline="always", cache=True)
+def _orbit_range(lo, hi, pos, sink_pos, sink_mass, sink_h, G, fraction):
+    dt_min = np.inf
+    for i in range(lo, hi):
+        for s in range(sink_mass.size):
+            dx = pos[i, 0] - sink_pos[s, 0]
+            dy = pos[i, 1] - sink_pos[s, 1]
+            dz = pos[i, 2] - sink_pos[s, 2]
+            r = max(math.sqrt(dx * dx + dy * dy + dz * dz), sink_h[s])
+            if r > 0.0 and sink_mass[s] > 0.0:
+                dt = fraction * 2.0 * math.pi * math.sqrt(r * r * r / (G * sink_mass[s]))
+                if dt < dt_min:
+                    dt_min = dt
+    return dt_min
+
+
 @njit(parallel=True, cache=True)
+def _orbit_parallel(pos, sink_pos, sink_mass, sink_h, G, fraction, best):
+    n = pos.shape[0]
+    n_chunks = best.size
+    per_chunk = (n + n_chunks - 1) // n_chunks
+    for c in prange(n_chunks):
+        best[c] = _orbit_range(c * per_chunk, min(n, (c + 1) * per_chunk), pos, sink_pos, sink_mass, sink_h, G,
+                               fraction)
+
+
+@njit(cache=True)
+def _orbit_serial(pos, sink_pos, sink_mass, sink_h, G, fraction):
+    return _orbit_range(0, pos.shape[0], pos, sink_pos, sink_mass, sink_h, G, fraction)
+
+
 def sink_orbit_timestep(pos, sink_pos, sink_mass, sink_h, G, fraction):
     """Smallest ``fraction * 2 pi sqrt(r^3 / (G M_s))`` over particles and sinks (time, code units).
 
-    ``r`` is at least the sink's softening length (inside it the orbital time
+    ``r`` is at least ``sink_h[s]`` (inside a softened sink the orbital time
     does not shrink further).
     """
-    n = pos.shape[0]
-    n_sinks = sink_mass.size
-    n_chunks = min(n, 64)
-    best = np.full(max(n_chunks, 1), np.inf)
-    per_chunk = (n + n_chunks - 1) // max(n_chunks, 1)
-    for c in prange(n_chunks):
-        lo = c * per_chunk
-        hi = min(n, lo + per_chunk)
-        dt_min = np.inf
-        for i in range(lo, hi):
-            for s in range(n_sinks):
-                dx = pos[i, 0] - sink_pos[s, 0]
-                dy = pos[i, 1] - sink_pos[s, 1]
-                dz = pos[i, 2] - sink_pos[s, 2]
-                r = max(math.sqrt(dx * dx + dy * dy + dz * dz), sink_h[s])
-                if r > 0.0 and sink_mass[s] > 0.0:
-                    dt = fraction * 2.0 * math.pi * math.sqrt(r * r * r / (G * sink_mass[s]))
-                    if dt < dt_min:
-                        dt_min = dt
-        best[c] = dt_min
+    if pos.shape[0] < SERIAL_BELOW:
+        return _orbit_serial(pos, sink_pos, sink_mass, sink_h, G, fraction)
+    best = np.empty(64)
+    _orbit_parallel(pos, sink_pos, sink_mass, sink_h, G, fraction, best)
     return best.min()

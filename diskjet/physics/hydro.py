@@ -121,6 +121,11 @@ class ArtificialViscosity(Piece):
         Floor of the switch.
     decay : float
         Decay rate in units of ``c_s / h``.
+    all_pairs : bool
+        Apply the viscosity to receding pairs as well (``v_sig = c_i + c_j`` there).
+        With a constant alpha this is the SPH form of a Shakura-Sunyaev shear
+        viscosity, ``alpha_SS ~ alpha h / (10 H)`` for the cubic spline (Lodato &
+        Price 2010); it remains dissipative pair by pair.
     """
 
     parameters = (
@@ -130,6 +135,8 @@ class ArtificialViscosity(Piece):
                   doc="time-dependent alpha switch, or None for constant alpha"),
         Parameter("alpha_min", "number", 0.1, minimum=0.0, doc="floor of the switch"),
         Parameter("decay", "number", 0.1, minimum=0.0, strict=True, doc="decay rate of alpha in units of c_s/h"),
+        Parameter("all_pairs", "boolean", False,
+                  doc="act on receding pairs too: a shear viscosity for disks (Lodato & Price 2010)"),
     )
 
 

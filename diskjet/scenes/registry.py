@@ -44,6 +44,8 @@ RUN_PARAMETERS = (
     Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest time step"),
     Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant time step (overrides criteria)"),
     Parameter("threads", "integer", None, minimum=1, doc="Numba threads (default: all cores)"),
+    Parameter("diagnostics_per_snapshot", "integer", 5, minimum=1,
+              doc="rows of the diagnostics time series per snapshot interval (scenes with diagnostics)"),
 )
 
 TOP_LEVEL_KEYS = ("scene", "title", "units", "parameters", "run")
@@ -61,6 +63,7 @@ class SceneSpec:
     default_units: dict
     output_units: dict
     default_t_end: str
+    diagnostics: object = None
 
     def describe(self):
         """Multi-line reference: the scene's doc and every parameter with its default."""
@@ -73,12 +76,17 @@ class SceneSpec:
 SCENES = {}
 
 
-def register(name, doc, parameters, default_units, output_units, default_t_end):
-    """Decorator that registers a builder ``build(values, units, timestepping) -> Simulation`` as a scene."""
+def register(name, doc, parameters, default_units, output_units, default_t_end, diagnostics=None):
+    """Decorator that registers a builder ``build(values, units, timestepping) -> Simulation`` as a scene.
+
+    ``diagnostics(sim, values, state) -> dict`` (code units, names in
+    :data:`diskjet.diagnostics.VARIABLES`) makes runs of the scene write a
+    diagnostics time series.
+    """
 
     def decorate(build):
         SCENES[name] = SceneSpec(name, doc, tuple(parameters), build, dict(default_units), dict(output_units),
-                                 default_t_end)
+                                 default_t_end, diagnostics)
         return build
 
     return decorate

@@ -1,0 +1,181 @@
+"""Tree self-gravity: time per force evaluation against N and theta, and REBOUND's tree on the same problem.
+
+Usage::
+
+    python benchmarks/bench_gravity.py                      # N = 1e4, 1e5, 1e6; writes docs/performance/gravity.md
+    python benchmarks/bench_gravity.py --sizes 10000 100000 --threads 2 --rebound-max-n 100000
+
+The problem is a Plummer sphere (G = M = a = 1, cut at 20 a, equal masses,
+no softening).  For each N and theta the script times a complete diskjet
+force evaluation (Morton sort, tree build, node moments, walk) and reports
+particle-forces per second, the median and 99th-percentile relative force
+error on 1000 random particles against exact direct summation, and, in the
+same run, REBOUND's own Barnes-Hut tree (``gravity = "tree"``, same theta,
+leapfrog, one step with a negligible dt so its accelerations belong to the
+same positions) with its time and errors.  REBOUND's PyPI wheel runs on one
+thread.
+
+Not part of the test run (pytest collects ``tests/`` only).
+"""
+import argparse
+import datetime
+import os
+import platform
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from diskjet.core import gravity as g
+from diskjet.core.tree import Tree, sort_order
+from diskjet.physics.gravity import GRAVITY_LEAF_SIZE
+from diskjet.scenes.plummer import plummer_sphere
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def diskjet_forces(pos, mass, theta):
+    """One full force evaluation; returns (acc, seconds, interactions)."""
+    started = time.perf_counter()
+    order, keys = sort_order(pos)
+    p = np.ascontiguousarray(pos[order])
+    m = np.ascontiguousarray(mass[order])
+    n = p.shape[0]
+    tree = Tree(p, np.zeros(n), np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
+    moments = g.node_moments(p, m, tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.leaves)
+    node_box, node_data = g.pack_nodes(tree.lower, tree.upper, *moments, theta, True)
+    groups = g.walk_groups(tree.count, tree.next, g.GROUP_SIZE)
+    acc = np.zeros((n, 3))
+    pot = np.zeros(n)
+    interactions = g.tree_gravity(groups, p, m, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), 0.0, tree.start,
+                                  tree.count, tree.next, tree.rmax, node_box, node_data, acc, pot)
+    seconds = time.perf_counter() - started
+    out = np.empty_like(acc)
+    out[order] = acc
+    return out, seconds, interactions
+
+
+def direct_reference(pos, mass, targets):
+    acc = np.zeros_like(pos)
+    pot = np.zeros(pos.shape[0])
+    g.direct_gravity(targets, pos, mass, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), acc, pot)
+    return acc[targets]
+
+
+def rebound_forces(pos, mass, theta, targets):
+    """REBOUND's tree: seconds for one step and the accelerations of ``targets``."""
+    import rebound
+
+    sim = rebound.Simulation()
+    sim.gravity = "tree"
+    sim.boundary = "open"
+    sim.integrator = "leapfrog"
+    sim.opening_angle2 = theta ** 2
+    sim.dt = 1e-12  # the half drifts do not move the particles measurably
+    sim.root_size = 2.05 * float(np.abs(pos).max())
+    for _ in range(pos.shape[0]):
+        sim.add(m=0.0)
+    sim.set_serialized_particle_data(m=np.ascontiguousarray(mass), xyz=np.ascontiguousarray(pos),
+                                     vxvyvz=np.zeros_like(pos))
+    started = time.perf_counter()
+    sim.steps(1)
+    seconds = time.perf_counter() - started
+    particles = sim.particles
+    acc = np.array([[particles[int(i)].ax, particles[int(i)].ay, particles[int(i)].az] for i in targets])
+    return acc, seconds
+
+
+def errors(acc, ref):
+    e = np.linalg.norm(acc - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    return float(np.median(e)), float(np.percentile(e, 99))
+
+
+def run(sizes, thetas, threads, rebound_max_n, repeats, seed=1):
+    numba.set_num_threads(threads)
+    rng = np.random.default_rng(seed)
+    rows = []
+    # compile outside the timings
+    small, _ = plummer_sphere(2000, rng)
+    diskjet_forces(small, np.full(2000, 1 / 2000), 0.5)
+    for n in sizes:
+        pos, _ = plummer_sphere(n, rng)
+        mass = np.full(n, 1.0 / n)
+        targets = np.sort(rng.choice(n, min(1000, n), replace=False)).astype(np.int64)
+        ref = direct_reference(pos, mass, targets)
+        for theta in thetas:
+            best = np.inf
+            for _ in range(repeats):
+                acc, seconds, interactions = diskjet_forces(pos, mass, theta)
+                best = min(best, seconds)
+            med, p99 = errors(acc[targets], ref)
+            row = {"n": n, "theta": theta, "seconds": best, "rate": n / best, "median": med, "p99": p99,
+                   "interactions": interactions / n}
+            if n <= rebound_max_n:
+                racc, rseconds = rebound_forces(pos, mass, theta, targets)
+                rmed, rp99 = errors(racc, ref)
+                row.update(rebound_seconds=rseconds, rebound_rate=n / rseconds, rebound_median=rmed,
+                           rebound_p99=rp99)
+            rows.append(row)
+            print(format_row(row), flush=True)
+    return rows
+
+
+def format_row(row):
+    text = (f"| {row['n']:.0e} | {row['theta']:.1f} | {row['seconds']:.3f} | {row['rate']:.3g} | "
+            f"{row['median']:.1e} | {row['p99']:.1e} | {row['interactions']:.0f} |")
+    if "rebound_seconds" in row:
+        text += (f" {row['rebound_seconds']:.3f} | {row['rebound_rate']:.3g} | {row['rebound_p99']:.1e} | "
+                 f"{row['rebound_seconds'] / row['seconds']:.1f} |")
+    else:
+        text += " - | - | - | - |"
+    return text
+
+
+def write_markdown(rows, path, threads, command):
+    import rebound
+
+    load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
+    lines = [
+        "# Tree gravity performance",
+        "",
+        f"Written by `benchmarks/bench_gravity.py` on {datetime.date.today().isoformat()}: "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, diskjet on {threads} Numba "
+        f"thread(s) (numba {numba.__version__}, threading layer {numba.threading_layer()}), REBOUND "
+        f"{rebound.__version__} (one thread). Load average at the end: {load[0]}.",
+        "",
+        "Problem: Plummer sphere, G = M = a = 1, no softening. One force evaluation of diskjet is the Morton sort, "
+        "tree build, node moments and the walk; REBOUND's is one leapfrog step with its tree "
+        "(`gravity = \"tree\"`, `opening_angle2 = theta^2`). Errors: relative force error "
+        "|a - a_direct| / |a_direct| on 1000 random particles against exact direct summation.",
+        "",
+        "| N | theta | diskjet s/eval | particle-forces/s | median error | 99th pct error | interactions/particle "
+        "| REBOUND s/step | REBOUND forces/s | REBOUND 99th pct | time ratio REBOUND/diskjet |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [format_row(row) for row in rows]
+    lines += ["", f"Reproduce: `{command}`", ""]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    parser.add_argument("--thetas", type=float, nargs="+", default=[0.3, 0.5, 0.7])
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--rebound-max-n", type=int, default=100_000,
+                        help="largest N also run with REBOUND (its tree takes ~40 s per step at 1e6)")
+    parser.add_argument("--repeats", type=int, default=3, help="timings per case (the fastest is kept)")
+    parser.add_argument("--output", default=str(ROOT / "docs" / "performance" / "gravity.md"))
+    args = parser.parse_args()
+    rows = run(args.sizes, args.thetas, args.threads, args.rebound_max_n, args.repeats)
+    command = "python benchmarks/bench_gravity.py " + " ".join(
+        [f"--sizes {' '.join(map(str, args.sizes))}", f"--thetas {' '.join(map(str, args.thetas))}",
+         f"--threads {args.threads}", f"--rebound-max-n {args.rebound_max_n}"])
+    write_markdown(rows, Path(args.output), args.threads, command)
+    print(f"wrote {args.output}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,592 @@
+"""Gravity pieces: sink particles (a central mass, a binary) and self-gravity.
+
+:class:`CentralMass` holds one or several :class:`Sink` bodies.  Sinks are not
+rows of the particle state: they live in the piece as code-unit arrays, are
+kicked and drifted with the particles (unless fixed), pull on every particle
+and feel the particles' pull in return.  A particle that comes inside a sink's
+accretion radius bound to it is accreted: its mass, momentum and angular
+momentum go to the sink (the sink moves to the centre of mass of the pair, the
+angular momentum the orbit does not carry goes into the sink's spin), so that
+the totals over particles plus sinks stay the same to round-off.
+
+:class:`SelfGravity` is the mutual gravity of the particles: a Barnes-Hut tree
+(monopole and quadrupole) or direct summation, softened by the SPH kernel with
+each particle's smoothing length, or by a fixed length for gravity-only
+particles.  See :mod:`diskjet.core.gravity` for the equations.
+
+Both work in the code units of the Simulation with ``G = units.G`` (1 unless
+the unit system was given a time unit).
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from ..core import gravity as core_gravity
+from ..core import integrate as core_integrate
+from ..core.kernels import CUBIC, KERNEL_IDS, SUPPORT
+from ..core.tree import Tree
+from ..parameters import Parameter, Piece
+from .base import PhysicsPiece
+
+__all__ = ["Sink", "CentralMass", "SelfGravity", "SinkView"]
+
+#: leaf size of the tree that self-gravity builds itself (gravity-only runs)
+GRAVITY_LEAF_SIZE = 16
+
+
+def _refuse_periodic(sim, name):
+    if np.any(sim._period > 0):
+        raise ValueError(f"{name} works in open space: periodic gravity needs Ewald sums, which diskjet does "
+                         f"not have; remove the PeriodicBox or the gravity piece")
+
+
+def _ensure_reorder_scratch(sim):
+    # without hydro the Simulation keeps no work arrays for sorting; gravity provides them
+    n = sim.n
+    vector = getattr(sim, "_scratch_vector", None)
+    if vector is None or vector.shape[0] != n:
+        sim._scratch_vector = np.empty((n, 3))
+        sim._scratch_scalar = np.empty(n)
+        sim._scratch_int = np.empty(n, dtype=np.int64)
+
+
+@njit(cache=True)
+def _advance(values, rates, moving, dt):
+    # values += rates dt for the moving sinks (a handful of bodies: one compiled loop, no temporaries)
+    for s in range(values.shape[0]):
+        if moving[s]:
+            for k in range(3):
+                values[s, k] += rates[s, k] * dt
+
+
+def _vector3(value, units, kind, name):
+    if value is None:
+        return np.zeros(3)
+    code = np.asarray(units.to_code(value, kind, name), dtype=np.float64)
+    if code.shape == ():
+        if code != 0.0:
+            raise ValueError(f"{name} must have 3 components (or be 0), got {value}")
+        return np.zeros(3)
+    if code.shape != (3,):
+        raise ValueError(f"{name} must have 3 components, got shape {code.shape}")
+    return code.copy()
+
+
+class Sink(Piece):
+    """A sink particle: a point mass that can accrete.
+
+    Parameters
+    ----------
+    mass : Quantity [mass]
+        Mass M of the sink.
+    position : Quantity [length], shape (3,)
+        Initial position (default the origin).
+    velocity : Quantity [velocity], shape (3,)
+        Initial velocity (default at rest).
+    softening_length : Quantity [length] or None
+        Radius beyond which the sink's pull is exactly Newtonian; inside it
+        the pull is that of a cubic-spline mass distribution of that support
+        radius (kernel softening, h = softening_length / 2), or of a Plummer
+        sphere of that length with ``CentralMass(softening="plummer")``.
+        None: a point mass.
+    accretion_radius : Quantity [length] or None
+        Particles inside it that are bound to the sink are accreted (None: no accretion).
+    fixed : bool
+        Keep the sink where it is (it then does not feel the particles).
+
+    Examples
+    --------
+    >>> import astropy.units as u, diskjet
+    >>> star = diskjet.Sink(mass=1 * u.M_sun, accretion_radius=0.1 * u.AU)
+    >>> star.mass
+    <Quantity 1. solMass>
+    """
+
+    parameters = (
+        Parameter("mass", "mass", required=True, minimum=0, strict=True, doc="mass of the sink"),
+        Parameter("position", "length", None, doc="initial position (3,), default the origin"),
+        Parameter("velocity", "velocity", None, doc="initial velocity (3,), default at rest"),
+        Parameter("softening_length", "length", None, minimum=0,
+                  doc="radius beyond which the pull is Newtonian (None: point mass)"),
+        Parameter("accretion_radius", "length", None, minimum=0,
+                  doc="bound particles inside it are accreted (None: no accretion)"),
+        Parameter("fixed", "boolean", False, doc="keep the sink in place (no reflex motion)"),
+    )
+
+
+class SinkView:
+    """Quantity accessors to the sinks of a :class:`CentralMass` (live state, physical units).
+
+    Array attributes have one row per sink, in the order the sinks were given.
+    """
+
+    def __init__(self, piece):
+        self._piece = piece
+        self._units = piece._units
+
+    def _q(self, values, kind):
+        return self._units.to_physical(np.array(values, dtype=np.float64), kind)
+
+    def __len__(self):
+        return self._piece._mass.size
+
+    mass = property(lambda self: self._q(self._piece._mass, "mass"), doc="Masses, Quantity [mass] (S,).")
+    position = property(lambda self: self._q(self._piece._pos, "length"),
+                        doc="Positions, Quantity [length] (S, 3).")
+    velocity = property(lambda self: self._q(self._piece._vel, "velocity"),
+                        doc="Velocities, Quantity [velocity] (S, 3).")
+    acceleration = property(lambda self: self._q(self._piece._acc, "acceleration"),
+                            doc="Accelerations at the last force evaluation, Quantity [acceleration] (S, 3).")
+    spin = property(lambda self: self._q(self._piece._spin, "angular_momentum"),
+                    doc="Spin angular momentum gained by accretion, Quantity [angular momentum] (S, 3).")
+    accreted_mass = property(lambda self: self._q(self._piece._accreted_mass, "mass"),
+                             doc="Mass accreted so far, Quantity [mass] (S,).")
+    accreted_number = property(lambda self: self._piece._accreted_number.copy(),
+                               doc="Number of particles accreted so far, int array (S,).")
+    accreted_momentum = property(lambda self: self._q(self._piece._accreted_momentum, "momentum"),
+                                 doc="Linear momentum accreted so far, Quantity [momentum] (S, 3).")
+    accreted_angular_momentum = property(
+        lambda self: self._q(self._piece._accreted_angular_momentum, "angular_momentum"),
+        doc="Angular momentum (about the origin) accreted so far, Quantity [angular momentum] (S, 3).")
+    accretion_radius = property(lambda self: self._q(self._piece._racc, "length"),
+                                doc="Accretion radii, Quantity [length] (S,) (0: no accretion).")
+    softening_length = property(lambda self: self._q(self._piece._soft, "length"),
+                                doc="Softening lengths, Quantity [length] (S,) (0: point mass).")
+    fixed = property(lambda self: ~self._piece._moving.copy(), doc="Which sinks are held in place, bool (S,).")
+
+    @property
+    def kinetic_energy(self):
+        """Kinetic energy of the sinks, Quantity [energy]."""
+        return self._units.to_physical(self._piece.kinetic_energy_code(), "energy")
+
+    @property
+    def momentum(self):
+        """Total momentum of the sinks, Quantity [momentum] (3,)."""
+        p = self._piece
+        return self._q((p._mass[:, None] * p._vel).sum(axis=0), "momentum")
+
+    @property
+    def angular_momentum(self):
+        """Orbital plus spin angular momentum of the sinks about the origin, Quantity [angular momentum] (3,)."""
+        return self._q(self._piece.angular_momentum_code(), "angular_momentum")
+
+    def __repr__(self):
+        return f"<SinkView: {len(self)} sink(s), masses {self.mass}>"
+
+
+class CentralMass(PhysicsPiece):
+    """One or several sink particles (``Simulation(central_mass=...)``).
+
+    Give either ``sinks=[Sink(...), ...]`` or the parameters of a single sink
+    (``mass=``, ``position=`` ...) directly.
+
+    Parameters
+    ----------
+    sinks : sequence of Sink, optional
+        The sinks (a binary star is two).
+    mass, position, velocity, softening_length, accretion_radius, fixed
+        Parameters of a single sink (see :class:`Sink`), when ``sinks`` is not given.
+    softening : {"kernel", "plummer"}
+        Form of the sinks' softening (cubic-spline kernel of support
+        ``softening_length``, or a Plummer sphere of length ``softening_length``).
+    orbit_fraction : float
+        Time step: at most this fraction of the orbital period
+        ``2 pi sqrt(r^3 / (G M))`` of every particle about every sink (r at
+        least the softening length) and of every pair of sinks.
+    force_factor : float
+        Time step of a softened sink: ``C_f sqrt(softening_length / |a|)``.
+
+    Attributes
+    ----------
+    sinks : SinkView
+        Live state of the sinks as Quantities (after the Simulation is built).
+
+    Examples
+    --------
+    >>> import numpy as np, astropy.units as u, diskjet
+    >>> units = diskjet.UnitSystem(length=u.AU, mass=u.M_sun)
+    >>> planet = diskjet.Particles(position=[[1.0, 0, 0]] * u.AU, velocity=[[0, 29.78, 0]] * u.km / u.s,
+    ...                            mass=3e-6 * u.M_sun, units=units)
+    >>> sun = diskjet.CentralMass(mass=1 * u.M_sun)
+    >>> sim = diskjet.Simulation(planet, units=units, central_mass=sun)
+    >>> sim.evolve(1 * u.yr)
+    >>> float(np.linalg.norm(sim.particles.position.to_value(u.AU))).__round__(3)
+    1.0
+    """
+
+    parameters = (
+        Parameter("sinks", "vector", None, doc="list of Sink objects"),
+        Parameter("mass", "mass", None, minimum=0, strict=True, doc="mass of a single sink"),
+        Parameter("position", "length", None, doc="position of a single sink (3,)"),
+        Parameter("velocity", "velocity", None, doc="velocity of a single sink (3,)"),
+        Parameter("softening_length", "length", None, minimum=0, doc="softening length of a single sink"),
+        Parameter("accretion_radius", "length", None, minimum=0, doc="accretion radius of a single sink"),
+        Parameter("fixed", "boolean", False, doc="hold a single sink in place"),
+        Parameter("softening", "choice", "kernel", choices=("kernel", "plummer"),
+                  doc="form of the sinks' softening"),
+        Parameter("orbit_fraction", "number", 0.02, minimum=0.0, strict=True,
+                  doc="largest fraction of a local orbital period per step"),
+        Parameter("force_factor", "number", 0.25, minimum=0.0, strict=True,
+                  doc="C_f in dt = C_f sqrt(softening_length/|a|) for softened sinks"),
+    )
+
+    def __init__(self, **given):
+        self._units = None
+        super().__init__(**given)
+        single = {name: getattr(self, name) for name in ("mass", "position", "velocity", "softening_length",
+                                                         "accretion_radius")}
+        if self._sinks_param is not None:
+            extra = [name for name, value in single.items() if value is not None]
+            if extra:
+                raise ValueError(f"CentralMass takes either sinks=[...] or the parameters of one sink, not both "
+                                 f"(got sinks and {', '.join(extra)})")
+            given_sinks = self._sinks_param
+            sinks = [given_sinks] if isinstance(given_sinks, Sink) else list(given_sinks)
+            for k, sink in enumerate(sinks):
+                if not isinstance(sink, Sink):
+                    raise TypeError(f"CentralMass.sinks[{k}] must be a diskjet.Sink, got {sink!r}")
+            if not sinks:
+                raise ValueError("CentralMass.sinks is empty: give at least one Sink")
+            self.sinks_given = tuple(sinks)
+        else:
+            if self.mass is None:
+                raise ValueError("CentralMass needs sinks=[Sink(...), ...] or the mass of a single sink "
+                                 "(mass=...)")
+            self.sinks_given = (Sink(**{k: v for k, v in single.items() if v is not None}, fixed=self.fixed),)
+
+    # --------------------------------------------------------------- set-up
+    def bind(self, sim):
+        """Convert the sinks to code units and reset the accretion counters."""
+        _refuse_periodic(sim, "CentralMass")
+        units = sim.units
+        self._units = units
+        self._G = float(units.G)
+        n_sinks = len(self.sinks_given)
+        self._mass = np.empty(n_sinks)
+        self._pos = np.zeros((n_sinks, 3))
+        self._vel = np.zeros((n_sinks, 3))
+        self._soft = np.zeros(n_sinks)
+        self._racc = np.zeros(n_sinks)
+        self._moving = np.ones(n_sinks, dtype=np.bool_)
+        for k, sink in enumerate(self.sinks_given):
+            label = f"CentralMass.sinks[{k}]"
+            self._mass[k] = units.to_code(sink.mass, "mass", f"{label}.mass")
+            self._pos[k] = _vector3(sink.position, units, "length", f"{label}.position")
+            self._vel[k] = _vector3(sink.velocity, units, "velocity", f"{label}.velocity")
+            if sink.softening_length is not None:
+                self._soft[k] = units.to_code(sink.softening_length, "length", f"{label}.softening_length")
+            if sink.accretion_radius is not None:
+                self._racc[k] = units.to_code(sink.accretion_radius, "length", f"{label}.accretion_radius")
+            self._moving[k] = not sink.fixed
+        if self.softening == "plummer":
+            self._mode = core_gravity.PLUMMER
+            self._h = self._soft.copy()
+        else:
+            self._mode = CUBIC
+            self._h = self._soft / SUPPORT[CUBIC]
+        self._acc = np.zeros((n_sinks, 3))
+        self._spin = np.zeros((n_sinks, 3))
+        self._accreted_mass = np.zeros(n_sinks)
+        self._accreted_number = np.zeros(n_sinks, dtype=np.int64)
+        self._accreted_momentum = np.zeros((n_sinks, 3))
+        self._accreted_angular_momentum = np.zeros((n_sinks, 3))
+        self._accreting = bool(np.any(self._racc > 0.0))
+        self._target = np.empty(0, dtype=np.int64)
+        self._energy = 0.0
+
+    @property
+    def sinks(self):
+        """Live state of the sinks, a :class:`SinkView` of Quantities (the given Sink objects before binding)."""
+        if self._units is None:
+            return self.sinks_given if hasattr(self, "sinks_given") else self._sinks_param
+        return SinkView(self)
+
+    @sinks.setter
+    def sinks(self, value):
+        # the declared parameter: the Sink objects given to __init__
+        self._sinks_param = value
+
+    # ---------------------------------------------------------------- hooks
+    def accelerate(self, sim, velocity):
+        """Sink pull on the particles (added to the state's acceleration), reflex and sink-sink pulls."""
+        s = sim._state
+        self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
+                                                         self._mass, self._h, self._moving, self._mode, self._G)
+        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                                 self._G, self._acc)
+        self._energy = e_gas + e_sinks
+
+    def kick(self, sim, dt_half):
+        """``v += a dt/2`` for the sinks that move."""
+        _advance(self._vel, self._acc, self._moving, dt_half)
+
+    def drift(self, sim, dt):
+        """``x += v dt`` for the sinks that move."""
+        _advance(self._pos, self._vel, self._moving, dt)
+
+    def after_drift(self, sim):
+        """Accrete the bound particles inside the accretion radii (exact bookkeeping)."""
+        if not self._accreting or sim.n == 0:
+            return
+        s = sim._state
+        if self._target.size != sim.n:
+            self._target = np.empty(sim.n, dtype=np.int64)
+        found = core_gravity.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
+                                               self._mass, self._racc, self._G, self._target)
+        if found == 0:
+            return
+        target = self._target
+        for k in np.unique(target[target >= 0]):
+            chosen = target == k
+            m = s["mass"][chosen]
+            x = s["position"][chosen]
+            v = s["velocity"][chosen]
+            dm = float(m.sum())
+            dp = (m[:, None] * v).sum(axis=0)
+            dl = (m[:, None] * np.cross(x, v)).sum(axis=0)
+            m0 = self._mass[k]
+            m1 = m0 + dm
+            if self._moving[k]:
+                # the merged body sits at the centre of mass with the total momentum; the angular
+                # momentum that its orbit does not carry becomes spin, so nothing is lost
+                l_before = m0 * np.cross(self._pos[k], self._vel[k]) + dl
+                self._pos[k] = (m0 * self._pos[k] + (m[:, None] * x).sum(axis=0)) / m1
+                self._vel[k] = (m0 * self._vel[k] + dp) / m1
+                self._spin[k] += l_before - m1 * np.cross(self._pos[k], self._vel[k])
+            else:
+                # a fixed sink is anchored: the momentum goes to the anchor, the angular momentum
+                # about the sink to its spin
+                self._spin[k] += (m[:, None] * np.cross(x - self._pos[k], v - self._vel[k])).sum(axis=0)
+            self._mass[k] = m1
+            self._accreted_mass[k] += dm
+            self._accreted_number[k] += int(chosen.sum())
+            self._accreted_momentum[k] += dp
+            self._accreted_angular_momentum[k] += dl
+        sim._remove_particles(target >= 0)
+
+    def timestep(self, sim):
+        """Fraction of the shortest orbital period about the sinks, and the softened sinks' force criterion."""
+        dt = np.inf
+        s = sim._state
+        if sim.n:
+            dt = core_gravity.sink_orbit_timestep(s["position"], self._pos, self._mass, self._soft, self._G,
+                                                  self.orbit_fraction)
+        n_sinks = self._mass.size
+        for a in range(n_sinks):
+            for b in range(a + 1, n_sinks):
+                r = max(float(np.linalg.norm(self._pos[a] - self._pos[b])), self._soft[a], self._soft[b])
+                if r > 0.0:
+                    period = 2.0 * math.pi * math.sqrt(r ** 3 / (self._G * (self._mass[a] + self._mass[b])))
+                    dt = min(dt, self.orbit_fraction * period)
+        for k in range(n_sinks):
+            a = float(np.linalg.norm(self._acc[k]))
+            if self._moving[k] and self._soft[k] > 0.0 and a > 0.0:
+                dt = min(dt, self.force_factor * math.sqrt(self._soft[k] / a))
+        return dt
+
+    def potential_energy(self, sim):
+        """Sink-particle and sink-sink potential energy at the last force evaluation (code units)."""
+        return self._energy
+
+    # ---------------------------------------------------------- diagnostics
+    def kinetic_energy_code(self):
+        """Kinetic energy of the sinks (code units)."""
+        return 0.5 * float(np.sum(self._mass * np.sum(self._vel ** 2, axis=1)))
+
+    def momentum_code(self):
+        """Total momentum of the sinks (code units, (3,))."""
+        return (self._mass[:, None] * self._vel).sum(axis=0)
+
+    def angular_momentum_code(self):
+        """Orbital plus spin angular momentum of the sinks about the origin (code units, (3,))."""
+        return (self._mass[:, None] * np.cross(self._pos, self._vel)).sum(axis=0) + self._spin.sum(axis=0)
+
+    def checkpoint_state(self, sim):
+        """The sinks' state and the accretion counters (code units)."""
+        return {"mass": self._mass, "position": self._pos, "velocity": self._vel, "acceleration": self._acc,
+                "spin": self._spin, "accreted_mass": self._accreted_mass,
+                "accreted_number": self._accreted_number, "accreted_momentum": self._accreted_momentum,
+                "accreted_angular_momentum": self._accreted_angular_momentum,
+                "energy": np.array(self._energy)}
+
+    def restore_state(self, sim, state):
+        """Put back what :meth:`checkpoint_state` returned."""
+        self._mass = np.array(state["mass"], dtype=np.float64)
+        self._pos = np.array(state["position"], dtype=np.float64)
+        self._vel = np.array(state["velocity"], dtype=np.float64)
+        self._acc = np.array(state["acceleration"], dtype=np.float64)
+        self._spin = np.array(state["spin"], dtype=np.float64)
+        self._accreted_mass = np.array(state["accreted_mass"], dtype=np.float64)
+        self._accreted_number = np.array(state["accreted_number"], dtype=np.int64)
+        self._accreted_momentum = np.array(state["accreted_momentum"], dtype=np.float64)
+        self._accreted_angular_momentum = np.array(state["accreted_angular_momentum"], dtype=np.float64)
+        self._energy = float(state["energy"])
+
+
+class SelfGravity(PhysicsPiece):
+    """Mutual gravity of the particles (``Simulation(self_gravity=...)``).
+
+    Parameters
+    ----------
+    theta : float
+        Opening angle of the Barnes-Hut tree (a node of size l is used whole
+        when l < theta d; see :mod:`diskjet.core.gravity`).
+    method : {"tree", "direct"}
+        Barnes-Hut tree (O(N log N)) or direct summation (exact, O(N^2): small N
+        and reference runs).
+    softening : Quantity [length] or None
+        None: soften with each particle's smoothing length and the hydro
+        kernel (Price & Monaghan 2007; needs ``hydro``).  A length: a fixed
+        softening for every particle, e.g. gravity-only particles (0: point masses).
+    softening_kernel : {"plummer", "cubic", "quintic", "wendland_c2", "wendland_c4"}
+        Form of a fixed softening: a Plummer sphere of length ``softening``, or
+        the kernel with ``h = softening`` (Newtonian beyond its support).
+    quadrupole : bool
+        Use the quadrupole moments of the tree nodes (else monopoles only).
+    grad_h : bool
+        With adaptive softening, include the grad-h term that makes the
+        softened equations of motion conserve energy (Price & Monaghan 2007).
+    force_factor : float
+        Gravity-only runs: time step ``C_f sqrt(softening / |a|)``.
+
+    Attributes
+    ----------
+    interactions : int
+        Particle-node plus particle-particle interactions of the last evaluation.
+
+    Examples
+    --------
+    >>> import numpy as np, astropy.units as u, diskjet
+    >>> rng = np.random.default_rng(1)
+    >>> units = diskjet.UnitSystem(length=u.pc, mass=u.M_sun)
+    >>> stars = diskjet.Particles(position=rng.normal(size=(100, 3)) * u.pc,
+    ...                           velocity=np.zeros((100, 3)) * u.km / u.s, mass=1 * u.M_sun, units=units)
+    >>> sim = diskjet.Simulation(stars, units=units,
+    ...                          self_gravity=diskjet.SelfGravity(method="direct", softening=0.1 * u.pc))
+    >>> sim.potential_energy.unit.physical_type == "energy"
+    True
+    """
+
+    parameters = (
+        Parameter("theta", "number", 0.5, minimum=0.0, doc="opening angle of the tree"),
+        Parameter("method", "choice", "tree", choices=("tree", "direct"), doc="tree or direct summation"),
+        Parameter("softening", "length", None, minimum=0,
+                  doc="fixed softening length (None: each particle's smoothing length)"),
+        Parameter("softening_kernel", "choice", "plummer", choices=("plummer",) + tuple(KERNEL_IDS),
+                  doc="form of a fixed softening"),
+        Parameter("quadrupole", "boolean", True, doc="use the quadrupole moments of tree nodes"),
+        Parameter("grad_h", "boolean", True, doc="grad-h term of adaptive softening"),
+        Parameter("force_factor", "number", 0.25, minimum=0.0, strict=True,
+                  doc="C_f in dt = C_f sqrt(softening/|a|) (gravity-only runs)"),
+    )
+
+    def bind(self, sim):
+        """Choose the softening mode and convert the parameters to code units."""
+        _refuse_periodic(sim, "SelfGravity")
+        self._G = float(sim.units.G)
+        self._adaptive = self.softening is None
+        self._eps = 0.0
+        self._h_fixed = 0.0
+        if self._adaptive:
+            if sim.hydro is None:
+                raise ValueError("SelfGravity(softening=None) softens with each particle's smoothing length, "
+                                 "which needs hydro; for gravity-only particles give a softening length, e.g. "
+                                 "SelfGravity(softening='0.01 pc'), or 0 for point masses")
+            self._mode = sim.hydro.kernel_id
+        else:
+            length = sim.units.to_code(self.softening, "length", "SelfGravity.softening")
+            if length == 0.0:
+                self._mode = core_gravity.NEWTON
+            elif self.softening_kernel == "plummer":
+                self._mode = core_gravity.PLUMMER
+                self._eps = length
+            else:
+                self._mode = KERNEL_IDS[self.softening_kernel]
+                self._h_fixed = length
+        self._support = float(SUPPORT[self._mode]) if self._mode >= 0 else 0.0
+        self._correct = self._adaptive and self.grad_h
+        self._no_array = np.zeros(0)
+        self._pot = np.zeros(0)
+        self._soft = np.zeros(0)
+        self._radius = np.zeros(0)
+        self._zeta = np.zeros(0)
+        self._dt = np.zeros(0)
+        self._energy = 0.0
+        self.interactions = 0
+
+    def _resize(self, n):
+        if self._pot.size != n:
+            self._pot = np.zeros(n)
+            self._dt = np.empty(n)
+            if self._mode >= 0 and not self._adaptive:
+                self._soft = np.full(n, self._h_fixed)
+                self._radius = np.full(n, self._support * self._h_fixed)
+            else:
+                self._soft = np.zeros(n)
+                self._radius = np.zeros(n)
+            if self._correct:
+                self._zeta = np.zeros(n)
+            self._length = np.full(n, self._eps if self._mode == core_gravity.PLUMMER else self._h_fixed)
+
+    def accelerate(self, sim, velocity):
+        """Add the self-gravity acceleration of every particle; keep the potential energy."""
+        n = sim.n
+        if n == 0:
+            self._energy = 0.0
+            return
+        self._resize(n)
+        s = sim._state
+        soft = s["smoothing_length"] if self._adaptive else self._soft
+        zeta = self._no_array
+        if self._correct:
+            tree = sim.tree
+            core_gravity.softening_zeta(tree.leaves, s["position"], s["mass"], soft, s["density"], s["omega"],
+                                        self._mode, tree.start, tree.count, tree.next, tree.lower, tree.upper,
+                                        tree.rmax, tree.period, self._zeta)
+            zeta = self._zeta
+        if self.method == "direct":
+            core_gravity.direct_gravity(sim._active, s["position"], s["mass"], soft, self._mode, self._eps,
+                                        self._G, zeta, s["acceleration"], self._pot)
+            self.interactions = n * (n - 1)
+        else:
+            if sim.hydro is not None and sim.tree is not None:
+                tree = sim.tree  # built for the current (sorted) positions by the hydro pass
+            else:
+                _ensure_reorder_scratch(sim)
+                keys = sim._reorder()
+                s = sim._state
+                tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
+            moments = core_gravity.node_moments(s["position"], s["mass"], tree.start, tree.count, tree.next,
+                                                tree.lower, tree.upper, tree.leaves)
+            node_box, node_data = core_gravity.pack_nodes(tree.lower, tree.upper, *moments, self.theta,
+                                                          self.quadrupole)
+            groups = core_gravity.walk_groups(tree.count, tree.next, core_gravity.GROUP_SIZE)
+            min_reach = self._support * self._h_fixed
+            self.interactions = core_gravity.tree_gravity(
+                groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
+                tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, s["acceleration"], self._pot)
+        self._energy = core_gravity.potential_energy(s["mass"], self._pot)
+
+    def timestep(self, sim):
+        """Gravity-only runs: ``C_f sqrt(softening / |a|)`` (with hydro the Simulation applies it with h)."""
+        if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
+            return np.inf
+        self._resize(sim.n)
+        self._dt.fill(np.inf)
+        core_integrate.force_timestep(sim._active, self._length, sim._state["acceleration"], self.force_factor,
+                                      self._dt)
+        return float(self._dt.min())
+
+    def potential_energy(self, sim):
+        """Self-gravity potential energy at the last force evaluation (code units).
+
+        With adaptive softening it includes the particles' self terms
+        ``G/2 sum m_i^2 phi(0, h_i)``, which belong to the conserved energy.
+        """
+        return self._energy
+
+    @property
+    def potential(self):
+        """Specific potential of each particle at the last evaluation, code units (in the state's order)."""
+        return self._pot

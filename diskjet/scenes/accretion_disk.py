@@ -1,0 +1,152 @@
+"""The accretion disk and its jet: a charged gas disk around a central mass in a toroidal field.
+
+The scene (and the default of ``diskjet run``):
+
+- a central sink of mass ``star_mass`` that accretes bound gas inside ``accretion_radius``;
+- a locally isothermal gas disk between ``inner_radius`` and ``outer_radius`` in
+  equilibrium (see :mod:`diskjet.scenes.disk_ic`), with a Shakura-Sunyaev
+  viscosity ``alpha_ss`` realised as an artificial viscosity on all pairs
+  (``alpha_AV = 10 alpha_ss H / h`` at the reference radius, Lodato & Price 2010);
+- an optional *infall ring* just outside the disk (``infall_fraction`` of the
+  particles between ``outer_radius`` and ``infall_outer_radius``) rotating at
+  ``infall_rotation`` times the equilibrium speed, so that it falls inwards;
+- a toroidal field ``B_phi = B0 (R0/R) tanh(z/z0)``, antisymmetric about the
+  midplane, and charges set by the magnetisation ``omega_c / Omega_K`` at the
+  reference radius (``magnetisation``; its sign times the sign of ``B0``
+  decides whether sub-Keplerian gas is pushed out of the plane or onto it);
+- an open boundary at ``escape_radius``.
+
+The launching mechanism is the guiding-centre drift ``v_d = F x omega_c / omega_c^2``:
+sub-Keplerian gas (the infall ring) feels a net inward force F, and with
+``q B0 < 0`` it drifts away from the midplane on both sides. With the field
+and the infall off the scene is a quiet viscous disk.
+"""
+import math
+
+import astropy.units as u
+import numpy as np
+
+from ..diagnostics import disk_row
+from ..parameters import Parameter
+from ..particles import Particles
+from ..physics.boundary import OpenBoundary
+from ..physics.fields import Lorentz, ToroidalField, charge_to_mass_for_magnetisation
+from ..physics.gravity import CentralMass
+from ..physics.hydro import ArtificialViscosity, Hydro, LocallyIsothermal
+from ..simulation import Simulation
+from .disk_ic import disk_particles
+from .registry import register
+
+PARAMETERS = (
+    Parameter("star_mass", "mass", "1 solMass", minimum=0, strict=True, doc="mass of the central sink"),
+    Parameter("accretion_radius", "length", "0.3 AU", minimum=0, strict=True, doc="accretion radius of the sink"),
+    Parameter("disk_mass", "mass", "0.01 solMass", minimum=0, strict=True, doc="gas mass of the disk"),
+    Parameter("inner_radius", "length", "1 AU", minimum=0, strict=True, doc="inner edge of the disk R_in"),
+    Parameter("outer_radius", "length", "4 AU", minimum=0, strict=True, doc="outer edge of the disk R_out"),
+    Parameter("reference_radius", "length", "1 AU", minimum=0, strict=True,
+              doc="R0, where the aspect ratio and the magnetisation are given"),
+    Parameter("surface_density_index", "number", 1.0, doc="p in Sigma ~ R^-p"),
+    Parameter("sound_speed_index", "number", 0.25, doc="q in c_s ~ R^-q"),
+    Parameter("aspect_ratio", "number", 0.08, minimum=0.0, strict=True, doc="H/R at R0"),
+    Parameter("alpha_ss", "number", 0.01, minimum=0.0, doc="Shakura-Sunyaev viscosity alpha_SS (0: none)"),
+    Parameter("n_particles", "integer", 10000, minimum=100, doc="number of gas particles (disk + infall)"),
+    Parameter("infall_fraction", "number", 0.25, minimum=0.0, doc="fraction of the particles in the infall ring"),
+    Parameter("infall_outer_radius", "length", "6 AU", minimum=0, strict=True, doc="outer edge of the infall ring"),
+    Parameter("infall_rotation", "number", 0.5, minimum=0.0,
+              doc="rotation of the infall ring as a fraction of the equilibrium speed"),
+    Parameter("field_strength", "magnetic_field", "-1 mG",
+              doc="B0 of the toroidal field at R0 above the plane (0 G: no field)"),
+    Parameter("field_scale_height", "length", "0.1 AU", minimum=0, strict=True, doc="z0 of tanh(z/z0)"),
+    Parameter("magnetisation", "number", 2.0, doc="omega_c / Omega_K at R0 (its sign is the sign of q; 0: neutral)"),
+    Parameter("jet_height", "length", "1 AU", minimum=0, strict=True, doc="|z| above which outflowing gas is jet"),
+    Parameter("escape_radius", "length", "20 AU", minimum=0, strict=True, doc="gas beyond this is removed"),
+    Parameter("n_radial_bins", "integer", 24, minimum=2, doc="radius bins of the surface-density profile"),
+    Parameter("seed", "integer", 1, doc="seed of the particle placement"),
+)
+
+
+def disk_setup(values, units):
+    """Particles, hydro and the code-unit numbers of the scene (used by the builder and the diagnostics)."""
+    to = units.to_code
+    G = units.G
+    gm = G * to(values["star_mass"], "mass", "star_mass")
+    r_in = to(values["inner_radius"], "length", "inner_radius")
+    r_out = to(values["outer_radius"], "length", "outer_radius")
+    r0 = to(values["reference_radius"], "length", "reference_radius")
+    if not r_in < r_out:
+        raise ValueError(f"accretion_disk.inner_radius ({values['inner_radius']}) must be below outer_radius "
+                         f"({values['outer_radius']})")
+    m_disk = to(values["disk_mass"], "mass", "disk_mass")
+    p, q, h0 = values["surface_density_index"], values["sound_speed_index"], values["aspect_ratio"]
+    n = values["n_particles"]
+    n_infall = int(round(values["infall_fraction"] * n))
+    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=values["seed"])
+    pos, vel, mass = disk["position"], disk["velocity"], disk["mass"]
+    if n_infall:
+        r_fall = to(values["infall_outer_radius"], "length", "infall_outer_radius")
+        if not r_fall > r_out:
+            raise ValueError("accretion_disk.infall_outer_radius must exceed outer_radius")
+        # the ring continues the disk's surface density, so its particles have the disk's mass
+        ring_mass = m_disk / (n - n_infall) * n_infall
+        ring = disk_particles(n_infall, r_out, r_fall, ring_mass, p, q, h0, r0, gm, G=G, seed=values["seed"] + 1)
+        pos = np.vstack([pos, ring["position"]])
+        vel = np.vstack([vel, values["infall_rotation"] * ring["velocity"]])
+        mass = np.concatenate([mass, ring["mass"]])
+    return pos, vel, mass, disk["sound_speed_r0"]
+
+
+@register("accretion_disk", "gas disk around a central mass with a toroidal field: a bipolar jet", PARAMETERS,
+          default_units={"length": "1 AU", "mass": "1 solMass"},
+          output_units={"length": "AU", "velocity": "km/s", "mass": "solMass", "density": "g/cm3",
+                        "pressure": "Ba", "specific_energy": "km2/s2", "time": "yr", "acceleration": "km/s2",
+                        "charge_to_mass": "C/kg", "mass_rate": "solMass/yr", "energy": "erg", "power": "erg/s",
+                        "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
+                        "surface_density": "g/cm2"},
+          default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state))
+def build_accretion_disk(values, units, timestepping=None):
+    """Simulation of the disk-and-jet scene from validated parameters."""
+    pos, vel, mass, c0 = disk_setup(values, units)
+    L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
+    field = None
+    charge = None
+    if values["field_strength"].value != 0 and values["magnetisation"] != 0:
+        field = ToroidalField(B0=values["field_strength"], reference_radius=values["reference_radius"],
+                              scale_height=values["field_scale_height"], power_law_index=1.0,
+                              inner_radius=values["accretion_radius"])
+        qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"],
+                                              values["reference_radius"], field)
+        charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
+    particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
+    viscosity = ArtificialViscosity(alpha=1.0, switch=None, all_pairs=True) if values["alpha_ss"] > 0 else None
+    hydro = Hydro(eos=LocallyIsothermal(sound_speed=c0 * V, reference_radius=values["reference_radius"],
+                                        power_law_index=values["sound_speed_index"]),
+                  viscosity=viscosity)
+    sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping,
+                     central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
+                     field=Lorentz(field) if field is not None else None,
+                     boundary=OpenBoundary(escape_radius=values["escape_radius"]))
+    if viscosity is not None:
+        calibrate_alpha(sim, values, units)
+    return sim
+
+
+def calibrate_alpha(sim, values, units):
+    """Set the artificial-viscosity alpha so that ``alpha_SS = alpha_AV <h> / (10 H)`` at R0.
+
+    The mean smoothing length of the particles within 20% of R0 (after the
+    first density evaluation) and the scale height ``H = (H/R) R0`` there give
+    ``alpha_AV = 10 alpha_SS H / <h>`` (Lodato & Price 2010, cubic spline).
+    """
+    sim._ensure_initialised()
+    s = sim._state
+    r0 = units.to_code(values["reference_radius"], "length", "reference_radius")
+    radius = np.hypot(s["position"][:, 0], s["position"][:, 1])
+    ring = np.abs(radius / r0 - 1.0) < 0.2
+    h_mean = float(np.mean(s["smoothing_length"][ring])) if ring.any() else float(np.mean(s["smoothing_length"]))
+    alpha_av = 10.0 * values["alpha_ss"] * values["aspect_ratio"] * r0 / h_mean
+    sim.hydro.viscosity.alpha = alpha_av
+    sim._alpha_constant = alpha_av
+    sim.disk_alpha_av = alpha_av
+    # the first forces were computed with alpha = 1: compute them again
+    sim._initialised = False
+    sim._ensure_initialised()

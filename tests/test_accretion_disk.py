@@ -1,0 +1,116 @@
+"""The disk-and-jet scene: a bipolar jet with the field on, none with it off or flipped; exact mass bookkeeping;
+diagnostics files that survive SIGKILL."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import astropy.units as u
+import numpy as np
+import pytest
+import xarray as xr
+
+from diskjet.cli import main
+
+SMALL = ["n_particles=3000", "run.n_snapshots=2", 'run.t_end="2 yr"']
+
+
+def run_disk(tmp_path, name, extra=()):
+    out = tmp_path / name
+    args = ["run", "accretion_disk", "-o", str(out), "-q"]
+    for o in SMALL + list(extra):
+        args += ["--set", o]
+    assert main(args) == 0
+    return xr.open_dataset(out / "diagnostics.nc", decode_timedelta=False).load()
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("disk")
+    return {
+        "default": run_disk(tmp, "default"),
+        "flipped": run_disk(tmp, "flipped", ['field_strength="1 mG"']),
+        "off": run_disk(tmp, "off", ['field_strength="0 G"']),
+    }
+
+
+def test_bipolar_jet_forms(runs):
+    ds = runs["default"]
+    north, south = ds.mass_jet_north.values, ds.mass_jet_south.values
+    disk0 = ds.mass_disk.values[0]
+    # both jets grow to more than 2% of the gas mass (measured about 9% each at 2 yr with 3000 particles)
+    assert north[-1] > 0.02 * disk0 and south[-1] > 0.02 * disk0
+    assert north[-1] > north[1] and south[-1] > south[1]
+    # antisymmetric field: north and south within a factor 2 of each other
+    assert 0.5 < north[-1] / south[-1] < 2.0
+    # collimation: the jet material's mean angle from the axis is stated and below 90 degrees
+    assert 0 < ds.jet_opening_angle.values[-1] < 85
+    assert ds.jet_opening_angle.attrs["units"] == "deg"
+
+
+def test_flipping_the_field_switches_outflow_to_inflow(runs):
+    default = runs["default"].mass_jet_north.values[-1] + runs["default"].mass_jet_south.values[-1]
+    flipped = runs["flipped"].mass_jet_north.values[-1] + runs["flipped"].mass_jet_south.values[-1]
+    # q B0 > 0 pushes the sub-Keplerian gas onto the plane: no jet
+    assert flipped < 0.05 * default
+    assert runs["flipped"].aspect_ratio.values[-1] < runs["default"].aspect_ratio.values[-1]
+
+
+def test_no_field_no_jet(runs):
+    off = runs["off"]
+    total = off.mass_disk.values[0]
+    jet_off = (off.mass_jet_north.values + off.mass_jet_south.values).max()
+    jet_on = runs["default"].mass_jet_north.values[-1] + runs["default"].mass_jet_south.values[-1]
+    # the noise level: splashes of the infall ring, under 0.5% of the gas (measured 8 particles of 3000)
+    assert jet_off < 5e-3 * total
+    assert jet_off < 0.05 * jet_on
+
+
+def test_mass_bookkeeping_is_exact(runs):
+    for ds in runs.values():
+        total = (ds.mass_disk + ds.mass_jet_north + ds.mass_jet_south + ds.mass_other + ds.mass_accreted
+                 + ds.mass_escaped).values
+        np.testing.assert_allclose(total, total[0], rtol=1e-12)
+        np.testing.assert_allclose(ds.mass_total.values, ds.mass_total.values[0], rtol=1e-12)
+
+
+def test_every_variable_has_units_astropy_parses(runs):
+    ds = runs["default"]
+    for name in list(ds.data_vars) + list(ds.coords):
+        u.Unit(ds[name].attrs["units"])
+        assert ds[name].attrs.get("long_name")
+    assert ds.surface_density.dims == ("time", "radius")
+    assert ds.attrs["Conventions"] == "CF-1.10"
+
+
+def test_diagnostics_survive_sigkill(tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "diskjet.cli", "run", "accretion_disk", "-o", str(out), "-q",
+           "--set", "n_particles=2000", "--set", "run.n_snapshots=20", "--set", 'run.t_end="20 yr"']
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    path = out / "diagnostics.nc"
+    deadline = time.time() + 240
+    rows = 0
+    try:
+        while time.time() < deadline:
+            time.sleep(2)
+            if path.exists():
+                # read a copy: HDF5 locks the file the run is writing
+                copy = tmp_path / "copy.nc"
+                shutil.copyfile(path, copy)
+                try:
+                    rows = xr.open_dataset(copy, decode_timedelta=False).load().sizes["time"]
+                except (OSError, ValueError):
+                    rows = 0
+                if rows >= 4:
+                    break
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert rows >= 4
+    ds = xr.open_dataset(path, decode_timedelta=False).load()
+    assert ds.sizes["time"] >= rows
+    # every row written before the kill is complete
+    assert np.all(np.isfinite(ds.mass_disk.values))
