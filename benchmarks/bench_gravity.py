@@ -142,7 +142,7 @@ def write_markdown(rows, path, threads, command):
         f"Written by `benchmarks/bench_gravity.py` on {datetime.date.today().isoformat()}: "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, diskjet on {threads} Numba "
         f"thread(s) (numba {numba.__version__}, threading layer {numba.threading_layer()}), REBOUND "
-        f"{rebound.__version__} (one thread). Load average at the end: {load[0]}.",
+        f"{rebound.__version__} (one thread). Load average at the end: {load[0]:.2f}.",
         "",
         "Problem: Plummer sphere, G = M = a = 1, no softening. One force evaluation of diskjet is the Morton sort, "
         "tree build, node moments and the walk; REBOUND's is one leapfrog step with its tree "
@@ -154,7 +154,21 @@ def write_markdown(rows, path, threads, command):
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += [format_row(row) for row in rows]
-    lines += ["", f"Reproduce: `{command}`", ""]
+    lines += [
+        "",
+        "Notes:",
+        "",
+        "- diskjet walks the tree once per group of up to 128 particles and accepts a node for the whole "
+        "group when its size is below theta times the distance from its centre of mass to the group's box. "
+        "That is stricter than REBOUND's per-particle test at the same theta: diskjet evaluates more "
+        "interactions per particle and its errors are several times smaller. The far field (accepted "
+        "nodes) is summed in single precision on vector units, the near field in double precision.",
+        "- Times are the fastest of the repeats; on a shared machine the load of other processes "
+        "slows both codes (a busy second core stalls diskjet's two threads at every parallel region).",
+        "",
+        f"Reproduce: `{command}`",
+        "",
+    ]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))
 

@@ -8,9 +8,12 @@ largest over bodies at the end of the run):
   e = 0.5: 256 / 512 / 1024 steps per orbit -> |dx| = 1.19 / 0.303 / 0.076 AU, max |dE/E| = 1.7e-3 / 4.1e-4 / 1.0e-4
   (second order: each halving of dt divides both by 4); |dL/L| ~ 1e-14 (leapfrog conserves L exactly).
   Over 1000 orbits the largest |dE/E| of each quarter of the run is the same to 3 digits (no drift).
-- Sun, Jupiter, Saturn for 1000 yr with dt = 0.02 yr (see the test for the numbers).
-- 1000-body Plummer sphere, softening 0.01 a, 3 crossing times, dt = 0.002: energy error ~1e-6,
-  Lagrangian radii agree with REBOUND to < 1e-4 a.
+- Sun, Jupiter, Saturn for 1000 yr, dt = 0.02 / 0.01 yr: largest |dx| 0.121 / 0.030 AU, max |dE/E|
+  4.6e-6 / 1.1e-6 (an oscillation with the Jupiter-Saturn exchange, bounded over 5000 yr), |dL/L| 1e-14,
+  eccentricities of Jupiter and Saturn within 4e-5 of IAS15's.
+- 1000-body Plummer sphere, softening 0.01 a, 3 crossing times, dt = 0.002: max |dE/E| 1.1e-6;
+  Lagrangian radii (10-90% of the mass) equal to REBOUND's to 1e-4 a (leapfrog at dt/2 in the default
+  run, IAS15 in the slow one).
 """
 import math
 
@@ -236,3 +239,14 @@ def test_comparison_refuses_what_rebound_cannot_reproduce():
                                                                               accretion_radius=3 * u.AU))
     with pytest.raises(ValueError, match="removed"):
         compare_with_rebound(sim, 1 * u.yr, dt=0.01 * u.yr)
+
+
+def test_plummer_scene_starts_in_virial_equilibrium():
+    # 2K/|W| = 1 for the sampled distribution function (within the sampling noise of 1000 bodies, ~5%)
+    sim = load_scene("plummer", overrides=["n_particles=1000"]).build()
+    kinetic = sim.kinetic_energy
+    potential = sim.potential_energy
+    assert float((2 * kinetic / abs(potential)).to_value("")) == pytest.approx(1.0, abs=0.1)
+    # W = -3 pi/32 G M^2/a for the untruncated sphere (softening 0.01 a and sampling: a few per cent)
+    G_M2_a = sim.units.to_physical(1000.0 ** 2 * sim.units.G, "energy")  # M = 1000 Msun, a = 1 pc = 1 code length
+    assert float((potential / G_M2_a).to_value("")) == pytest.approx(-3 * math.pi / 32, rel=0.05)

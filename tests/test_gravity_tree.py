@@ -5,16 +5,24 @@ uniform sphere, a Plummer sphere and a thin disk.  Measured on this machine
 (N = 1e4, quadrupoles, all particles; relative error |a_tree - a_direct| / |a_direct|):
 
     distribution     theta   median     99th pct   momentum drift |sum m a| / sum m |a|
-    uniform sphere   0.3     1.6e-05    1.5e-04    ~1e-06
-                     0.5     7.7e-05    4.3e-04
-                     0.7     2.9e-04    1.6e-03
-    Plummer sphere   0.3     1.6e-05    1.0e-04    ~1e-06
-                     0.5     1.1e-04    6.1e-04
-                     0.7     4.5e-04    2.4e-03
-    thin disk        0.3     2.5e-05    1.8e-04    ~1e-06
-                     0.5     1.5e-04    1.0e-03
-                     0.7     6.3e-04    4.6e-03
+    uniform sphere   0.3     4.4e-05    3.7e-04    1.8e-06
+                     0.5     3.0e-04    1.7e-03    7.8e-06
+                     0.7     9.3e-04    8.5e-03    3.2e-05
+    Plummer sphere   0.3     2.8e-05    2.0e-04    5.0e-06
+                     0.5     1.3e-04    1.4e-03    2.6e-05
+                     0.7     5.9e-04    3.9e-03    1.7e-05
+    thin disk        0.3     4.1e-05    2.5e-04    2.7e-06
+                     0.5     2.5e-04    1.7e-03    1.3e-05
+                     0.7     1.0e-03    6.7e-03    5.8e-05
 
+At N = 1e5 (3000 random particles; the slow test), theta = 0.3 / 0.5 / 0.7:
+
+    uniform sphere   median 3.5e-05 / 2.4e-04 / 8.3e-04   99th pct 4.1e-04 / 1.4e-03 / 9.1e-03
+    Plummer sphere   median 2.4e-05 / 1.4e-04 / 6.2e-04   99th pct 1.2e-04 / 6.3e-04 / 2.5e-03
+    thin disk        median 4.8e-05 / 3.3e-04 / 1.4e-03   99th pct 2.1e-04 / 1.5e-03 / 6.0e-03
+
+with momentum drifts 5e-7 to 1.2e-4.  The default run checks the Plummer sphere
+at N = 1e5, theta = 0.5 (2000 particles: median 1.3e-4, 99th percentile 5.9e-4).
 (the exact values are printed by the tests with ``pytest -s``).
 """
 import math
@@ -181,7 +189,7 @@ def _check_error_table(rows):
         p99 = {r[1]: r[3] for r in mine}
         # the error grows with theta (a broken acceptance test would not show this order)
         assert medians == sorted(medians), (name, medians)
-        # the issue's target: 99th percentile below 1% at theta = 0.5 (measured 0.04-0.1%)
+        # the issue's target: 99th percentile below 1% at theta = 0.5 (measured 0.14-0.17%)
         assert p99[0.5] < 0.01, (name, p99)
         # momentum drift from the tree's asymmetry stays a small fraction of the force scale
         assert max(r[4] for r in mine) < 1e-3, (name, [r[4] for r in mine])
@@ -257,3 +265,35 @@ def test_node_moments_match_numpy():
         assert np.allclose(quad[node], [q[0, 0], q[1, 1], q[2, 2], q[0, 1], q[0, 2], q[1, 2]], rtol=1e-9,
                            atol=1e-12 * np.abs(q).max())
         assert size[node] == pytest.approx((tree.upper[node] - tree.lower[node]).max())
+
+
+def test_momentum_drift_of_a_tree_run():
+    # the tree's forces are not pairwise symmetric: the total momentum drifts (direct summation: round-off)
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # 3000 bodies: a second thread costs more to wake per pass than it saves
+    try:
+        drifts = _momentum_drifts()
+    finally:
+        numba.set_num_threads(threads)
+    print(f"\nmomentum drift |P - P0| / sum m|v| over 100 steps, N = 3000: tree {drifts['tree']:.1e}, "
+          f"direct {drifts['direct']:.1e}")
+    # direct summation: pairwise forces, momentum to round-off; the tree: measured 1.1e-4
+    assert drifts["direct"] < 1e-13
+    assert drifts["tree"] < 1e-3
+
+
+def _momentum_drifts():
+    from diskjet.scenes import load_scene
+
+    drifts = {}
+    for method in ("tree", "direct"):
+        sim = load_scene("plummer", overrides=["n_particles=3000", f'method="{method}"', "theta=0.5"]).build()
+        s = sim._state
+        scale = float(np.sum(s["mass"] * np.linalg.norm(s["velocity"], axis=1)))
+        p0 = (s["mass"][:, None] * s["velocity"]).sum(axis=0)
+        sim.evolve(0.5 * sim.units.unit("time"), dt=0.005 * sim.units.unit("time"))  # half a crossing time
+        s = sim._state
+        drifts[method] = float(np.linalg.norm((s["mass"][:, None] * s["velocity"]).sum(axis=0) - p0) / scale)
+    return drifts

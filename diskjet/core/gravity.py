@@ -56,10 +56,17 @@ group when
 
 An accepted node contributes ``a = G [-M d/r^3 + Q d/r^5 - 5/2 (d.Q.d) d/r^7]``
 and ``phi = -G [M/r + 1/2 (d.Q.d)/r^5]``; Plummer softening replaces ``r^2`` by
-``r^2 + eps^2`` there, as REBOUND's tree does.  Opened leaves are summed directly.
-Measuring the opening distance from the group's box rather than from each
-particle is conservative (more accurate than the per-particle criterion at the
-same theta) and lets one walk serve up to ``group_size`` particles.
+``r^2 + eps^2`` there.  Opened leaves are summed directly.  Measuring the
+opening distance from the group's box rather than from each particle is
+conservative (more accurate than the per-particle criterion at the same
+theta) and lets one walk serve up to ``group_size`` particles.
+
+Precision: the far field (accepted nodes) is summed in single precision,
+about the group's centre in units of the root node's size and mass.  Its
+error is that of the multipole expansion (1e-4 at theta = 0.5), far above
+single-precision round-off (1e-7), and the vector units then process twice
+as many interactions.  Opened leaves and every softened pair are summed in
+double precision.
 """
 import math
 
@@ -485,7 +492,8 @@ def _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count, n
     p_list = 0
     node = 0
     while node < n_nodes:
-        # the decision is computed without branches (a walk is dominated by mispredictions)
+        # accept: boxes apart by more than the softening reach, and size < theta * (distance of the
+        # centre of mass from the group's box); node_box[:, 6] holds (size / theta)^2
         gap_x = max(node_box[node, 0] - gux, glx - node_box[node, 3], 0.0)
         gap_y = max(node_box[node, 1] - guy, gly - node_box[node, 4], 0.0)
         gap_z = max(node_box[node, 2] - guz, glz - node_box[node, 5], 0.0)

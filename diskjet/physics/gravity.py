@@ -255,6 +255,12 @@ class CentralMass(PhysicsPiece):
                                  "(mass=...)")
             self.sinks_given = (Sink(**{k: v for k, v in single.items() if v is not None}, fixed=self.fixed),)
 
+    def to_dict(self):
+        """Parameters as plain values, the sinks as a list of their parameters (for files)."""
+        out = {p.name: v for p, v in zip(self.parameters, Piece.to_dict(self).values()) if p.name != "sinks"}
+        out["sinks"] = [sink.to_dict() for sink in self.sinks_given]
+        return out
+
     # --------------------------------------------------------------- set-up
     def bind(self, sim):
         """Convert the sinks to code units and reset the accretion counters."""
