@@ -91,8 +91,7 @@ def errors(acc, ref):
     return float(np.median(e)), float(np.percentile(e, 99))
 
 
-def run(sizes, thetas, threads, rebound_max_n, repeats, seed=1):
-    numba.set_num_threads(threads)
+def run(sizes, thetas, thread_counts, rebound_max_n, repeats, seed=1):
     rng = np.random.default_rng(seed)
     rows = []
     # compile outside the timings
@@ -104,25 +103,28 @@ def run(sizes, thetas, threads, rebound_max_n, repeats, seed=1):
         targets = np.sort(rng.choice(n, min(1000, n), replace=False)).astype(np.int64)
         ref = direct_reference(pos, mass, targets)
         for theta in thetas:
-            best = np.inf
-            for _ in range(repeats):
-                acc, seconds, interactions = diskjet_forces(pos, mass, theta)
-                best = min(best, seconds)
-            med, p99 = errors(acc[targets], ref)
-            row = {"n": n, "theta": theta, "seconds": best, "rate": n / best, "median": med, "p99": p99,
-                   "interactions": interactions / n}
+            rebound_row = {}
             if n <= rebound_max_n:
                 racc, rseconds = rebound_forces(pos, mass, theta, targets)
                 rmed, rp99 = errors(racc, ref)
-                row.update(rebound_seconds=rseconds, rebound_rate=n / rseconds, rebound_median=rmed,
-                           rebound_p99=rp99)
-            rows.append(row)
-            print(format_row(row), flush=True)
+                rebound_row = dict(rebound_seconds=rseconds, rebound_rate=n / rseconds, rebound_median=rmed,
+                                   rebound_p99=rp99)
+            for threads in thread_counts:
+                numba.set_num_threads(threads)
+                best = np.inf
+                for _ in range(repeats):
+                    acc, seconds, interactions = diskjet_forces(pos, mass, theta)
+                    best = min(best, seconds)
+                med, p99 = errors(acc[targets], ref)
+                row = {"n": n, "theta": theta, "threads": threads, "seconds": best, "rate": n / best,
+                       "median": med, "p99": p99, "interactions": interactions / n, **rebound_row}
+                rows.append(row)
+                print(format_row(row), flush=True)
     return rows
 
 
 def format_row(row):
-    text = (f"| {row['n']:.0e} | {row['theta']:.1f} | {row['seconds']:.3f} | {row['rate']:.3g} | "
+    text = (f"| {row['n']:.0e} | {row['theta']:.1f} | {row['threads']} | {row['seconds']:.3f} | {row['rate']:.3g} | "
             f"{row['median']:.1e} | {row['p99']:.1e} | {row['interactions']:.0f} |")
     if "rebound_seconds" in row:
         text += (f" {row['rebound_seconds']:.3f} | {row['rebound_rate']:.3g} | {row['rebound_p99']:.1e} | "
@@ -132,7 +134,7 @@ def format_row(row):
     return text
 
 
-def write_markdown(rows, path, threads, command):
+def write_markdown(rows, path, thread_counts, command, load_start):
     import rebound
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
@@ -140,18 +142,20 @@ def write_markdown(rows, path, threads, command):
         "# Tree gravity performance",
         "",
         f"Written by `benchmarks/bench_gravity.py` on {datetime.date.today().isoformat()}: "
-        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, diskjet on {threads} Numba "
-        f"thread(s) (numba {numba.__version__}, threading layer {numba.threading_layer()}), REBOUND "
-        f"{rebound.__version__} (one thread). Load average at the end: {load[0]:.2f}.",
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, diskjet on "
+        f"{' and '.join(map(str, thread_counts))} Numba thread(s) (numba {numba.__version__}, threading layer "
+        f"{numba.threading_layer()}), REBOUND {rebound.__version__} (one thread). Load average (1 min) at the "
+        f"start {load_start:.2f}, at the end {load[0]:.2f}.",
         "",
         "Problem: Plummer sphere, G = M = a = 1, no softening. One force evaluation of diskjet is the Morton sort, "
         "tree build, node moments and the walk; REBOUND's is one leapfrog step with its tree "
         "(`gravity = \"tree\"`, `opening_angle2 = theta^2`). Errors: relative force error "
         "|a - a_direct| / |a_direct| on 1000 random particles against exact direct summation.",
         "",
-        "| N | theta | diskjet s/eval | particle-forces/s | median error | 99th pct error | interactions/particle "
-        "| REBOUND s/step | REBOUND forces/s | REBOUND 99th pct | time ratio REBOUND/diskjet |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| N | theta | threads | diskjet s/eval | particle-forces/s | median error | 99th pct error "
+        "| interactions/particle | REBOUND s/step | REBOUND forces/s | REBOUND 99th pct "
+        "| time ratio REBOUND/diskjet |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += [format_row(row) for row in rows]
     lines += [
@@ -177,17 +181,18 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
     parser.add_argument("--thetas", type=float, nargs="+", default=[0.3, 0.5, 0.7])
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="Numba thread counts to time")
     parser.add_argument("--rebound-max-n", type=int, default=100_000,
                         help="largest N also run with REBOUND (its tree takes ~40 s per step at 1e6)")
-    parser.add_argument("--repeats", type=int, default=3, help="timings per case (the fastest is kept)")
+    parser.add_argument("--repeats", type=int, default=5, help="timings per case (the fastest is kept)")
     parser.add_argument("--output", default=str(ROOT / "docs" / "performance" / "gravity.md"))
     args = parser.parse_args()
+    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     rows = run(args.sizes, args.thetas, args.threads, args.rebound_max_n, args.repeats)
     command = "python benchmarks/bench_gravity.py " + " ".join(
         [f"--sizes {' '.join(map(str, args.sizes))}", f"--thetas {' '.join(map(str, args.thetas))}",
-         f"--threads {args.threads}", f"--rebound-max-n {args.rebound_max_n}"])
-    write_markdown(rows, Path(args.output), args.threads, command)
+         f"--threads {' '.join(map(str, args.threads))}", f"--rebound-max-n {args.rebound_max_n}"])
+    write_markdown(rows, Path(args.output), args.threads, command, load_start)
     print(f"wrote {args.output}")
 
 

@@ -215,3 +215,21 @@ def test_docstring_examples_of_the_gravity_pieces(one_thread):
 
     result = doctest.testmod(diskjet.physics.gravity, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_checkpoint_restores_the_sinks_exactly(one_thread, tmp_path):
+    from diskjet.io.checkpoint import read_checkpoint, restore, write_checkpoint
+
+    t_unit = AU_MSUN.unit("time")
+    sim, sink = cold_ring(n=50)
+    sim.evolve(0.9 * t_unit)
+    write_checkpoint(sim, tmp_path / "ring.npz")
+    twin, twin_sink = cold_ring(n=50)
+    restore(twin, *read_checkpoint(tmp_path / "ring.npz"))
+    for s in (sim, twin):
+        s.evolve(1.2 * t_unit)
+    # the continued run is bitwise the same: the sinks' state and counters travel with the checkpoint
+    assert np.array_equal(sink._pos, twin_sink._pos) and np.array_equal(sink._vel, twin_sink._vel)
+    assert np.array_equal(sink._mass, twin_sink._mass) and np.array_equal(sink._spin, twin_sink._spin)
+    assert np.array_equal(sink._accreted_number, twin_sink._accreted_number) and sink._accreted_number[0] > 0
+    assert np.array_equal(sim._state["position"], twin._state["position"])
