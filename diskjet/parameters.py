@@ -168,6 +168,8 @@ class Piece:
         for p in self.parameters:
             value = getattr(self, p.name)
             if isinstance(value, u.Quantity):
-                value = f"{value.value!r} {value.unit.to_string()}"
+                # plain floats: repr() of a numpy scalar would write "np.float64(...)"
+                number = value.value.tolist() if value.ndim else float(value.value)
+                value = f"{number!r} {value.unit.to_string()}"
             out[p.name] = value
         return out
