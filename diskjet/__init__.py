@@ -35,3 +35,17 @@ __all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "
 from .physics.gravity import CentralMass, SelfGravity, Sink  # noqa: E402
 
 __all__ += ["Sink", "CentralMass", "SelfGravity"]
+
+from .io.runs import open_run  # noqa: E402  (also registers the ``diskjet`` xarray accessors)
+from .io.snapshots import open_snapshots  # noqa: E402
+
+__all__ += ["open_run", "open_snapshots"]
+
+from .sweep.combine import open_sweep  # noqa: E402  (Dask itself is imported only when a sweep runs)
+
+__all__ += ["open_sweep"]
+
+from .scenes import load_scene, make_scene  # noqa: E402
+from .run import run_scene  # noqa: E402
+
+__all__ += ["load_scene", "make_scene", "run_scene"]

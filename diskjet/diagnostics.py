@@ -13,17 +13,22 @@ Regions (relative to the centre of mass and velocity of the central mass):
 
 ``disk + jet_north + jet_south + other + accreted + escaped`` is the initial gas
 mass to round-off at every row.  Fluxes through the planes ``|z| = jet_height``
-use the particles in a slab of thickness ``slab`` about each plane:
-``Mdot = sum m v_z sign(z) / slab`` (positive outwards).
+use the particles in a slab of thickness ``flux_slab`` about each plane:
+``Mdot = sum m v_z sign(z) / flux_slab`` (positive outwards).
 
-All functions here work in code units; :func:`row_units` gives the physical
-kind of every entry, which the run converts once when it writes the file.
+The per-particle sums run in one compiled pass
+(:func:`diskjet.core.diagnostics.disk_jet_sums`); this module turns them into
+a row in code units.  :data:`VARIABLES` gives the physical kind of every
+entry, which the run converts once when it writes the file; the names are the
+file format scripts read.
 """
 import math
 
 import numpy as np
 
-#: name -> (physical kind, long name); profiles are marked with the axis name
+from .core import diagnostics as core
+
+#: name -> (physical kind, long name)
 VARIABLES = {
     "mass_disk": ("mass", "gas mass in the disk (bound, |z| <= jet height)"),
     "mass_jet_north": ("mass", "gas mass in the northern jet (z > jet height, moving away from the plane)"),
@@ -32,97 +37,105 @@ VARIABLES = {
     "mass_accreted": ("mass", "gas mass accreted onto the central mass"),
     "mass_escaped": ("mass", "gas mass removed through the open boundary"),
     "mass_central": ("mass", "mass of the central object(s)"),
-    "mass_total": ("mass", "gas + accreted + escaped (conserved)"),
+    "mass_total": ("mass", "gas + accreted + escaped mass (conserved)"),
     "outflow_rate_north": ("mass_rate", "mass flux outwards through z = +jet height"),
     "outflow_rate_south": ("mass_rate", "mass flux outwards through z = -jet height"),
     "accretion_rate": ("mass_rate", "accretion rate onto the central mass since the previous row"),
-    "jet_mean_speed": ("velocity", "mass-weighted mean speed of jet material"),
-    "jet_max_speed": ("velocity", "largest speed of jet material"),
+    "jet_speed_mean": ("velocity", "mass-weighted mean speed of jet material"),
+    "jet_speed_max": ("velocity", "largest speed of jet material"),
     "jet_power": ("power", "kinetic-energy flux outwards through both jet planes"),
     "jet_opening_angle": ("angle", "mass-weighted mean angle of jet material from the z axis"),
-    "angular_momentum_z": ("angular_momentum", "z angular momentum of gas and central mass"),
-    "kinetic_energy": ("energy", "kinetic energy of gas and central mass"),
-    "thermal_energy": ("energy", "thermal energy of the gas"),
-    "potential_energy": ("energy", "gravitational potential energy"),
-    "total_energy": ("energy", "kinetic + thermal + potential energy"),
+    "angular_momentum_z": ("angular_momentum", "z angular momentum of gas and central mass about the origin"),
+    "angular_momentum_disk_z": ("angular_momentum", "z angular momentum of the disk about the central mass"),
+    "energy_kinetic": ("energy", "kinetic energy of gas and central mass"),
+    "energy_thermal": ("energy", "thermal energy of the gas"),
+    "energy_potential": ("energy", "gravitational potential energy"),
+    "energy_total": ("energy", "kinetic + thermal + potential energy"),
     "energy_error": ("dimensionless", "relative change of the total energy since the first row"),
-    "momentum_x": ("momentum", "x momentum of gas and central mass"),
-    "momentum_y": ("momentum", "y momentum of gas and central mass"),
-    "momentum_z": ("momentum", "z momentum of gas and central mass"),
-    "aspect_ratio": ("dimensionless", "mass-weighted rms z/R of the disk"),
-    "time_step": ("time", "current time step"),
-    "steps": ("dimensionless", "steps taken so far"),
-    "wall_time": ("wall_time", "wall-clock time spent stepping so far"),
+    "momentum": ("momentum", "momentum of gas and central mass"),
+    "aspect_ratio": ("dimensionless", "mass-weighted rms z/R of the disk within 20% of the reference radius"),
     "surface_density": ("surface_density", "azimuthally averaged surface density of the disk"),
+    "dt_min": ("time", "smallest time step since the previous row"),
+    "dt_max": ("time", "largest time step since the previous row"),
+    "n_steps": ("dimensionless", "steps taken so far"),
+    "wall_time": ("wall_time", "wall-clock time spent stepping so far"),
+    "particle_updates_per_second": ("rate", "particle updates per wall-clock second since the previous row"),
 }
 
-#: profile variables and their axis
-PROFILES = {"surface_density": "radius"}
+#: variables with a second dimension, and that axis
+PROFILES = {"surface_density": "radius", "momentum": "axis"}
+
+#: axes of the profiles that are not built from the scene: name -> (values, long name)
+FIXED_AXES = {"axis": (np.array(["x", "y", "z"]), "Cartesian component")}
 
 
 def regions(pos, vel, mass, centre, centre_velocity, gm, jet_height):
     """Boolean masks (disk, north, south, other) of the gas, in code units."""
-    rel = pos - centre
-    v = vel - centre_velocity
-    r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
-    z = rel[:, 2]
-    energy = 0.5 * np.einsum("ij,ij->i", v, v) - gm / np.maximum(r, 1e-300)
-    away = z * v[:, 2] > 0.0
-    north = (z > jet_height) & away
-    south = (z < -jet_height) & away
-    disk = (energy < 0.0) & (np.abs(z) <= jet_height)
-    other = ~(north | south | disk)
-    return disk, north, south, other
+    none = np.zeros(mass.size)
+    _, _, region = core.disk_jet_sums(np.ascontiguousarray(pos, dtype=np.float64),
+                                      np.ascontiguousarray(vel, dtype=np.float64), np.asarray(mass, np.float64),
+                                      none, np.asarray(centre, np.float64), np.asarray(centre_velocity, np.float64),
+                                      float(gm), float(jet_height), 0.0, 1.0, np.array([0.0, 1.0]))
+    return region == core.DISK, region == core.NORTH, region == core.SOUTH, region == core.OTHER
 
 
-def disk_jet_row(pos, vel, mass, internal_energy, centre, centre_velocity, gm, jet_height, slab, radius_edges):
-    """The gas part of a diagnostics row (code units); see :data:`VARIABLES`."""
-    disk, north, south, other = regions(pos, vel, mass, centre, centre_velocity, gm, jet_height)
-    rel = pos - centre
-    v = vel - centre_velocity
-    z = rel[:, 2]
-    radius = np.hypot(rel[:, 0], rel[:, 1])
-    speed2 = np.einsum("ij,ij->i", v, v)
+def disk_jet_row(pos, vel, mass, internal_energy, centre, centre_velocity, gm, jet_height, slab, radius_edges,
+                 reference_radius):
+    """The gas part of a diagnostics row (code units); see :data:`VARIABLES`.
+
+    ``internal_energy`` is per unit mass (an array, or None for no thermal energy).
+    """
+    if internal_energy is None:
+        internal_energy = np.zeros(mass.size)
+    sums, annulus_mass, _ = core.disk_jet_sums(pos, vel, mass, internal_energy, np.asarray(centre, np.float64),
+                                               np.asarray(centre_velocity, np.float64), float(gm), float(jet_height),
+                                               float(slab), float(reference_radius),
+                                               np.asarray(radius_edges, np.float64))
+    jet_mass = sums[core.MASS_NORTH] + sums[core.MASS_SOUTH]
     row = {
-        "mass_disk": float(mass[disk].sum()),
-        "mass_jet_north": float(mass[north].sum()),
-        "mass_jet_south": float(mass[south].sum()),
-        "mass_other": float(mass[other].sum()),
+        "mass_disk": sums[core.MASS_DISK],
+        "mass_jet_north": sums[core.MASS_NORTH],
+        "mass_jet_south": sums[core.MASS_SOUTH],
+        "mass_other": sums[core.MASS_OTHER],
+        "outflow_rate_north": sums[core.FLUX_NORTH] / slab,
+        "outflow_rate_south": sums[core.FLUX_SOUTH] / slab,
+        "jet_power": sums[core.POWER] / slab,
+        "jet_speed_mean": sums[core.JET_MASS_SPEED] / jet_mass if jet_mass > 0 else 0.0,
+        "jet_speed_max": sums[core.JET_SPEED_MAX],
+        "jet_opening_angle": sums[core.JET_MASS_ANGLE] / jet_mass if jet_mass > 0 else math.nan,
+        "aspect_ratio": (math.sqrt(sums[core.RING_MASS_Z2] / sums[core.RING_MASS]) if sums[core.RING_MASS] > 0
+                         else math.nan),
+        "angular_momentum_disk_z": sums[core.DISK_LZ],
+        "surface_density": annulus_mass / (math.pi * np.diff(np.asarray(radius_edges) ** 2)),
+        "energy_thermal": sums[core.THERMAL],
     }
-    vz_out = v[:, 2] * np.sign(z)
-    in_north = np.abs(z - jet_height) < 0.5 * slab
-    in_south = np.abs(z + jet_height) < 0.5 * slab
-    row["outflow_rate_north"] = float((mass[in_north] * vz_out[in_north]).sum() / slab)
-    row["outflow_rate_south"] = float((mass[in_south] * vz_out[in_south]).sum() / slab)
-    planes = in_north | in_south
-    row["jet_power"] = float((0.5 * mass[planes] * speed2[planes] * vz_out[planes]).sum() / slab)
-    jet = north | south
-    if jet.any():
-        speed = np.sqrt(speed2[jet])
-        row["jet_mean_speed"] = float((mass[jet] * speed).sum() / mass[jet].sum())
-        row["jet_max_speed"] = float(speed.max())
-        angle = np.arctan2(radius[jet], np.abs(z[jet]))
-        row["jet_opening_angle"] = float((mass[jet] * angle).sum() / mass[jet].sum())
-    else:
-        row["jet_mean_speed"] = 0.0
-        row["jet_max_speed"] = 0.0
-        row["jet_opening_angle"] = math.nan
-    if disk.any():
-        ratio = z[disk] / np.maximum(radius[disk], 1e-300)
-        row["aspect_ratio"] = float(np.sqrt((mass[disk] * ratio ** 2).sum() / mass[disk].sum()))
-    else:
-        row["aspect_ratio"] = math.nan
-    annulus_mass, _ = np.histogram(radius[disk], bins=radius_edges, weights=mass[disk])
-    row["surface_density"] = annulus_mass / (math.pi * np.diff(radius_edges ** 2))
-    row["thermal_energy"] = float((mass * internal_energy).sum()) if internal_energy is not None else 0.0
-    return row
+    return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in row.items()}, sums
+
+
+def specific_internal_energy(sim):
+    """Specific internal energy of the gas (code units): evolved, or ``3/2 c_s^2`` for isothermal gas."""
+    s = sim._state
+    if "internal_energy" in s:
+        return s["internal_energy"]
+    if "pressure" in s and sim._eos_params is not None and sim._eos_kind == _polytropic():
+        return s["pressure"] / ((sim._eos_params[1] - 1.0) * s["density"])
+    if "sound_speed" in s:
+        return 1.5 * s["sound_speed"] ** 2
+    return None
+
+
+def _polytropic():
+    from .core import eos
+
+    return eos.POLYTROPIC
 
 
 def disk_row(sim, values, state):
     """A complete diagnostics row of the accretion-disk scene, in code units.
 
     ``values`` are the scene's validated parameters; ``state`` is a dict the
-    caller keeps between rows (first energy, previous accreted mass and time).
+    caller keeps between rows (first energy, previous accreted mass, time,
+    particle updates and wall time), saved in checkpoints.
     """
     units = sim.units
     s = sim._state
@@ -132,12 +145,11 @@ def disk_row(sim, values, state):
     centre = (sinks_mass[:, None] * central._pos).sum(axis=0) / sinks_mass.sum()
     centre_velocity = (sinks_mass[:, None] * central._vel).sum(axis=0) / sinks_mass.sum()
     jet_height = units.to_code(values["jet_height"], "length", "jet_height")
-    r_in = units.to_code(values["inner_radius"], "length", "inner_radius")
-    r_out = units.to_code(values["outer_radius"], "length", "outer_radius")
+    slab = units.to_code(values["flux_slab"], "length", "flux_slab")
+    r0 = units.to_code(values["reference_radius"], "length", "reference_radius")
     edges = radius_edges(values, units)
-    slab = 0.1 * jet_height
-    row = disk_jet_row(s["position"], s["velocity"], s["mass"], None, centre, centre_velocity, gm, jet_height, slab,
-                       edges)
+    row, sums = disk_jet_row(s["position"], s["velocity"], s["mass"], specific_internal_energy(sim), centre,
+                             centre_velocity, gm, jet_height, slab, edges, r0)
     accreted = float(central._accreted_mass.sum())
     escaped = sim.boundary.escaped_mass_code if hasattr(sim.boundary, "escaped_mass_code") else 0.0
     row["mass_accreted"] = accreted
@@ -146,24 +158,25 @@ def disk_row(sim, values, state):
     row["mass_total"] = float(s["mass"].sum()) + accreted + escaped
     dt_rows = sim.time_code - state.get("time", 0.0)
     row["accretion_rate"] = (accreted - state.get("accreted", 0.0)) / dt_rows if dt_rows > 0 else 0.0
-    m = s["mass"][:, None]
-    lz = float((m[:, 0] * np.cross(s["position"], s["velocity"])[:, 2]).sum()) + float(
-        central.angular_momentum_code()[2])
-    row["angular_momentum_z"] = lz
-    kinetic = 0.5 * float((m * s["velocity"] ** 2).sum()) + central.kinetic_energy_code()
+    row["angular_momentum_z"] = float(sums[core.LZ]) + float(central.angular_momentum_code()[2])
+    kinetic = float(sums[core.KINETIC]) + central.kinetic_energy_code()
     potential = float(sum(piece.potential_energy(sim) for piece in sim._pieces))
-    row["kinetic_energy"] = kinetic
-    row["potential_energy"] = potential
-    row["total_energy"] = kinetic + row["thermal_energy"] + potential
-    first = state.setdefault("energy", row["total_energy"])
-    row["energy_error"] = (row["total_energy"] - first) / abs(first) if first else 0.0
-    p = (m * s["velocity"]).sum(axis=0) + central.momentum_code()
-    row["momentum_x"], row["momentum_y"], row["momentum_z"] = (float(v) for v in p)
-    row["time_step"] = float(sim._dt_next or 0.0)
-    row["steps"] = float(sim.steps_taken)
+    row["energy_kinetic"] = kinetic
+    row["energy_potential"] = potential
+    row["energy_total"] = kinetic + row["energy_thermal"] + potential
+    first = state.setdefault("energy", row["energy_total"])
+    row["energy_error"] = (row["energy_total"] - first) / abs(first) if first else 0.0
+    row["momentum"] = sums[[core.MOMENTUM_X, core.MOMENTUM_Y, core.MOMENTUM_Z]] + central.momentum_code()
+    row["dt_min"], row["dt_max"] = sim.take_step_range()
+    row["n_steps"] = float(sim.steps_taken)
     row["wall_time"] = float(sim.wall_time)
+    wall = sim.wall_time - state.get("wall_time", 0.0)
+    updates = sim.particle_updates - state.get("particle_updates", 0)
+    row["particle_updates_per_second"] = updates / wall if wall > 0 else math.nan
     state["time"] = sim.time_code
     state["accreted"] = accreted
+    state["wall_time"] = float(sim.wall_time)
+    state["particle_updates"] = int(sim.particle_updates)
     return row
 
 

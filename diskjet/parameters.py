@@ -6,6 +6,7 @@ user input (with messages that name the parameter), fill in defaults, and
 generate the scene-file reference and ``diskjet scenes``.
 """
 import difflib
+import math
 from dataclasses import dataclass, field
 
 import astropy.units as u
@@ -97,6 +98,8 @@ class Parameter:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{label} must be a number, got {value!r}")
             value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"{label} must be a finite number, got {value!r}")
             self._check_minimum(value, label)
             return value
         if self.kind == "vector":

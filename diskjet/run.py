@@ -1,5 +1,8 @@
 """Running a scene: snapshots to netCDF as the run goes, with a progress bar."""
+import contextlib
 import datetime
+import os
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +45,23 @@ def output_unit(scene, kind, units):
     return u.Unit(text) if text is not None else units.unit(kind)
 
 
+def unit_string(unit):
+    """The spelling of ``unit`` written into netCDF files: astropy parses it, and UDUNITS where it can.
+
+    FITS-style strings (``km s-1``, ``g cm-3``) with ``au`` for the astronomical
+    unit.  ``solMass`` has no UDUNITS spelling, and ``yr`` means the Julian year
+    (365.25 d) to astropy but the tropical year to UDUNITS: read the units with
+    astropy (:func:`diskjet.open_run` does).
+    """
+    import astropy.units as u
+
+    unit = u.Unit(unit)
+    if unit == u.dimensionless_unscaled:
+        return ""
+    text = unit.to_string("fits") if unit.scale == 1 else unit.to_string()
+    return re.sub(r"\bAU(?=[-0-9 ]|$)", "au", text)
+
+
 def snapshot_state(sim):
     """Per-particle arrays for a snapshot, in code units (internal energy filled in for barotropic gas).
 
@@ -65,7 +85,7 @@ def _variables(sim, scene):
     variables = {"id": dict(kind=SCALAR, units="", long_name="stable particle id", dtype="i8")}
     for name in arrays:
         kind, physical, long_name = SNAPSHOT_VARIABLES[name]
-        variables[name] = dict(kind=kind, units=output_unit(scene, physical, sim.units).to_string(),
+        variables[name] = dict(kind=kind, units=unit_string(output_unit(scene, physical, sim.units)),
                                long_name=long_name)
     return variables
 
@@ -104,6 +124,8 @@ def _diagnostic_unit(scene, kind, units):
         return u.deg, u.rad
     if kind == "wall_time":
         return u.s, u.s
+    if kind == "rate":  # per wall-clock second
+        return u.s ** -1, u.s ** -1
     if kind == "dimensionless":
         return u.dimensionless_unscaled, u.dimensionless_unscaled
     return output_unit(scene, kind, units), units.unit(kind)
@@ -113,7 +135,7 @@ class DiagnosticsOutput:
     """The diagnostics time series of a run (``OUTDIR/diagnostics.nc``), in the scene's output units."""
 
     def __init__(self, scene, sim, path, attrs=None, append=False, rows=None, state=None):
-        from .diagnostics import PROFILES, VARIABLES, radius_edges
+        from .diagnostics import FIXED_AXES, PROFILES, VARIABLES, radius_edges
         from .io.timeseries import TimeSeriesWriter
 
         self.scene = scene
@@ -123,7 +145,7 @@ class DiagnosticsOutput:
         for name, (kind, long_name) in VARIABLES.items():
             target, code = _diagnostic_unit(scene, kind, sim.units)
             self.convert[name] = float(code.to(target))
-            variables[name] = dict(units=target.to_string(), long_name=long_name, axis=PROFILES.get(name))
+            variables[name] = dict(units=unit_string(target), long_name=long_name, axis=PROFILES.get(name))
         if append:
             self.writer = TimeSeriesWriter.append_to(path)
             self.writer.truncate_to(rows)
@@ -131,31 +153,50 @@ class DiagnosticsOutput:
             length = output_unit(scene, "length", sim.units)
             edges = radius_edges(scene.parameters, sim.units)
             centres = 0.5 * (edges[1:] + edges[:-1]) * float(sim.units.unit("length").to(length))
-            axes = {"radius": dict(values=centres, units=length.to_string(), long_name="cylindrical radius")}
-            self.writer = TimeSeriesWriter(path, variables, axes, output_unit(scene, "time", sim.units).to_string(),
+            axes = {"radius": dict(values=centres, units=unit_string(length), long_name="cylindrical radius")}
+            for name, (values, long_name) in FIXED_AXES.items():
+                axes[name] = dict(values=values, units="", long_name=long_name)
+            self.writer = TimeSeriesWriter(path, variables, axes, unit_string(output_unit(scene, "time", sim.units)),
                                            attrs or {}, overwrite=True)
         self.time_factor = float(sim.units.unit("time").to(output_unit(scene, "time", sim.units)))
 
     def write(self, sim):
+        """Append one row for the current state of ``sim`` (converted from code units to the file's units)."""
         row = self.scene.spec.diagnostics(sim, self.scene.parameters, self.state)
         self.writer.write(sim.time_code * self.time_factor, {k: v * self.convert[k] for k, v in row.items()})
 
     def close(self):
+        """Close the file (every row written so far is already synced)."""
         self.writer.close()
 
 
-def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=None):
+def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=None, first_row=1, stop=None):
     """Evolve to each remaining output time: checkpoint, then snapshot (so a crash between loses nothing).
 
     With diagnostics, ``diagnostics_per_snapshot`` rows are written per snapshot interval.
+    ``first_row`` is the row of the interval ending at output ``first_output`` to
+    evolve to first (a run stopped inside an interval continues there).
+
+    After every step that passes the Simulation's guards the state is copied
+    (:class:`diskjet.interrupt.LastGoodState`).  A step that fails puts that
+    copy back, checkpoints it and writes ``OUTDIR/failure.json``
+    (:class:`diskjet.interrupt.RunFailure`); a signal caught by ``stop`` (a
+    :class:`diskjet.interrupt.StopSignals`) ends the run after the step in
+    progress with a checkpoint of it (:class:`diskjet.interrupt.RunInterrupted`).
+    Either checkpoint continues with :func:`restart_run`.
     """
+    from .interrupt import FAILURE_FILE, LastGoodState, RunFailure, RunInterrupted, write_failure_report
     from .io.checkpoint import write_checkpoint
+    from .simulation import SimulationError
 
     time_unit = output_unit(scene, "time", sim.units)
     t_end = scene.t_end
     n_out = scene.run["n_snapshots"]
     per = scene.run["diagnostics_per_snapshot"] if diagnostics is not None else 1
     bar = _progress(progress, float(t_end.to_value(time_unit)), time_unit.to_string())
+    checkpoint = outdir / CHECKPOINT_FILE
+    good = LastGoodState(sim)
+    at = {"output": first_output, "row": first_row}  # the output and row being evolved to
 
     def show(s):
         bar.n = float(s.time.to_value(time_unit))
@@ -163,24 +204,100 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
         bar.set_postfix_str(f"steps={s.steps_taken}, {rate:.3g} particle updates/s", refresh=False)
         bar.update(0)
 
+    def after_step(s):
+        good.capture(s)  # the step passed the guards
+        if bar is not None:
+            show(s)
+        if stop is not None:
+            stop.check()
+
+    def bookkeeping(next_output, next_row):
+        extra = {"next_output": next_output, "next_row": next_row}
+        if diagnostics is not None:
+            extra.update(diagnostic_rows=diagnostics.writer.n_written, diagnostic_state=diagnostics.state)
+        return extra
+
     try:
         for k in range(first_output, n_out + 1):
-            for j in range(1, per + 1):
-                sim.evolve(t_end * ((k - 1) * per + j) / (n_out * per), callback=show if bar is not None else None)
+            for j in range(first_row if k == first_output else 1, per + 1):
+                at.update(output=k, row=j)
+                sim.evolve(t_end * ((k - 1) * per + j) / (n_out * per), callback=after_step)
                 if diagnostics is not None and j < per:
                     diagnostics.write(sim)
-            extra = {"next_output": k + 1}
+                    good.capture(sim)  # a row resets the step range
             if diagnostics is not None:
                 diagnostics.write(sim)
-                extra.update(diagnostic_rows=diagnostics.writer.n_written, diagnostic_state=diagnostics.state)
-            write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(), extra=extra)
+                good.capture(sim)
+            write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(), extra=bookkeeping(k + 1, 1))
             write_snapshot(writer, sim, scene)
+    except RunInterrupted as interrupted:
+        # the step in progress was completed: its state is the checkpoint
+        write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(),
+                         extra=bookkeeping(at["output"], at["row"]))
+        interrupted.checkpoint, interrupted.time, interrupted.steps = checkpoint, sim.time.to(time_unit), \
+            sim.steps_taken
+        raise
+    except SimulationError as error:
+        report = outdir / FAILURE_FILE
+        write_failure_report(report, error, sim, lambda kind: output_unit(scene, kind, sim.units), checkpoint,
+                             good, time_unit)
+        good.restore(sim)
+        write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(), extra=bookkeeping(at["output"], at["row"]))
+        raise RunFailure(error, report, checkpoint, sim.time.to(time_unit), sim.steps_taken) from error
     finally:
         if bar is not None:
             bar.close()
 
 
-def run_scene(scene, outdir, overwrite=False, progress=True):
+#: the files that make a directory hold a run
+RUN_FILES = (SNAPSHOT_FILE, DIAGNOSTICS_FILE, CHECKPOINT_FILE)
+
+
+def check_output_directory(outdir, overwrite=False):
+    """Refuse an output directory that cannot hold a new run, before anything is computed or written.
+
+    Parameters
+    ----------
+    outdir : Path
+        The output directory (need not exist yet).
+    overwrite : bool
+        Whether another run's files in it may be replaced.
+
+    Raises
+    ------
+    FileExistsError
+        ``outdir`` holds a run's files (snapshots, diagnostics, checkpoint) and ``overwrite`` is False.
+    NotADirectoryError
+        ``outdir``, or the nearest existing folder above it, is not a directory.
+    PermissionError
+        That folder is not writable.
+    """
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise NotADirectoryError(f"output directory {str(outdir)!r} exists and is not a directory")
+    present = [name for name in RUN_FILES if (outdir / name).exists()]
+    if present and not overwrite:
+        raise FileExistsError(f"{outdir} holds another run ({', '.join(present)} "
+                              f"{'exists' if len(present) == 1 else 'exist'}); choose another output "
+                              f"directory (-o), continue it with --restart {outdir}, or pass --overwrite to "
+                              f"replace it")
+    existing = outdir
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise NotADirectoryError(f"cannot create the output directory {str(outdir)!r}: {str(existing)!r} is "
+                                 f"not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise PermissionError(f"cannot write the output directory {str(outdir)!r}: {str(existing)!r} is not "
+                              f"writable")
+
+
+@contextlib.contextmanager
+def _no_signals():
+    yield None
+
+
+def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True):
     """Run a loaded scene to its end time, writing ``OUTDIR/snapshots.nc`` and a checkpoint.
 
     Parameters
@@ -189,25 +306,42 @@ def run_scene(scene, outdir, overwrite=False, progress=True):
     outdir : str or Path
         Output directory (created if needed).
     overwrite : bool
-        Replace existing output; without it an existing snapshot file is an
-        error and is left untouched.
+        Replace existing output; without it a directory that holds another
+        run's files (snapshots, diagnostics or checkpoint) is an error and is
+        left untouched.
     progress : bool
         Show a progress bar (simulated time, steps, particle updates per second, ETA).
+    handle_signals : bool
+        SIGINT and SIGTERM finish the current step, write a checkpoint and
+        raise :class:`diskjet.interrupt.RunInterrupted` (main thread only).
 
     Returns
     -------
     RunResult
+
+    Raises
+    ------
+    FileExistsError, NotADirectoryError, PermissionError, ValueError
+        Bad output directory or initial conditions; nothing is written.
+    diskjet.interrupt.RunFailure
+        A step failed a guard; the last good state is in ``OUTDIR/checkpoint.npz``
+        and the diagnosis in ``OUTDIR/failure.json``.
+    diskjet.interrupt.RunInterrupted
+        A signal stopped the run after a step; ``OUTDIR/checkpoint.npz`` continues it.
     """
+    from .interrupt import FAILURE_FILE, StopSignals
     from .io.checkpoint import write_checkpoint
+    from .simulation import SimulationError
 
     outdir = Path(outdir)
     target = outdir / SNAPSHOT_FILE
-    if target.exists() and not overwrite:
-        raise FileExistsError(f"{target} exists; choose another output directory (-o), continue it with "
-                              f"--restart {outdir}, or pass --overwrite to replace it")
+    check_output_directory(outdir, overwrite)
     _set_threads(scene)
     sim = scene.build()
-    sim._ensure_initialised()  # densities and smoothing lengths exist from the first snapshot on
+    try:
+        sim._ensure_initialised()  # densities and smoothing lengths exist from the first snapshot on
+    except SimulationError as error:
+        raise ValueError(f"scene {scene.name!r}: the initial conditions cannot be evolved: {error}") from error
     n_ids = int(sim._state["ids"].max()) + 1
     time_unit = output_unit(scene, "time", sim.units)
     command = " ".join(sys.argv) if sys.argv and sys.argv[0] else "diskjet.run_scene"
@@ -220,13 +354,19 @@ def run_scene(scene, outdir, overwrite=False, progress=True):
         "scene_name": scene.name,
         "unit_system": sim.units.describe(),
     }
-    outdir.mkdir(parents=True, exist_ok=True)
-    (outdir / "scene.toml").write_text(scene.resolved_text())
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        (outdir / "scene.toml").write_text(scene.resolved_text(), encoding="utf-8")
+    except OSError as error:
+        raise type(error)(f"cannot write the output directory {str(outdir)!r}: {error.strerror or error}") from None
+    for name in (DIAGNOSTICS_FILE, CHECKPOINT_FILE, FAILURE_FILE):
+        if overwrite and (outdir / name).exists():
+            (outdir / name).unlink()  # --overwrite: no file of the previous run stays behind
     diagnostics = None
     if scene.spec.diagnostics is not None:
         diagnostics = DiagnosticsOutput(scene, sim, outdir / DIAGNOSTICS_FILE, attrs=attrs)
     try:
-        with SnapshotWriter(target, n_ids, _variables(sim, scene), time_unit.to_string(), attrs,
+        with SnapshotWriter(target, n_ids, _variables(sim, scene), unit_string(time_unit), attrs,
                             overwrite=overwrite) as writer:
             extra = {"next_output": 1}
             if diagnostics is not None:
@@ -234,20 +374,25 @@ def run_scene(scene, outdir, overwrite=False, progress=True):
                 extra.update(diagnostic_rows=diagnostics.writer.n_written, diagnostic_state=diagnostics.state)
             write_checkpoint(sim, outdir / CHECKPOINT_FILE, scene_text=scene.resolved_text(), extra=extra)
             write_snapshot(writer, sim, scene)
-            _continue(sim, scene, writer, outdir, 1, progress, diagnostics)
+            with StopSignals() if handle_signals else _no_signals() as stop:
+                _continue(sim, scene, writer, outdir, 1, progress, diagnostics, stop=stop)
     finally:
         if diagnostics is not None:
             diagnostics.close()
     return RunResult(outdir=outdir, snapshots=target, simulation=sim, time_unit=time_unit)
 
 
-def restart_run(outdir, progress=True):
+def restart_run(outdir, progress=True, handle_signals=True):
     """Continue the run in ``outdir`` from its checkpoint, appending to its snapshot file.
 
-    The continued run is bitwise identical to an uninterrupted one.
+    The continued run is bitwise identical to an uninterrupted one, whether
+    the checkpoint is that of an output, of a run stopped by a signal, or the
+    last good state of a failed run (which then fails again at the same step).
+    Failures and signals are handled as in :func:`run_scene`.
     """
     import tomllib
 
+    from .interrupt import StopSignals
     from .io.checkpoint import read_checkpoint, restore
     from .scenes import scene_from_document
 
@@ -267,7 +412,9 @@ def restart_run(outdir, progress=True):
     try:
         if writer.n_written < next_output:
             write_snapshot(writer, sim, scene)  # the crash came between checkpoint and snapshot
-        _continue(sim, scene, writer, outdir, next_output, progress, diagnostics)
+        with StopSignals() if handle_signals else _no_signals() as stop:
+            _continue(sim, scene, writer, outdir, next_output, progress, diagnostics,
+                      first_row=extra.get("next_row", 1), stop=stop)
     finally:
         writer.close()
         if diagnostics is not None:

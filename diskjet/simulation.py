@@ -14,6 +14,7 @@ no energy equation; a run without viscosity has no alpha array.  Nothing
 Python-level runs per particle inside the step loop: every pass is a compiled
 ``prange`` loop.
 """
+import math
 import time as wallclock
 
 import astropy.units as u
@@ -23,6 +24,7 @@ from .core import density as core_density
 from .core import eos as core_eos
 from .core import forces as core_forces
 from .core import integrate as core_integrate
+from .core.kernels import neighbour_number
 from .core.tree import Tree, sort_order
 from .parameters import Parameter, Piece
 from .particles import Particles
@@ -69,7 +71,8 @@ class SimulationError(RuntimeError):
     ids : numpy.ndarray
         Stable ids of the particles concerned (may be empty).
     cause : str
-        Short machine-readable cause: "non-finite", "smoothing-length", "timestep-collapse", "minimum-image".
+        Short machine-readable cause: "non-finite", "negative-energy", "smoothing-length", "timestep-collapse",
+        "minimum-image".
     """
 
     def __init__(self, message, ids=(), cause=""):
@@ -150,6 +153,8 @@ class Simulation:
         self.steps_taken = 0
         self.particle_updates = 0
         self.wall_time = 0.0
+        # smallest and largest step taken since the last take_step_range() (code units)
+        self.step_range = [np.inf, 0.0]
         self._dt_next = None
         self.tree = None
         self._active = np.arange(n, dtype=np.int64)
@@ -187,11 +192,16 @@ class Simulation:
         hydro = self.hydro
         self._eos_kind, self._eos_params = hydro.eos.code(self.units)
         self._energy_on = hydro.evolves_energy
+        needed = neighbour_number(hydro.kernel_id, hydro.h_fact)
+        if n < needed:
+            # with fewer particles than neighbours no smoothing length satisfies rho = m (h_fact / h)^3
+            raise ValueError(f"Hydro with the {hydro.kernel} kernel and h_fact = {hydro.h_fact:.4g} needs at least "
+                             f"{math.ceil(needed)} particles (its neighbour number), got {n}")
         if self._energy_on and "internal_energy" not in arrays:
             raise ValueError("an adiabatic EOS evolves the internal energy: give Particles(internal_energy=...)")
         if self._energy_on and np.any(arrays["internal_energy"] < 0):
             bad = np.nonzero(arrays["internal_energy"] < 0)[0][:10]
-            raise ValueError(f"internal_energy must be non-negative; particle(s) {list(bad)} are negative")
+            raise ValueError(f"internal_energy must be non-negative; particle(s) {bad.tolist()} are negative")
         for name in ("density", "omega", "div_v", "pressure", "sound_speed", "support_radius"):
             arrays[name] = np.zeros(n)
         arrays["n_neighbours"] = np.zeros(n, dtype=np.int64)
@@ -205,9 +215,13 @@ class Simulation:
         self._viscosity_on = visc is not None
         if visc is not None and visc.switch is not None:
             arrays["alpha"] = np.full(n, visc.alpha_min)
+        self._disk_viscosity = visc is not None and visc.switch == "shakura_sunyaev"
+        if self._disk_viscosity and self.central_mass is None:
+            raise ValueError("ArtificialViscosity(switch='shakura_sunyaev') measures H = c_s / Omega_K about the "
+                             "central mass: give the Simulation a central_mass=CentralMass(...)")
         self._alpha_constant = visc.alpha if visc is not None else 0.0
         self._beta = visc.beta if visc is not None else 0.0
-        self._all_pairs = bool(visc is not None and visc.all_pairs)
+        self._all_pairs = bool(visc is not None and (visc.all_pairs or self._disk_viscosity))
         self._conductivity_alpha = hydro.conductivity.alpha_u if hydro.conductivity is not None else 0.0
         self._no_alpha = np.zeros(1)
         self._no_energy = np.zeros(1)
@@ -312,9 +326,14 @@ class Simulation:
                                   s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
         if np.any(s["status"][active] != 0):
             bad = active[s["status"][active] != 0]
-            raise SimulationError(f"smoothing length did not converge for particle id(s) "
-                                  f"{list(s['ids'][bad][:10])} at time {self.time}", ids=s["ids"][bad],
-                                  cause="smoothing-length")
+            k = bad[0]
+            raise SimulationError(f"smoothing length did not converge for {bad.size} particle(s) at t = "
+                                  f"{self.time:.6g} (step {self.steps_taken}); ids {s['ids'][bad][:10].tolist()}; "
+                                  f"first: position={s['position'][k]}, h={s['smoothing_length'][k]:.4g}, "
+                                  f"rho={s['density'][k]:.4g}, {s['n_neighbours'][k]} neighbours (code units). "
+                                  f"Likely cause: a particle far from all others (h runs away), a density jump "
+                                  f"that no h resolves, or Hydro.h_tolerance ({self.hydro.h_tolerance:.3g}) "
+                                  f"below round-off.", ids=s["ids"][bad], cause="smoothing-length")
         core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
         tree.refit(s["position"], s["support_radius"])
         self.tree = tree
@@ -322,7 +341,14 @@ class Simulation:
             self._check_minimum_image(tree)
         core_eos.eos_pass(active, self._eos_kind, self._eos_params, s["position"], s["density"],
                           internal_energy, s["pressure"], s["sound_speed"])
-        if "alpha" in s and dt > 0.0:
+        if self._disk_viscosity:
+            central = self.central_mass
+            total = float(central._mass.sum())
+            centre = (central._mass[:, None] * central._pos).sum(axis=0) / total
+            core_integrate.shakura_sunyaev_alpha(active, s["alpha"], s["position"], s["smoothing_length"],
+                                                 s["sound_speed"], centre, self.units.G * total,
+                                                 hydro.viscosity.alpha_ss)
+        elif "alpha" in s and dt > 0.0:
             visc = hydro.viscosity
             core_integrate.viscosity_switch(active, s["alpha"], s["div_v"], s["smoothing_length"],
                                             s["sound_speed"], visc.alpha_min, visc.alpha, visc.decay, dt)
@@ -353,7 +379,7 @@ class Simulation:
 
     def _compute_forces(self, velocity, internal_energy, dt=0.0):
         self._state["acceleration"][...] = 0.0
-        if self.hydro is not None:
+        if self.hydro is not None and self.n > 0:  # every particle may have been accreted or escaped
             self._hydro_forces(velocity, internal_energy, dt)
         for piece in self._pieces:
             piece.accelerate(self, velocity)
@@ -409,7 +435,7 @@ class Simulation:
             dt = min(dt, piece.timestep(self))
         if previous is not None:
             dt = min(dt, ts["growth"] * previous)
-        if not np.isfinite(dt):
+        if not np.isfinite(dt) and self.n > 0:  # with no particle left the sinks coast: any step is exact
             raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
                                   "TimeStepping(max_step=...) or fixed_step")
         return dt
@@ -434,7 +460,7 @@ class Simulation:
         """
         started = wallclock.perf_counter()
         self._ensure_initialised()
-        dt_code = self._dt_next if dt is None else self.units.to_code(dt, "time", "dt")
+        dt_code = self._dt_next if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
         self._step_code(dt_code)
         self.wall_time += wallclock.perf_counter() - started
 
@@ -465,9 +491,20 @@ class Simulation:
         self._time += dt
         self.steps_taken += 1
         self.particle_updates += active.size
+        self.step_range[0] = min(self.step_range[0], dt)
+        self.step_range[1] = max(self.step_range[1], dt)
         self._check_finite()
         self._dt_next = self._next_timestep(dt)
         self._check_timestep(dt)
+
+    def take_step_range(self):
+        """Smallest and largest step (code units) taken since the previous call, and start afresh.
+
+        Both are NaN when no step was taken.
+        """
+        low, high = self.step_range
+        self.step_range = [np.inf, 0.0]
+        return (low, high) if high > 0.0 else (np.nan, np.nan)
 
     def _check_finite(self):
         # a few vectorised reductions per step: cheap next to the passes
@@ -485,8 +522,21 @@ class Simulation:
                      "rarefaction)" if name in ("internal_energy", "density") else
                      "an acceleration that diverged (particles on top of each other, or too large a step)")
             raise SimulationError(f"non-finite {name} for {ids.size} particle(s) at t = {self.time:.6g} "
-                                  f"(step {self.steps_taken}); ids {list(ids[:10])}; first: {detail} (code units). "
+                                  f"(step {self.steps_taken}); ids {ids[:10].tolist()}; first: {detail} (code units). "
                                   f"Likely cause: {cause}.", ids=ids, cause="non-finite")
+        energy = s.get("internal_energy")
+        if self.hydro is not None and self.hydro.evolves_energy and self.n and energy.min() < 0.0:
+            # P = (gamma - 1) rho u < 0: the run would go on with imaginary sound speeds
+            bad = energy < 0.0
+            ids = s["ids"][bad]
+            k = int(np.argmin(energy))
+            raise SimulationError(f"negative internal energy for {ids.size} particle(s) at t = {self.time:.6g} "
+                                  f"(step {self.steps_taken}); ids {ids[:10].tolist()}; lowest: id {s['ids'][k]} at "
+                                  f"{s['position'][k]} with u = {energy[k]:.4g}, du/dt = {s['du_dt'][k]:.4g}, "
+                                  f"rho = {s['density'][k]:.4g}, h = {s['smoothing_length'][k]:.4g} (code units). "
+                                  f"Likely cause: a step too long for the cooling rate of the particle (a fixed step, "
+                                  f"or a Courant factor above 0.3, at a strong shock or rarefaction).",
+                                  ids=ids, cause="negative-energy")
 
     def _check_timestep(self, previous):
         ts = self.timestep_code
@@ -560,7 +610,7 @@ class Simulation:
             Called as ``callback(sim)`` after every step.
         """
         target = self.units.to_code(t_end, "time", "t_end")
-        fixed = None if dt is None else self.units.to_code(dt, "time", "dt")
+        fixed = None if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
         self._ensure_initialised()
         bar = _progress_bar(progress, self, target)
         started = wallclock.perf_counter()
@@ -593,6 +643,13 @@ class Simulation:
         pieces = [f"hydro={self.hydro!r}" if self.hydro else "hydro=None",
                   f"boundary={self.boundary!r}" if self.boundary else "boundary=None"]
         return f"<Simulation: {self.n} particles at t = {self.time:.6g}, {', '.join(pieces)}>"
+
+
+def _positive_step(code, given):
+    # a step that does not move time forward is a user error, not a time-step collapse
+    if not code > 0.0:
+        raise ValueError(f"dt must be a positive time, got {given}")
+    return code
 
 
 def _progress_bar(progress, sim, target):

@@ -245,17 +245,25 @@ def _check_quantity(value, kind: str, name: str, finite: bool = True) -> u.Quant
             )
 
     if not value.unit.is_equivalent(info.reference, _EQUIVALENCIES.get(kind, [])):
-        raise UnitError(f"{name} must be {_article(info.label)}, got {value}")
+        raise UnitError(f"{name} must be {_article(info.label)}, got {_show(value)}")
     if np.iscomplexobj(value.value):
-        raise UnitError(f"{name} must be real, got {value}")
+        raise UnitError(f"{name} must be real, got {_show(value)}")
     if finite:
         try:
             ok = bool(np.all(np.isfinite(value.value)))
         except TypeError:
             raise UnitError(f"{name} must be numeric, got {value!r}") from None
         if not ok:
-            raise UnitError(f"{name} has non-finite values: {value}")
+            bad = int(np.size(value.value) - np.count_nonzero(np.isfinite(value.value)))
+            raise UnitError(f"{name} has non-finite values ({bad} of {np.size(value.value)}): {_show(value)}")
     return value
+
+
+def _show(value):
+    # a short description of a Quantity for messages: large arrays by shape and unit
+    if np.size(value.value) > 6:
+        return f"an array of shape {np.shape(value.value)} in {value.unit}"
+    return str(value)
 
 
 def require_quantity(value, physical_type: str, name: str, *, finite: bool = True) -> u.Quantity:

@@ -23,7 +23,9 @@ def run_disk(tmp_path, name, extra=()):
     for o in SMALL + list(extra):
         args += ["--set", o]
     assert main(args) == 0
-    return xr.open_dataset(out / "diagnostics.nc", decode_timedelta=False).load()
+    ds = xr.open_dataset(out / "diagnostics.nc", decode_timedelta=False).load()
+    ds.attrs["outdir"] = str(out)  # in memory only: where the run's files are
+    return ds
 
 
 @pytest.fixture(scope="module")
@@ -33,6 +35,7 @@ def runs(tmp_path_factory):
         "default": run_disk(tmp, "default"),
         "flipped": run_disk(tmp, "flipped", ['field_strength="1 mG"']),
         "off": run_disk(tmp, "off", ['field_strength="0 G"']),
+        "negative_charge": run_disk(tmp, "negative_charge", ["magnetisation=-2.0"]),
     }
 
 
@@ -56,6 +59,15 @@ def test_flipping_the_field_switches_outflow_to_inflow(runs):
     # q B0 > 0 pushes the sub-Keplerian gas onto the plane: no jet
     assert flipped < 0.05 * default
     assert runs["flipped"].aspect_ratio.values[-1] < runs["default"].aspect_ratio.values[-1]
+
+
+def test_flipping_the_charge_switches_outflow_to_inflow(runs):
+    default = runs["default"].mass_jet_north.values[-1] + runs["default"].mass_jet_south.values[-1]
+    flipped = runs["negative_charge"].mass_jet_north.values[-1] + runs["negative_charge"].mass_jet_south.values[-1]
+    # the drift F x B / (q B^2) depends on the sign of q B0 only: flipping q is flipping B0
+    assert flipped < 0.05 * default
+    flipped_field = runs["flipped"].mass_jet_north.values[-1] + runs["flipped"].mass_jet_south.values[-1]
+    np.testing.assert_allclose(flipped, flipped_field, rtol=0.5, atol=2e-3 * runs["default"].mass_disk.values[0])
 
 
 def test_no_field_no_jet(runs):
@@ -114,3 +126,45 @@ def test_diagnostics_survive_sigkill(tmp_path):
     assert ds.sizes["time"] >= rows
     # every row written before the kill is complete
     assert np.all(np.isfinite(ds.mass_disk.values))
+
+
+def test_open_run_gives_quantities(runs):
+    import diskjet
+
+    ds = diskjet.open_run(runs["default"].attrs["outdir"])
+    mass = ds.diskjet.quantity("mass_disk")
+    assert mass.unit == u.solMass and mass.shape == (ds.sizes["time"],)
+    assert ds.mass_jet_north.diskjet.quantity().unit == u.solMass
+    assert ds.diskjet.time.unit == u.yr
+    assert ds.momentum.dims == ("time", "axis") and list(ds.axis.values) == ["x", "y", "z"]
+    # the variable names are the file format
+    for name in ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_accreted", "mass_escaped", "mass_total",
+                 "outflow_rate_north", "outflow_rate_south", "jet_speed_mean", "jet_speed_max", "jet_power",
+                 "jet_opening_angle", "accretion_rate", "angular_momentum_z", "energy_kinetic", "energy_thermal",
+                 "energy_potential", "energy_total", "energy_error", "momentum", "aspect_ratio",
+                 "surface_density", "dt_min", "dt_max", "n_steps", "wall_time", "particle_updates_per_second"):
+        assert name in ds, name
+    assert float(ds.dt_min[1:].min()) > 0 and np.all(ds.dt_min[1:] <= ds.dt_max[1:])
+    assert np.all(np.diff(ds.n_steps.values) > 0)
+    # unit spellings that UDUNITS reads as well
+    assert ds.radius.attrs["units"] == "au" and ds.jet_speed_mean.attrs["units"] == "km s-1"
+    with pytest.raises(ValueError, match="no variable 'mass_jets'"):
+        ds.diskjet.quantity("mass_jets")
+    with pytest.raises(FileNotFoundError, match="holds no diagnostics.nc"):
+        diskjet.open_run(runs["default"].attrs["outdir"] + "/..")
+
+
+def test_run_writes_figures_and_plot_command_remakes_them(runs, tmp_path):
+    from PIL import Image
+
+    out = runs["default"].attrs["outdir"]
+    for name in ("column_density.png", "timeseries.png", "surface_density.png"):
+        path = os.path.join(out, name)
+        with Image.open(path) as image:
+            assert image.size[0] > 400 and image.size[1] > 300
+    os.remove(os.path.join(out, "timeseries.png"))
+    assert main(["plot", out, "--animate", "--pixels", "64"]) == 0
+    assert os.path.exists(os.path.join(out, "timeseries.png"))
+    with Image.open(os.path.join(out, "edge_on.gif")) as gif:
+        assert gif.n_frames == 3  # the initial snapshot and two outputs
+    assert main(["plot", str(tmp_path)]) == 2  # not a run directory: a message, no traceback

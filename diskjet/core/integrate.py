@@ -65,6 +65,23 @@ def viscosity_switch(active, alpha, div_v, h, sound_speed, alpha_min, alpha_max,
 
 
 @njit(parallel=True, cache=True)
+def shakura_sunyaev_alpha(active, alpha, position, h, sound_speed, centre, gm, alpha_ss):
+    """``alpha_i = 10 alpha_ss H_i / h_i`` with ``H_i = c_s,i / Omega_K,i``, ``Omega_K = sqrt(G M / r^3)``.
+
+    With all pairs viscous this is the shear viscosity ``nu = alpha_ss c_s H``
+    (Lodato & Price 2010, eq. for the cubic spline: ``nu = alpha h c_s / 10``).
+    """
+    for a in prange(active.size):
+        i = active[a]
+        dx = position[i, 0] - centre[0]
+        dy = position[i, 1] - centre[1]
+        dz = position[i, 2] - centre[2]
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        omega = np.sqrt(gm / max(r, 1e-300) ** 3)
+        alpha[i] = 10.0 * alpha_ss * sound_speed[i] / (omega * h[i])
+
+
+@njit(parallel=True, cache=True)
 def hydro_timestep(active, h, vsig_max, courant, out):
     """Courant time step ``C h / v_sig`` of the active particles (inf where v_sig is 0)."""
     for a in prange(active.size):

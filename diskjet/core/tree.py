@@ -223,7 +223,7 @@ def min_image(dx, L):
 
 @njit(cache=True)
 def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out_r2):
-    """Indices j (and squared distances) with |r_ij| < radius, particle i included.
+    """Indices j (and squared distances) with ``|r_ij| < radius``, particle i included.
 
     Writes at most ``out_idx.size`` entries and returns the total number found, so
     a caller whose buffer was too small can grow it and call again.
@@ -260,7 +260,7 @@ def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out
 @njit(cache=True)
 def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
                      out_idx, out_r2):
-    """Indices j with |r_ij| < max(R_i, R_j), where R is each particle's support radius."""
+    """Indices j with ``|r_ij| < max(R_i, R_j)``, where R is each particle's support radius."""
     x = pos[i, 0]
     y = pos[i, 1]
     z = pos[i, 2]

@@ -44,6 +44,7 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
         "steps_taken": sim.steps_taken,
         "particle_updates": sim.particle_updates,
         "wall_time": sim.wall_time,
+        "step_range": [float(x) if np.isfinite(x) else None for x in sim.step_range],
         "units": sim.units.to_dict(),
         "pieces": [type(p).__name__ for p in sim._pieces],
         "scene": scene_text,
@@ -95,6 +96,8 @@ def restore(sim, header, state, pieces):
     sim.steps_taken = header["steps_taken"]
     sim.particle_updates = header["particle_updates"]
     sim.wall_time = header["wall_time"]
+    low, high = header.get("step_range", [None, 0.0])
+    sim.step_range = [np.inf if low is None else low, high]
     for piece, values in zip(sim._pieces, pieces):
         piece.restore_state(sim, values)
     return sim

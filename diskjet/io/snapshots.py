@@ -372,10 +372,12 @@ class SnapshotWriter:
 
     @property
     def path(self) -> Path:
+        """The snapshot file being written."""
         return self._path
 
     @property
     def n_particles(self) -> int:
+        """Length of the ``particle`` dimension (highest stable id + 1)."""
         return self._n_particles
 
     @property
@@ -385,6 +387,7 @@ class SnapshotWriter:
 
     @property
     def time_units(self) -> str:
+        """Units of the ``time`` coordinate (an astropy-parsable string, e.g. ``"yr"``)."""
         return self._time_units
 
     @property
@@ -394,6 +397,7 @@ class SnapshotWriter:
 
     @property
     def closed(self) -> bool:
+        """Whether the file has been closed."""
         return self._ds is None
 
     # -- writing --------------------------------------------------------------

@@ -23,7 +23,8 @@ class TimeSeriesWriter:
         name -> ``dict(units=str, long_name=str, axis=None | axis name)``; a
         variable with an ``axis`` is a profile on ``(time, axis)``.
     axes : dict
-        axis name -> ``dict(values=array, units=str, long_name=str)``.
+        axis name -> ``dict(values=array, units=str, long_name=str)``; string values
+        (component labels) make a string coordinate.
     time_units : str
         Unit of the time coordinate.
     attrs : dict
@@ -50,10 +51,15 @@ class TimeSeriesWriter:
             time.long_name = "simulation time"
             time.standard_name = "time"
             for name, axis in axes.items():
-                values = np.asarray(axis["values"], dtype=np.float64)
+                values = np.asarray(axis["values"])
                 ds.createDimension(name, values.size)
-                var = ds.createVariable(name, "f8", (name,))
-                var[:] = values
+                if values.dtype.kind in "US":  # labels (x, y, z ...): a string coordinate
+                    var = ds.createVariable(name, str, (name,))
+                    for k, label in enumerate(values):
+                        var[k] = str(label)
+                else:
+                    var = ds.createVariable(name, "f8", (name,))
+                    var[:] = values.astype(np.float64)
                 var.units = axis["units"]
                 var.long_name = axis["long_name"]
             for name, spec in self.variables.items():

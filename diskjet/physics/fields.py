@@ -35,7 +35,7 @@ __all__ = [
     "charge_to_mass_by_region", "DEFAULT_GYRATION_FACTOR",
 ]
 
-#: state array of the charged runs: the round-off deficit of |v|^2 that the last rotation of each
+#: state array of the charged runs: the round-off deficit of ``|v|^2`` that the last rotation of each
 #: particle left over, made up at its next rotation [code velocity^2] (see diskjet.core.lorentz.rotate)
 RESIDUAL = "lorentz_residual"
 

@@ -115,12 +115,20 @@ class ArtificialViscosity(Piece):
         Viscosity parameter (the maximum when a switch is on).
     beta : float
         Coefficient of the velocity term in the signal velocity.
-    switch : {"morris_monaghan", None}
-        Time-dependent alpha.
+    switch : {"morris_monaghan", "shakura_sunyaev", None}
+        Time-dependent alpha.  ``"shakura_sunyaev"`` turns the viscosity into a
+        disk shear viscosity ``nu = alpha_ss c_s H`` (Shakura & Sunyaev 1973):
+        at every force evaluation each particle gets
+        ``alpha_i = 10 alpha_ss H_i / h_i`` with ``H_i = c_s,i / Omega_K,i`` about
+        the central mass (Lodato & Price 2010, cubic spline, all pairs), so
+        ``nu`` does not depend on the resolution.  Needs a ``CentralMass``;
+        implies ``all_pairs``.
     alpha_min : float
         Floor of the switch.
     decay : float
         Decay rate in units of ``c_s / h``.
+    alpha_ss : float
+        Shakura-Sunyaev alpha of the ``"shakura_sunyaev"`` switch.
     all_pairs : bool
         Apply the viscosity to receding pairs as well (``v_sig = c_i + c_j`` there).
         With a constant alpha this is the SPH form of a Shakura-Sunyaev shear
@@ -131,10 +139,12 @@ class ArtificialViscosity(Piece):
     parameters = (
         Parameter("alpha", "number", 1.0, minimum=0.0, doc="viscosity alpha (maximum with a switch)"),
         Parameter("beta", "number", 2.0, minimum=0.0, doc="beta in v_sig = c_i + c_j - beta v_ij.r_hat"),
-        Parameter("switch", "choice", "morris_monaghan", choices=("morris_monaghan", None),
+        Parameter("switch", "choice", "morris_monaghan", choices=("morris_monaghan", "shakura_sunyaev", None),
                   doc="time-dependent alpha switch, or None for constant alpha"),
         Parameter("alpha_min", "number", 0.1, minimum=0.0, doc="floor of the switch"),
         Parameter("decay", "number", 0.1, minimum=0.0, strict=True, doc="decay rate of alpha in units of c_s/h"),
+        Parameter("alpha_ss", "number", 0.0, minimum=0.0,
+                  doc="Shakura-Sunyaev alpha of the shakura_sunyaev switch (nu = alpha_ss c_s H)"),
         Parameter("all_pairs", "boolean", False,
                   doc="act on receding pairs too: a shear viscosity for disks (Lodato & Price 2010)"),
     )

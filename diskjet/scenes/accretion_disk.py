@@ -5,8 +5,9 @@ The scene (and the default of ``diskjet run``):
 - a central sink of mass ``star_mass`` that accretes bound gas inside ``accretion_radius``;
 - a locally isothermal gas disk between ``inner_radius`` and ``outer_radius`` in
   equilibrium (see :mod:`diskjet.scenes.disk_ic`), with a Shakura-Sunyaev
-  viscosity ``alpha_ss`` realised as an artificial viscosity on all pairs
-  (``alpha_AV = 10 alpha_ss H / h`` at the reference radius, Lodato & Price 2010);
+  viscosity ``alpha_ss`` realised as an artificial viscosity on all pairs with
+  a per-particle ``alpha_AV = 10 alpha_ss H / h`` (Lodato & Price 2010), so that
+  ``nu = alpha_ss c_s H`` everywhere and at any resolution;
 - an optional *infall ring* just outside the disk (``infall_fraction`` of the
   particles between ``outer_radius`` and ``infall_outer_radius``) rotating at
   ``infall_rotation`` times the equilibrium speed, so that it falls inwards;
@@ -48,6 +49,8 @@ PARAMETERS = (
     Parameter("surface_density_index", "number", 1.0, doc="p in Sigma ~ R^-p"),
     Parameter("sound_speed_index", "number", 0.25, doc="q in c_s ~ R^-q"),
     Parameter("aspect_ratio", "number", 0.08, minimum=0.0, strict=True, doc="H/R at R0"),
+    Parameter("edge_taper", "number", 1.0, minimum=0.0,
+              doc="width of the smooth disk edges in local scale heights (0: sharp edges, not in pressure balance)"),
     Parameter("alpha_ss", "number", 0.01, minimum=0.0, doc="Shakura-Sunyaev viscosity alpha_SS (0: none)"),
     Parameter("n_particles", "integer", 10000, minimum=100, doc="number of gas particles (disk + infall)"),
     Parameter("infall_fraction", "number", 0.25, minimum=0.0, doc="fraction of the particles in the infall ring"),
@@ -58,7 +61,10 @@ PARAMETERS = (
               doc="B0 of the toroidal field at R0 above the plane (0 G: no field)"),
     Parameter("field_scale_height", "length", "0.1 AU", minimum=0, strict=True, doc="z0 of tanh(z/z0)"),
     Parameter("magnetisation", "number", 2.0, doc="omega_c / Omega_K at R0 (its sign is the sign of q; 0: neutral)"),
-    Parameter("jet_height", "length", "1 AU", minimum=0, strict=True, doc="|z| above which outflowing gas is jet"),
+    Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
+              doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
+    Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
+              doc="thickness of the slabs about z = +-jet_height that measure the outflow rates"),
     Parameter("escape_radius", "length", "20 AU", minimum=0, strict=True, doc="gas beyond this is removed"),
     Parameter("n_radial_bins", "integer", 24, minimum=2, doc="radius bins of the surface-density profile"),
     Parameter("seed", "integer", 1, doc="seed of the particle placement"),
@@ -80,7 +86,8 @@ def disk_setup(values, units):
     p, q, h0 = values["surface_density_index"], values["sound_speed_index"], values["aspect_ratio"]
     n = values["n_particles"]
     n_infall = int(round(values["infall_fraction"] * n))
-    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=values["seed"])
+    taper = values["edge_taper"]
+    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=values["seed"], taper=taper)
     pos, vel, mass = disk["position"], disk["velocity"], disk["mass"]
     if n_infall:
         r_fall = to(values["infall_outer_radius"], "length", "infall_outer_radius")
@@ -88,7 +95,8 @@ def disk_setup(values, units):
             raise ValueError("accretion_disk.infall_outer_radius must exceed outer_radius")
         # the ring continues the disk's surface density, so its particles have the disk's mass
         ring_mass = m_disk / (n - n_infall) * n_infall
-        ring = disk_particles(n_infall, r_out, r_fall, ring_mass, p, q, h0, r0, gm, G=G, seed=values["seed"] + 1)
+        ring = disk_particles(n_infall, r_out, r_fall, ring_mass, p, q, h0, r0, gm, G=G, seed=values["seed"] + 1,
+                              taper=taper)
         pos = np.vstack([pos, ring["position"]])
         vel = np.vstack([vel, values["infall_rotation"] * ring["velocity"]])
         mass = np.concatenate([mass, ring["mass"]])
@@ -117,7 +125,8 @@ def build_accretion_disk(values, units, timestepping=None):
                                               values["reference_radius"], field)
         charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
     particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
-    viscosity = ArtificialViscosity(alpha=1.0, switch=None, all_pairs=True) if values["alpha_ss"] > 0 else None
+    viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
+                 if values["alpha_ss"] > 0 else None)
     hydro = Hydro(eos=LocallyIsothermal(sound_speed=c0 * V, reference_radius=values["reference_radius"],
                                         power_law_index=values["sound_speed_index"]),
                   viscosity=viscosity)
@@ -125,28 +134,4 @@ def build_accretion_disk(values, units, timestepping=None):
                      central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
                      field=Lorentz(field) if field is not None else None,
                      boundary=OpenBoundary(escape_radius=values["escape_radius"]))
-    if viscosity is not None:
-        calibrate_alpha(sim, values, units)
     return sim
-
-
-def calibrate_alpha(sim, values, units):
-    """Set the artificial-viscosity alpha so that ``alpha_SS = alpha_AV <h> / (10 H)`` at R0.
-
-    The mean smoothing length of the particles within 20% of R0 (after the
-    first density evaluation) and the scale height ``H = (H/R) R0`` there give
-    ``alpha_AV = 10 alpha_SS H / <h>`` (Lodato & Price 2010, cubic spline).
-    """
-    sim._ensure_initialised()
-    s = sim._state
-    r0 = units.to_code(values["reference_radius"], "length", "reference_radius")
-    radius = np.hypot(s["position"][:, 0], s["position"][:, 1])
-    ring = np.abs(radius / r0 - 1.0) < 0.2
-    h_mean = float(np.mean(s["smoothing_length"][ring])) if ring.any() else float(np.mean(s["smoothing_length"]))
-    alpha_av = 10.0 * values["alpha_ss"] * values["aspect_ratio"] * r0 / h_mean
-    sim.hydro.viscosity.alpha = alpha_av
-    sim._alpha_constant = alpha_av
-    sim.disk_alpha_av = alpha_av
-    # the first forces were computed with alpha = 1: compute them again
-    sim._initialised = False
-    sim._ensure_initialised()

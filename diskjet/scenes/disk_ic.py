@@ -70,8 +70,25 @@ def sample_radii(fraction, r_in, r_out, p):
     return (r_in ** a + fraction * (r_out ** a - r_in ** a)) ** (1.0 / a)
 
 
+def _tapered_profile(r_in, r_out, p, q, aspect_ratio, r0, taper):
+    """Radius grid, Sigma shape and dlnSigma/dlnR of a power law with logistic edges of width taper * H."""
+    def scale_height(radius):
+        return aspect_ratio * r0 * (radius / r0) ** (1.5 - q)
+
+    w_in, w_out = taper * scale_height(r_in), taper * scale_height(r_out)
+    # inside r_in - 3 w_in the logistic is below 5%: cut there, since the innermost gas sets the time step
+    lower = max(r_in - 3.0 * w_in, 0.5 * r_in)
+    grid = np.linspace(lower, r_out + 6.0 * w_out, 8001)
+    x_in = np.clip((grid - r_in) / w_in, -700, 700)
+    x_out = np.clip((grid - r_out) / w_out, -700, 700)
+    shape = grid ** -p / ((1.0 + np.exp(-x_in)) * (1.0 + np.exp(x_out)))
+    # d ln(logistic)/d ln R, analytically
+    slope = -p + grid / w_in / (1.0 + np.exp(x_in)) - grid / w_out / (1.0 + np.exp(-x_out))
+    return grid, shape, slope
+
+
 def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central, G=1.0, self_gravity=False,
-                   seed=0):
+                   seed=0, taper=0.0):
     """Positions, velocities, masses and the sound-speed law of a disk in equilibrium.
 
     Parameters
@@ -94,6 +111,12 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
         Include the enclosed disk mass in the rotation curve.
     seed : int
         Seed of the random shift of the Halton sequence.
+    taper : float
+        Width of smooth (logistic) edges in units of the local scale height:
+        ``Sigma ~ R^-p / ((1 + exp(-(R - r_in)/w_in)) (1 + exp((R - r_out)/w_out)))``,
+        ``w = taper H(edge)``.  A sharp edge (0) is not in pressure balance and
+        sends a rarefaction into the disk; smooth edges are, since the
+        rotation below includes the local slope of Sigma.
 
     Returns
     -------
@@ -102,7 +125,18 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
         (c_s at r0), ``scale_height`` (H of each particle) in code units.
     """
     u = halton(n, seed)
-    radius = sample_radii(u[:, 0], r_in, r_out, p)
+    if taper > 0.0:
+        grid, shape, slope_grid = _tapered_profile(r_in, r_out, p, q, aspect_ratio, r0, taper)
+        dm = 2.0 * math.pi * grid * shape
+        cdf = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
+        cdf /= cdf[-1]
+        radius = np.interp(u[:, 0], cdf, grid)
+        slope = np.interp(radius, grid, slope_grid)
+        enclosed = disk_mass * np.interp(radius, grid, cdf)
+    else:
+        radius = sample_radii(u[:, 0], r_in, r_out, p)
+        slope = np.full(n, -float(p))
+        enclosed = enclosed_disk_mass(radius, r_in, r_out, disk_mass, p)
     omega0 = math.sqrt(gm_central / r0 ** 3)
     c0 = aspect_ratio * omega0 * r0
     c_s = c0 * (radius / r0) ** (-q)
@@ -111,9 +145,9 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
     z = height * _inverse_normal(u[:, 1])
     phi = 2.0 * math.pi * u[:, 2]
     position = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
-    gm = gm_central + (G * enclosed_disk_mass(radius, r_in, r_out, disk_mass, p) if self_gravity else 0.0)
+    gm = gm_central + (G * enclosed if self_gravity else 0.0)
     gravity = gm * radius ** 2 / (radius ** 2 + z ** 2) ** 1.5
-    dlnp = -(p + q + 1.5) + (1.5 - q) * (z / height) ** 2
+    dlnp = slope - q - 1.5 + (1.5 - q) * (z / height) ** 2
     v_phi = np.sqrt(np.maximum(gravity + c_s ** 2 * dlnp, 0.0))
     velocity = np.column_stack([-v_phi * np.sin(phi), v_phi * np.cos(phi), np.zeros(n)])
     return {

@@ -24,19 +24,19 @@ A scene file is TOML; quantities are strings::
     n_snapshots = 10
 """
 import difflib
-import json
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import astropy.units as u
+import numpy as np
 
 from ..parameters import Parameter, resolve
 from ..units import UnitSystem
 
 #: parameters of the [run] table, common to every scene
 RUN_PARAMETERS = (
-    Parameter("t_end", "time", None, doc="simulated time to reach (scene default if omitted)"),
+    Parameter("t_end", "time", None, minimum=0, strict=True, doc="simulated time to reach (scene default if omitted)"),
     Parameter("n_snapshots", "integer", 10, minimum=1, doc="number of snapshot intervals (snapshots at t=0 and "
                                                             "n_snapshots equally spaced times)"),
     Parameter("courant", "number", 0.3, minimum=0.0, strict=True, doc="Courant factor"),
@@ -200,6 +200,11 @@ def scene_from_document(document, text="", source="", overrides=()):
     if name is None:
         raise ValueError(f"scene file {source} must name its scene, e.g. scene = \"shock_tube\" "
                          f"(built-in scenes: {', '.join(SCENES)})")
+    if not isinstance(name, str):
+        raise ValueError(f"scene must be the name of a built-in scene as a string, e.g. scene = \"shock_tube\", "
+                         f"got {name!r} (built-in scenes: {', '.join(SCENES)})")
+    if not isinstance(document.get("title", ""), str):
+        raise ValueError(f"title must be a string, got {document['title']!r}")
     if name not in SCENES:
         raise ValueError(f"unknown scene {name!r}{_suggest(name, SCENES)} (built-in scenes: {', '.join(SCENES)})")
     spec = SCENES[name]
@@ -222,13 +227,30 @@ def scene_from_document(document, text="", source="", overrides=()):
                  overrides=list(overrides), document=document)
 
 
+_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(text):
+    # a TOML basic string: quote, backslash and control characters escaped, everything else as it is
+    # (JSON would write characters beyond the BMP as surrogate pairs, which TOML refuses)
+    out = []
+    for ch in text:
+        if ch in _TOML_ESCAPES:
+            out.append(_TOML_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def _toml_value(value):
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
         return repr(value)
     if isinstance(value, str):
-        return json.dumps(value)  # a TOML basic string
+        return _toml_string(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise ValueError(f"cannot write {value!r} to a scene file")
@@ -261,7 +283,13 @@ def load_scene(path_or_name, overrides=()):
     if path.suffix == ".toml" or path.exists():
         if not path.exists():
             raise FileNotFoundError(f"scene file {str(path)!r} does not exist")
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as error:
+            raise ValueError(f"scene file {str(path)!r} is not UTF-8 text ({error.reason} at byte "
+                             f"{error.start}); a scene file is TOML") from None
+        except OSError as error:
+            raise type(error)(f"scene file {str(path)!r} cannot be read: {error.strerror or error}") from None
         try:
             document = tomllib.loads(text)
         except tomllib.TOMLDecodeError as error:
@@ -273,3 +301,62 @@ def load_scene(path_or_name, overrides=()):
                          f"(built-in scenes: {', '.join(SCENES)})")
     text = f'scene = "{name}"\n'
     return scene_from_document({"scene": name}, text=text, source=f"built-in:{name}", overrides=overrides)
+
+
+def _document_value(value, key):
+    if isinstance(value, u.Quantity):
+        if not value.isscalar:
+            raise ValueError(f"{key} must be a scalar Quantity, got an array of shape {value.shape}")
+        return f"{float(value.value)!r} {value.unit.to_string()}"
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return float(value) if isinstance(value, np.floating) else value
+    if isinstance(value, np.integer):
+        return int(value)
+    raise ValueError(f"{key}: expected a Quantity, a number, a string or a boolean, got {type(value).__name__} "
+                     f"{value!r}")
+
+
+def make_scene(name, t_end=None, title=None, units=None, run=None, **parameters):
+    """A built-in scene from Python values: Quantities where the parameter has units.
+
+    The same validation as a scene file applies (a plain number where units
+    are needed, a wrong dimension or an unknown name raises ValueError naming
+    the parameter); the resulting :class:`Scene` writes the resolved TOML into
+    its output, so a run can be repeated from the file.
+
+    Parameters
+    ----------
+    name : str
+        Built-in scene (see ``diskjet scenes``).
+    t_end : Quantity [time], optional
+        Simulated end time (default: the scene's).
+    title : str, optional
+    units : dict, optional
+        Code units, e.g. ``{"length": "1 AU"}`` (default: the scene's).
+    run : dict, optional
+        ``[run]`` settings (``n_snapshots``, ``threads`` ...).
+    **parameters
+        Scene parameters, e.g. ``disk_mass=0.02 * u.solMass``.
+
+    Examples
+    --------
+    >>> import astropy.units as u
+    >>> scene = make_scene("accretion_disk", n_particles=2000, field_strength=-2 * u.mG, t_end=1 * u.yr)
+    >>> scene.parameters["field_strength"]
+    <Quantity -2. mG>
+    """
+    document = {"scene": name}
+    if title is not None:
+        document["title"] = title
+    if units:
+        document["units"] = {k: _document_value(v, f"units.{k}") for k, v in units.items()}
+    if parameters:
+        document["parameters"] = {k: _document_value(v, k) for k, v in parameters.items()}
+    run_table = {k: _document_value(v, f"run.{k}") for k, v in (run or {}).items()}
+    if t_end is not None:
+        run_table["t_end"] = _document_value(t_end, "t_end")
+    if run_table:
+        document["run"] = run_table
+    document = {k: ({n: v for n, v in t.items() if v is not None} if isinstance(t, dict) else t)
+                for k, t in document.items()}
+    return scene_from_document(document, text=document_to_toml(document), source="make_scene")

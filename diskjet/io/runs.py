@@ -1,0 +1,89 @@
+"""Reading a run's output: ``diskjet.open_run(OUTDIR)`` and Quantities from any diskjet Dataset.
+
+The diagnostics file of a run is opened from a copy of its bytes in memory,
+so it can be read while the run is still writing it (plain
+``xarray.open_dataset`` needs ``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's
+environment for that).  Rows the run had not finished (no time yet) are
+dropped.
+
+Every Dataset and DataArray gets a ``diskjet`` accessor once this module is
+imported (``import diskjet`` does it)::
+
+    ds = diskjet.open_run("diskjet-run")
+    ds.diskjet.quantity("mass_jet_north")     # Quantity in solMass, one value per row
+    ds.mass_disk.diskjet.quantity()           # the same for one DataArray
+    ds.diskjet.time                           # the time coordinate as a Quantity
+"""
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .snapshots import _load, quantity
+
+DIAGNOSTICS_FILE = "diagnostics.nc"
+
+
+def open_run(path):
+    """The diagnostics time series of a run as an in-memory :class:`xarray.Dataset`.
+
+    Parameters
+    ----------
+    path : str or Path
+        A run directory (holding ``diagnostics.nc``) or a diagnostics file.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``time`` (and ``radius``, ``axis`` for profiles); every
+        variable has ``units`` (astropy spelling) and ``long_name``; times are
+        floats in the ``units`` of ``time`` (not decoded to dates).
+    """
+    path = Path(path)
+    target = path / DIAGNOSTICS_FILE if path.is_dir() else path
+    if not target.is_file():
+        where = f"the run directory {str(path)!r} holds no {DIAGNOSTICS_FILE}" if path.is_dir() else \
+            f"{str(path)!r} does not exist"
+        raise FileNotFoundError(f"open_run: {where} (expected a directory written by 'diskjet run' or a "
+                                f"{DIAGNOSTICS_FILE} file)")
+    ds = _load(target)
+    finished = np.isfinite(ds["time"].values)
+    if not finished.all():
+        ds = ds.isel(time=np.nonzero(finished)[0])
+    # netCDF fill values stay NaN (floats); _load keeps them raw, so mask them here
+    for name, var in ds.data_vars.items():
+        fill = var.attrs.pop("_FillValue", None)
+        if fill is not None and np.issubdtype(var.dtype, np.floating) and np.isfinite(fill):
+            ds[name] = var.where(var != fill)
+    return ds
+
+
+@xr.register_dataset_accessor("diskjet")
+class DatasetQuantities:
+    """``ds.diskjet``: variables of a diskjet file as astropy Quantities."""
+
+    def __init__(self, dataset):
+        self._ds = dataset
+
+    def quantity(self, name):
+        """Variable ``name`` as a Quantity in its ``units``; ValueError names a missing variable."""
+        if name not in self._ds.variables:
+            raise ValueError(f"no variable {name!r} in this dataset; it has {sorted(self._ds.variables)}")
+        return quantity(self._ds[name])
+
+    @property
+    def time(self):
+        """The ``time`` coordinate as a Quantity."""
+        return self.quantity("time")
+
+
+@xr.register_dataarray_accessor("diskjet")
+class DataArrayQuantity:
+    """``da.diskjet``: a diskjet variable as an astropy Quantity."""
+
+    def __init__(self, data_array):
+        self._da = data_array
+
+    def quantity(self):
+        """The values as a Quantity in the ``units`` attribute."""
+        return quantity(self._da)
