@@ -60,12 +60,14 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--sizes", type=float, nargs="*", default=[1e4, 3e4, 1e5])
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--t-end", default="4 yr", help="simulated time of the resolution study (default 4 yr)")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
     lines = [f"# The default disk-and-jet run\n",
              f"Machine: {platform.machine()}, {os.cpu_count()} cores, {args.threads} Numba threads, Python "
              f"{platform.python_version()}. Command: `python -m benchmarks.bench_disk --repeats {args.repeats} "
-             f"--sizes {' '.join(f'{s:g}' for s in args.sizes)} --threads {args.threads}`.\n"]
+             f"--sizes {' '.join(f'{s:g}' for s in args.sizes)} --threads {args.threads} --t-end '{args.t_end}'`. "
+             f"Load average at the start: {os.getloadavg()[0]:.1f}.\n"]
     with tempfile.TemporaryDirectory() as tmp:
         walls, rates = [], []
         for k in range(args.repeats):
@@ -85,12 +87,12 @@ def main(argv=None):
         for size in args.sizes:
             n = int(size)
             out = Path(tmp) / f"n{n}"
-            wall = run_default(out, args.threads, [f"n_particles={n}"])
+            wall = run_default(out, args.threads, [f"n_particles={n}", f'run.t_end="{args.t_end}"'])
             s = summary(out)
             rows.append((n, wall, s))
             print(f"N = {n}: {wall:.1f} s, jet {s['jet']:.4g} {s['mass_units']}, flux {s['flux']:.4g} "
                   f"{s['rate_units']}, N/S {s['ratio']:.3f}, angle {s['angle']:.1f} deg", flush=True)
-        lines += ["## Jet mass flux against resolution\n",
+        lines += [f"## Jet mass flux against resolution (t_end = {args.t_end})\n",
                   "Jet mass at the end (north + south), outflow rate through both planes averaged over the "
                   "second half of the run, and the change against the next lower resolution.\n",
                   f"| N | wall [s] | steps | jet mass [{rows[0][2]['mass_units']}] | jet / gas | "

@@ -58,16 +58,24 @@ def test_flipping_the_field_switches_outflow_to_inflow(runs):
     flipped = runs["flipped"].mass_jet_north.values[-1] + runs["flipped"].mass_jet_south.values[-1]
     # q B0 > 0 pushes the sub-Keplerian gas onto the plane: no jet
     assert flipped < 0.05 * default
-    assert runs["flipped"].aspect_ratio.values[-1] < runs["default"].aspect_ratio.values[-1]
+    # and the net mass flux through the planes |z| = jet height turns from outwards to inwards
+    # (measured: +1.1e-3 and -1.5e-4 solMass/yr averaged over the rows)
+    assert mean_plane_flux(runs["default"]) > 0
+    assert mean_plane_flux(runs["flipped"]) < 0
+
+
+def mean_plane_flux(ds):
+    return float((ds.outflow_rate_north + ds.outflow_rate_south).mean())
 
 
 def test_flipping_the_charge_switches_outflow_to_inflow(runs):
     default = runs["default"].mass_jet_north.values[-1] + runs["default"].mass_jet_south.values[-1]
     flipped = runs["negative_charge"].mass_jet_north.values[-1] + runs["negative_charge"].mass_jet_south.values[-1]
-    # the drift F x B / (q B^2) depends on the sign of q B0 only: flipping q is flipping B0
     assert flipped < 0.05 * default
-    flipped_field = runs["flipped"].mass_jet_north.values[-1] + runs["flipped"].mass_jet_south.values[-1]
-    np.testing.assert_allclose(flipped, flipped_field, rtol=0.5, atol=2e-3 * runs["default"].mass_disk.values[0])
+    assert mean_plane_flux(runs["negative_charge"]) < 0
+    # q v x B depends on the product q B only: flipping q is flipping B0, to the last bit
+    for name in ("mass_disk", "mass_jet_north", "mass_jet_south", "outflow_rate_north", "surface_density"):
+        np.testing.assert_array_equal(runs["negative_charge"][name].values, runs["flipped"][name].values)
 
 
 def test_no_field_no_jet(runs):

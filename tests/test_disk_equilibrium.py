@@ -8,11 +8,12 @@ Omega) ~ 2000 yr`` at 2 au for alpha_ss = 0.01), so any change is numerical.
 
 What limits it is the vertical resolution: with h ~ H at the midplane
 (N = 5000) particle noise thickens the disk by ~12% in 10 orbits; at N =
-20,000 (h ~ 0.75 H) by ~7%.  Measured, tapered edges, seed 1:
+20,000 (h ~ 0.75 H) by 6%.  Measured, tapered edges, seed 1:
 
 - N = 5000, 4 orbits (default test): surface density change 1.8% (L1, four
   bins), H/R 0.0968 -> 0.1017 (+5.0%);
-- N = 20,000, 10 orbits (slow test): see ``test_ten_orbits_at_high_resolution``.
+- N = 20,000, 10 orbits (slow test): surface density change 3.3%, H/R 0.0966
+  -> 0.1024 (+6.0%).
 
 Tolerances are the issue's: 5% in the surface density, 10% in H/R.
 """

@@ -32,7 +32,7 @@ from ..parameters import Parameter
 from ..particles import Particles
 from ..physics.boundary import OpenBoundary
 from ..physics.fields import Lorentz, ToroidalField, charge_to_mass_for_magnetisation
-from ..physics.gravity import CentralMass
+from ..physics.gravity import CentralMass, SelfGravity
 from ..physics.hydro import ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
 from .disk_ic import disk_particles
@@ -52,6 +52,8 @@ PARAMETERS = (
     Parameter("edge_taper", "number", 1.0, minimum=0.0,
               doc="width of the smooth disk edges in local scale heights (0: sharp edges, not in pressure balance)"),
     Parameter("alpha_ss", "number", 0.01, minimum=0.0, doc="Shakura-Sunyaev viscosity alpha_SS (0: none)"),
+    Parameter("self_gravity", "boolean", False,
+              doc="gas self-gravity (Barnes-Hut tree, softened with h); the rotation then includes the enclosed mass"),
     Parameter("n_particles", "integer", 10000, minimum=100, doc="number of gas particles (disk + infall)"),
     Parameter("infall_fraction", "number", 0.25, minimum=0.0, doc="fraction of the particles in the infall ring"),
     Parameter("infall_outer_radius", "length", "6 AU", minimum=0, strict=True, doc="outer edge of the infall ring"),
@@ -87,7 +89,9 @@ def disk_setup(values, units):
     n = values["n_particles"]
     n_infall = int(round(values["infall_fraction"] * n))
     taper = values["edge_taper"]
-    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=values["seed"], taper=taper)
+    self_gravity = values["self_gravity"]
+    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=values["seed"], taper=taper,
+                          self_gravity=self_gravity)
     pos, vel, mass = disk["position"], disk["velocity"], disk["mass"]
     if n_infall:
         r_fall = to(values["infall_outer_radius"], "length", "infall_outer_radius")
@@ -95,6 +99,7 @@ def disk_setup(values, units):
             raise ValueError("accretion_disk.infall_outer_radius must exceed outer_radius")
         # the ring continues the disk's surface density, so its particles have the disk's mass
         ring_mass = m_disk / (n - n_infall) * n_infall
+        # the ring is meant to fall in: its rotation ignores the disk's own gravity
         ring = disk_particles(n_infall, r_out, r_fall, ring_mass, p, q, h0, r0, gm, G=G, seed=values["seed"] + 1,
                               taper=taper)
         pos = np.vstack([pos, ring["position"]])
@@ -133,5 +138,6 @@ def build_accretion_disk(values, units, timestepping=None):
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping,
                      central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
                      field=Lorentz(field) if field is not None else None,
+                     self_gravity=SelfGravity() if values["self_gravity"] else None,
                      boundary=OpenBoundary(escape_radius=values["escape_radius"]))
     return sim
