@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from .core import diagnostics as core
+from .core import eos as core_eos
 
 #: name -> (physical kind, long name)
 VARIABLES = {
@@ -113,21 +114,19 @@ def disk_jet_row(pos, vel, mass, internal_energy, centre, centre_velocity, gm, j
 
 
 def specific_internal_energy(sim):
-    """Specific internal energy of the gas (code units): evolved, or ``3/2 c_s^2`` for isothermal gas."""
+    """Specific internal energy of the gas (code units), or None without hydro.
+
+    Evolved for adiabatic gas; for isothermal gas that of a monatomic ideal gas
+    at the same temperature, ``u = 3/2 c_s^2``; for a polytrope ``P / ((gamma-1) rho)``.
+    """
     s = sim._state
     if "internal_energy" in s:
         return s["internal_energy"]
-    if "pressure" in s and sim._eos_params is not None and sim._eos_kind == _polytropic():
+    if sim.hydro is None or "sound_speed" not in s:
+        return None
+    if sim._eos_kind == core_eos.POLYTROPIC:
         return s["pressure"] / ((sim._eos_params[1] - 1.0) * s["density"])
-    if "sound_speed" in s:
-        return 1.5 * s["sound_speed"] ** 2
-    return None
-
-
-def _polytropic():
-    from .core import eos
-
-    return eos.POLYTROPIC
+    return 1.5 * s["sound_speed"] ** 2
 
 
 def disk_row(sim, values, state):
