@@ -192,16 +192,16 @@ class Simulation:
         hydro = self.hydro
         self._eos_kind, self._eos_params = hydro.eos.code(self.units)
         self._energy_on = hydro.evolves_energy
-        needed = neighbour_number(hydro.kernel_id, hydro.h_fact)
-        if n < needed:
-            # with fewer particles than neighbours no smoothing length satisfies rho = m (h_fact / h)^3
-            raise ValueError(f"Hydro with the {hydro.kernel} kernel and h_fact = {hydro.h_fact:.4g} needs at least "
-                             f"{math.ceil(needed)} particles (its neighbour number), got {n}")
         if self._energy_on and "internal_energy" not in arrays:
             raise ValueError("an adiabatic EOS evolves the internal energy: give Particles(internal_energy=...)")
         if self._energy_on and np.any(arrays["internal_energy"] < 0):
             bad = np.nonzero(arrays["internal_energy"] < 0)[0][:10]
             raise ValueError(f"internal_energy must be non-negative; particle(s) {bad.tolist()} are negative")
+        needed = neighbour_number(hydro.kernel_id, hydro.h_fact)
+        if n < needed:
+            # with fewer particles than neighbours no smoothing length satisfies rho = m (h_fact / h)^3
+            raise ValueError(f"Hydro with the {hydro.kernel} kernel and h_fact = {hydro.h_fact:.4g} needs at least "
+                             f"{math.ceil(needed)} particles (its neighbour number), got {n}")
         for name in ("density", "omega", "div_v", "pressure", "sound_speed", "support_radius"):
             arrays[name] = np.zeros(n)
         arrays["n_neighbours"] = np.zeros(n, dtype=np.int64)
