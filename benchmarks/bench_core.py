@@ -51,15 +51,17 @@ def measure(sim, repeats):
         Tree(s["position"], s["support_radius"], sim._period, keys=keys)
 
     tree = sim.tree
+    every = np.zeros(0, dtype=np.bool_)  # no mask: every particle of the leaves
 
     def density():
-        core_density.density_pass(tree.leaves, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
+        core_density.density_pass(tree.leaves, every, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
                                   hydro.kernel_id, hydro.support, hydro.h_fact, hydro.h_tolerance, 50,
                                   tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
                                   s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
 
     def forces():
-        core_forces.hydro_force_pass(tree.leaves, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
+        core_forces.hydro_force_pass(tree.leaves, every, s["position"], s["velocity"], s["mass"],
+                                     s["smoothing_length"],
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], s["internal_energy"], s["alpha"], hydro.kernel_id, True,
                                      1.0, 2.0, 0.0, True, False, tree.start, tree.count, tree.next, tree.lower,

@@ -15,80 +15,23 @@ leapfrog, one step with a negligible dt so its accelerations belong to the
 same positions) with its time and errors.  REBOUND's PyPI wheel runs on one
 thread.
 
-Not part of the test run (pytest collects ``tests/`` only).
+The force evaluations are those of :mod:`diskjet.bench.gravity` (the
+benchmark suite, ``python -m diskjet.bench``).  Not part of the test run
+(pytest collects ``tests/`` only).
 """
 import argparse
 import datetime
 import os
 import platform
-import time
 from pathlib import Path
 
 import numba
 import numpy as np
 
-from diskjet.core import gravity as g
-from diskjet.core.tree import Tree, sort_order
-from diskjet.physics.gravity import GRAVITY_LEAF_SIZE
+from diskjet.bench.gravity import diskjet_forces, direct_reference, errors, rebound_forces
 from diskjet.scenes.plummer import plummer_sphere
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def diskjet_forces(pos, mass, theta):
-    """One full force evaluation; returns (acc, seconds, interactions)."""
-    started = time.perf_counter()
-    order, keys = sort_order(pos)
-    p = np.ascontiguousarray(pos[order])
-    m = np.ascontiguousarray(mass[order])
-    n = p.shape[0]
-    tree = Tree(p, np.zeros(n), np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
-    moments = g.node_moments(p, m, tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.leaves)
-    node_box, node_data = g.pack_nodes(tree.lower, tree.upper, *moments, theta, True)
-    groups = g.walk_groups(tree.count, tree.next, g.GROUP_SIZE)
-    acc = np.zeros((n, 3))
-    pot = np.zeros(n)
-    interactions = g.tree_gravity(groups, p, m, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), 0.0, tree.start,
-                                  tree.count, tree.next, tree.rmax, node_box, node_data, acc, pot)
-    seconds = time.perf_counter() - started
-    out = np.empty_like(acc)
-    out[order] = acc
-    return out, seconds, interactions
-
-
-def direct_reference(pos, mass, targets):
-    acc = np.zeros_like(pos)
-    pot = np.zeros(pos.shape[0])
-    g.direct_gravity(targets, pos, mass, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), acc, pot)
-    return acc[targets]
-
-
-def rebound_forces(pos, mass, theta, targets):
-    """REBOUND's tree: seconds for one step and the accelerations of ``targets``."""
-    import rebound
-
-    sim = rebound.Simulation()
-    sim.gravity = "tree"
-    sim.boundary = "open"
-    sim.integrator = "leapfrog"
-    sim.opening_angle2 = theta ** 2
-    sim.dt = 1e-12  # the half drifts do not move the particles measurably
-    sim.root_size = 2.05 * float(np.abs(pos).max())
-    for _ in range(pos.shape[0]):
-        sim.add(m=0.0)
-    sim.set_serialized_particle_data(m=np.ascontiguousarray(mass), xyz=np.ascontiguousarray(pos),
-                                     vxvyvz=np.zeros_like(pos))
-    started = time.perf_counter()
-    sim.steps(1)
-    seconds = time.perf_counter() - started
-    particles = sim.particles
-    acc = np.array([[particles[int(i)].ax, particles[int(i)].ay, particles[int(i)].az] for i in targets])
-    return acc, seconds
-
-
-def errors(acc, ref):
-    e = np.linalg.norm(acc - ref, axis=1) / np.linalg.norm(ref, axis=1)
-    return float(np.median(e)), float(np.percentile(e, 99))
 
 
 def run(sizes, thetas, thread_counts, rebound_max_n, repeats, seed=1):

@@ -67,6 +67,20 @@ GLOBAL_ATTRIBUTES = {
 }
 
 
+def _diagnostics_attributes():
+    from .profiling import PASSES
+
+    out = {"profile": "the run's wall time per pass as a text table (seconds, share), as `diskjet run` prints it"}
+    for name, covers in PASSES.items():
+        out[f"profile_{name}_seconds"] = f"wall-clock seconds in the `{name}` pass: {covers}"
+    out["profile_total_seconds"] = "wall-clock seconds of the whole run (the passes, set-up and the rest)"
+    return out
+
+
+#: attributes of diagnostics.nc alone, written when the run ends: name -> meaning
+DIAGNOSTICS_ATTRIBUTES = _diagnostics_attributes()
+
+
 def _cell(text):
     """Text safe in a Markdown table cell: pipes escaped, asterisks escaped outside code spans."""
     parts = str(text).replace("\n", " ").split("`")
@@ -263,6 +277,10 @@ def output_reference():
     lines += _table(["name", "dimensions", "units", "kind", "meaning"], rows)
     lines += ["", "(output-attributes)=", "## Global attributes (both files)", ""]
     lines += _table(["attribute", "meaning"], [(f"`{k}`", v) for k, v in GLOBAL_ATTRIBUTES.items()])
+    lines += ["", "(output-profile)=", "## Timing attributes (diagnostics.nc)", "",
+              "Written when the run ends (also after a failure or a signal), and rewritten by a restart with the "
+              "time of every session added up.", ""]
+    lines += _table(["attribute", "meaning"], [(f"`{k}`", v) for k, v in DIAGNOSTICS_ATTRIBUTES.items()])
     return "\n".join(lines) + "\n"
 
 

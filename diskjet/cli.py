@@ -25,6 +25,8 @@ def _cmd_run(args):
     sim = result.simulation
     print(f"{name}: {sim.n} particles, {sim.steps_taken} steps to t = {sim.time.to(result.time_unit):.6g}, "
           f"{sim.particle_updates / max(sim.wall_time, 1e-9):.3g} particle updates/s; wrote {result.snapshots}")
+    print("time per pass:")
+    print(result.profile_table())
     if not args.no_plots:
         from .plot import plot_run
 
@@ -72,6 +74,15 @@ def _cmd_validate_gravity(args):
     if args.output:
         ds.to_netcdf(args.output)
         print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_bench(args):
+    from .bench import command_line, config_from_args, run_suite
+
+    config = config_from_args(args)
+    path, _ = run_suite(config, args.output, command_line(config, args.output, prog="diskjet bench"))
+    print(f"wrote {path}")
     return 0
 
 
@@ -160,6 +171,12 @@ def build_parser():
     sweep.add_argument("--serial", action="store_true", help="one run after another in this process, without Dask")
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=_cmd_sweep)
+    from .bench import add_arguments as add_bench_arguments
+
+    bench = sub.add_parser("bench", help="benchmark suite: work-precision, scaling, memory, start-up, peers "
+                                         "(writes docs/performance/benchmarks.md and figures)")
+    add_bench_arguments(bench)
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -4,6 +4,7 @@ import datetime
 import os
 import re
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +36,19 @@ class RunResult:
     snapshots: Path
     simulation: object
     time_unit: object = None
+    #: wall-clock seconds of this call (set-up, stepping and files) [s]
+    run_seconds: float = None
+
+    def profile_table(self):
+        """The time per pass of the run (``simulation.profile``), with the rest of this call as "other"."""
+        return self.simulation.profile.table(total=self._total())
+
+    def _total(self):
+        # the passes of earlier sessions (restarts) plus this call's wall time outside them
+        profile = self.simulation.profile
+        if self.run_seconds is None:
+            return None
+        return sum(profile.seconds.values()) - profile.session_start + self.run_seconds
 
 
 def output_unit(scene, kind, units):
@@ -91,6 +105,7 @@ def write_snapshot(writer, sim, scene):
     """Append the current state of ``sim`` to an open SnapshotWriter (in the writer's units)."""
     import astropy.units as u
 
+    clock = time.perf_counter()
     arrays = snapshot_state(sim)
     data = {"id": sim._state["ids"]}
     for name, values in arrays.items():
@@ -99,6 +114,7 @@ def write_snapshot(writer, sim, scene):
         data[name] = sim.units.to_physical(values, physical).to_value(target)
     time_unit = u.Unit(writer.time_units)
     writer.write(float(sim.time.to_value(time_unit)), sim._state["ids"], data)
+    sim.profile.lap("io", clock)
 
 
 CHECKPOINT_FILE = "checkpoint.npz"
@@ -159,11 +175,22 @@ class DiagnosticsOutput:
 
     def write(self, sim):
         """Append one row for the current state of ``sim`` (converted from code units to the file's units)."""
+        clock = time.perf_counter()
         row = self.scene.spec.diagnostics(sim, self.scene.parameters, self.state)
         self.writer.write(sim.time_code * self.time_factor, {k: v * self.convert[k] for k, v in row.items()})
+        sim.profile.lap("io", clock)
 
-    def close(self):
-        """Close the file (every row written so far is already synced)."""
+    def close(self, sim=None, run_seconds=None):
+        """Write the run's time per pass into the file's attributes (with ``sim``), and close it.
+
+        The attributes are ``profile`` (the table of :meth:`diskjet.profiling.PassTimer.table`)
+        and ``profile_<pass>_seconds``.
+        """
+        if sim is not None:
+            profile = sim.profile
+            total = None if run_seconds is None else (sum(profile.seconds.values()) - profile.session_start
+                                                      + run_seconds)
+            self.writer.set_attributes(profile.attributes(total))
         self.writer.close()
 
 
@@ -202,7 +229,9 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
         bar.update(0)
 
     def after_step(s):
+        clock = time.perf_counter()
         good.capture(s)  # the step passed the guards
+        s.profile.lap("guards", clock)
         if bar is not None:
             show(s)
         if stop is not None:
@@ -330,6 +359,7 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     from .io.checkpoint import write_checkpoint
     from .simulation import SimulationError
 
+    started = time.perf_counter()
     outdir = Path(outdir)
     target = outdir / SNAPSHOT_FILE
     check_output_directory(outdir, overwrite)
@@ -375,8 +405,9 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
                 _continue(sim, scene, writer, outdir, 1, progress, diagnostics, stop=stop)
     finally:
         if diagnostics is not None:
-            diagnostics.close()
-    return RunResult(outdir=outdir, snapshots=target, simulation=sim, time_unit=time_unit)
+            diagnostics.close(sim, time.perf_counter() - started)
+    return RunResult(outdir=outdir, snapshots=target, simulation=sim, time_unit=time_unit,
+                     run_seconds=time.perf_counter() - started)
 
 
 def restart_run(outdir, progress=True, handle_signals=True):
@@ -393,6 +424,7 @@ def restart_run(outdir, progress=True, handle_signals=True):
     from .io.checkpoint import read_checkpoint, restore
     from .scenes import scene_from_document
 
+    started = time.perf_counter()
     outdir = Path(outdir)
     header, state, pieces = read_checkpoint(outdir / CHECKPOINT_FILE)
     scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"],
@@ -415,9 +447,9 @@ def restart_run(outdir, progress=True, handle_signals=True):
     finally:
         writer.close()
         if diagnostics is not None:
-            diagnostics.close()
+            diagnostics.close(sim, time.perf_counter() - started)
     return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim,
-                     time_unit=output_unit(scene, "time", sim.units))
+                     time_unit=output_unit(scene, "time", sim.units), run_seconds=time.perf_counter() - started)
 
 
 def _set_threads(scene):

@@ -12,7 +12,10 @@ Only the passes the scene switched on run, and only their arrays exist: with
 ``hydro=None`` there is no tree, density or force pass; an isothermal run has
 no energy equation; a run without viscosity has no alpha array.  Nothing
 Python-level runs per particle inside the step loop: every pass is a compiled
-``prange`` loop.
+``prange`` loop.  With ``TimeStepping(block=True)`` each particle steps in a
+power-of-two bin of its own criteria instead (:mod:`diskjet.blocksteps`), and
+``Simulation.profile`` keeps the wall time of every pass
+(:mod:`diskjet.profiling`).
 """
 import math
 import time as wallclock
@@ -31,6 +34,7 @@ from .particles import Particles
 from .physics.base import PhysicsPiece
 from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
+from .profiling import PassTimer
 from .units import UnitSystem
 
 
@@ -49,6 +53,21 @@ class TimeStepping(Piece):
         Use this step throughout instead of the criteria (for convergence studies).
     growth : float
         Largest factor by which the step may grow from one step to the next.
+    min_step : Quantity [time] or None
+        Stop the run (``SimulationError``) if a step falls below this.
+    collapse_factor : float
+        Stop the run if a step falls by more than this factor in one step.
+    block : bool
+        Block (hierarchical) time steps: each particle steps in a power-of-two
+        bin of its own criteria (see :mod:`diskjet.blocksteps`); False (the
+        default) gives every particle the smallest step.
+    max_levels : int
+        Block steps: number of bins, so the shortest step is ``2**-(max_levels - 1)``
+        of the longest (at most 40).
+    limiter_levels : int
+        Block steps: a particle's bin is at most this many levels above the
+        largest bin among its neighbours (Saitoh & Makino 2009; 2 allows a
+        step 4 times the shortest neighbouring one).
     """
 
     parameters = (
@@ -60,7 +79,24 @@ class TimeStepping(Piece):
         Parameter("min_step", "time", None, minimum=0.0, doc="stop the run if the step falls below this"),
         Parameter("collapse_factor", "number", 1000.0, minimum=1.0,
                   doc="stop the run if the step falls by more than this factor in one step"),
+        Parameter("block", "boolean", False,
+                  doc="block time steps: each particle in a power-of-two bin of its own step (False: global step)"),
+        Parameter("max_levels", "integer", 12, minimum=1,
+                  doc="block steps: number of bins (shortest step = longest / 2**(max_levels - 1)), at most 40"),
+        Parameter("limiter_levels", "integer", 2, minimum=1,
+                  doc="block steps: largest number of bins between a particle and its neighbours"),
     )
+
+    def __init__(self, **given):
+        super().__init__(**given)
+        from .core.timebins import MAX_LEVELS
+
+        if self.max_levels > MAX_LEVELS:
+            raise ValueError(f"TimeStepping.max_levels must be at most {MAX_LEVELS} (the bins live on a 64-bit "
+                             f"integer time line), got {self.max_levels}")
+        if self.block and self.fixed_step is not None:
+            raise ValueError(f"TimeStepping(block=True) gives each particle its own step and fixed_step "
+                             f"({self.fixed_step}) gives all the same one: choose one of them")
 
 
 class SimulationError(RuntimeError):
@@ -158,6 +194,12 @@ class Simulation:
         self._dt_next = None
         self.tree = None
         self._active = np.arange(n, dtype=np.int64)
+        # block steps: which particles the passes update (None: all of them)
+        self._active_mask = None
+        self._all_particles = np.zeros(0, dtype=np.bool_)  # the passes' "every particle" mask
+        self._block = None
+        #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
+        self.profile = PassTimer()
 
         if isinstance(boundary, PeriodicBox):
             self._box_lower, self._period = boundary.code(self.units)
@@ -172,6 +214,10 @@ class Simulation:
             self._setup_hydro(arrays, n)
         for piece in self._pieces:
             piece.bind(self)
+        if self.timestepping.block:
+            from .blocksteps import BlockSteps
+
+            self._block = BlockSteps(self)
         self._initialised = False
 
     # ---------------------------------------------------------------- set-up
@@ -290,7 +336,9 @@ class Simulation:
         s = self._state
         order, keys = sort_order(s["position"])
         for name, values in s.items():
-            if values.ndim == 2:
+            if values.ndim == 2 and values.shape[1] != 3:
+                values[...] = values[order]  # e.g. one column triple per sink (block steps)
+            elif values.ndim == 2:
                 core_integrate.permute_vector(values, order, self._scratch_vector)
             elif values.dtype == np.int64:
                 core_integrate.permute_scalar(values, order, self._scratch_int)
@@ -305,6 +353,7 @@ class Simulation:
         """
         s = self._state
         hydro = self.hydro
+        clock = wallclock.perf_counter()
         keys = self._reorder()
         support = hydro.support
         first = "smoothing_length" not in s
@@ -319,8 +368,22 @@ class Simulation:
                                                    tree.lower, tree.upper, s["smoothing_length"])
             core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
             tree.refit(s["position"], s["support_radius"])
+        self.profile.lap("tree", clock)
         active = self._active
-        core_density.density_pass(tree.leaves, s["position"], velocity, s["mass"], s["smoothing_length"],
+        self._hydro_passes(tree, tree.leaves, self._all_particles, active, active, velocity, internal_energy, dt)
+
+    def _hydro_passes(self, tree, leaves, mask, active, eos_targets, velocity, internal_energy, dt):
+        """Density, EOS, viscosity switch and hydro forces of the particles ``active`` (in ``leaves``).
+
+        ``mask`` is the boolean (N,) form of ``active`` or an empty array for
+        every particle; the EOS runs on ``eos_targets`` (block steps: all
+        particles, so that inactive neighbours carry their predicted pressure).
+        """
+        s = self._state
+        hydro = self.hydro
+        support = hydro.support
+        clock = wallclock.perf_counter()
+        core_density.density_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
                                   hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, 50,
                                   tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
                                   s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
@@ -334,12 +397,14 @@ class Simulation:
                                   f"Likely cause: a particle far from all others (h runs away), a density jump "
                                   f"that no h resolves, or Hydro.h_tolerance ({self.hydro.h_tolerance:.3g}) "
                                   f"below round-off.", ids=s["ids"][bad], cause="smoothing-length")
+        clock = self.profile.lap("density", clock)
         core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
         tree.refit(s["position"], s["support_radius"])
         self.tree = tree
         if np.any(self._period > 0):
             self._check_minimum_image(tree)
-        core_eos.eos_pass(active, self._eos_kind, self._eos_params, s["position"], s["density"],
+        clock = self.profile.lap("tree", clock)
+        core_eos.eos_pass(eos_targets, self._eos_kind, self._eos_params, s["position"], s["density"],
                           internal_energy, s["pressure"], s["sound_speed"])
         if self._disk_viscosity:
             central = self.central_mass
@@ -348,19 +413,22 @@ class Simulation:
             core_integrate.shakura_sunyaev_alpha(active, s["alpha"], s["position"], s["smoothing_length"],
                                                  s["sound_speed"], centre, self.units.G * total,
                                                  hydro.viscosity.alpha_ss)
+        elif "alpha" in s and self._block is not None:
+            self._block.viscosity_switch(active)  # each particle over its own step
         elif "alpha" in s and dt > 0.0:
             visc = hydro.viscosity
             core_integrate.viscosity_switch(active, s["alpha"], s["div_v"], s["smoothing_length"],
                                             s["sound_speed"], visc.alpha_min, visc.alpha, visc.decay, dt)
         alpha = s.get("alpha", self._no_alpha)
         du_dt = s.get("du_dt", self._no_energy)
-        core_forces.hydro_force_pass(tree.leaves, s["position"], velocity, s["mass"], s["smoothing_length"],
+        core_forces.hydro_force_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
                                      self._viscosity_on, self._alpha_constant, self._beta,
                                      self._conductivity_alpha, self._energy_on, self._all_pairs,
                                      tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
                                      tree.period, s["acceleration"], du_dt, s["vsig_max"])
+        self.profile.lap("forces", clock)
 
     def _check_minimum_image(self, tree):
         # each pair must have a single periodic image inside the kernel: R + half a leaf < L / 2
@@ -381,17 +449,27 @@ class Simulation:
         self._state["acceleration"][...] = 0.0
         if self.hydro is not None and self.n > 0:  # every particle may have been accreted or escaped
             self._hydro_forces(velocity, internal_energy, dt)
+        self._piece_forces(velocity)
+
+    def _piece_forces(self, velocity):
+        # gravity, ... of the pieces, each timed under its own pass name
+        clock = wallclock.perf_counter()
         for piece in self._pieces:
             piece.accelerate(self, velocity)
+            clock = self.profile.lap(piece.profile_name, clock)
 
     def _half_kick(self, dt_half):
         s = self._state
-        if not any(piece.half_kick(self, dt_half) for piece in self._pieces):
+        clock = wallclock.perf_counter()
+        if any(piece.half_kick(self, dt_half) for piece in self._pieces):
+            clock = self.profile.lap("magnetic", clock)
+        else:
             core_integrate.kick(self._active, s["velocity"], s["acceleration"], dt_half)
         for piece in self._pieces:
             piece.kick(self, dt_half)
         if self.hydro is not None and self._energy_on:
             core_integrate.kick_scalar(self._active, s["internal_energy"], s["du_dt"], dt_half)
+        self.profile.lap("kicks", clock)
 
     def _remove_particles(self, remove):
         """Drop the particles where the boolean mask ``remove`` is True from every state array.
@@ -411,6 +489,7 @@ class Simulation:
         # work arrays follow the number of particles
         self.n = n
         self._active = np.arange(n, dtype=np.int64)
+        self._active_mask = None
         if self.hydro is not None:
             self._scratch_vector = np.empty((n, 3))
             self._scratch_scalar = np.empty(n)
@@ -446,12 +525,15 @@ class Simulation:
         s = self._state
         u_now = s.get("internal_energy", self._no_energy) if self.hydro is not None else None
         self._compute_forces(s["velocity"], u_now)
-        self._dt_next = self._next_timestep(None)
+        if self._block is not None:
+            self._dt_next = self._block.initialise()
+        else:
+            self._dt_next = self._next_timestep(None)
         self._initialised = True
 
     # ------------------------------------------------------------- stepping
     def step(self, dt=None):
-        """Advance by one kick-drift-kick step.
+        """Advance by one kick-drift-kick step (block steps: one cycle, which ends with every particle synchronised).
 
         Parameters
         ----------
@@ -465,14 +547,17 @@ class Simulation:
         self.wall_time += wallclock.perf_counter() - started
 
     def _step_code(self, dt):
+        if self._block is not None:
+            self._block.cycle(dt)  # a whole cycle of block steps, from one synchronisation to the next
+            return
         s = self._state
         half = 0.5 * dt
         self._half_kick(half)
+        clock = wallclock.perf_counter()
         core_integrate.drift(s["position"], s["velocity"], dt, self._box_lower, self._period)
         for piece in self._pieces:
             piece.drift(self, dt)
-        for piece in self._pieces:
-            piece.after_drift(self)
+        clock = self._after_drift(clock)
         s = self._state  # pieces may have removed particles
         active = self._active
         if self.hydro is not None:
@@ -484,6 +569,7 @@ class Simulation:
                 u_eval = s["internal_energy_predicted"]
             else:
                 u_eval = s.get("internal_energy", self._no_energy)
+            self.profile.lap("drift", clock)
             self._compute_forces(s["velocity_predicted"], u_eval, dt)
         else:
             self._compute_forces(s["velocity"], None)
@@ -493,9 +579,21 @@ class Simulation:
         self.particle_updates += active.size
         self.step_range[0] = min(self.step_range[0], dt)
         self.step_range[1] = max(self.step_range[1], dt)
+        clock = wallclock.perf_counter()
         self._check_finite()
+        clock = self.profile.lap("guards", clock)
         self._dt_next = self._next_timestep(dt)
+        clock = self.profile.lap("timesteps", clock)
         self._check_timestep(dt)
+        self.profile.lap("guards", clock)
+
+    def _after_drift(self, clock):
+        # accretion, escape ...: timed under each piece's pass; returns the clock reading
+        clock = self.profile.lap("drift", clock)
+        for piece in self._pieces:
+            piece.after_drift(self)
+            clock = self.profile.lap(piece.profile_name, clock)
+        return clock
 
     def take_step_range(self):
         """Smallest and largest step (code units) taken since the previous call, and start afresh.

@@ -149,7 +149,7 @@ def test_reference_matches_the_files_of_real_runs(real_runs, output_page):
             assert not (outdir / "diagnostics.nc").exists()
             continue
         with xr.open_dataset(outdir / "diagnostics.nc", decode_times=False, decode_timedelta=False) as ds:
-            assert set(ds.attrs) == set(reference.GLOBAL_ATTRIBUTES)
+            assert set(ds.attrs) == set(reference.GLOBAL_ATTRIBUTES) | set(reference.DIAGNOSTICS_ATTRIBUTES)
             assert set(ds.variables) == set(diagnostic_rows), "diagnostics.nc and its reference differ"
             for name in VARIABLES:
                 var = ds[name]

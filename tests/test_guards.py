@@ -91,8 +91,11 @@ def test_smoothing_length_that_cannot_converge():
     assert info.value.cause == "smoothing-length" and "h_tolerance" in str(info.value)
 
 
-def test_last_good_state_restores_exactly():
-    sim = lattice_box(adiabatic=True)
+@pytest.mark.parametrize("block", [False, True], ids=["global-steps", "block-steps"])
+def test_last_good_state_restores_exactly(block):
+    if block and "block" not in {p.name for p in diskjet.TimeStepping.parameters}:
+        pytest.skip("no block time steps in this version")
+    sim = lattice_box(adiabatic=True, **({"block": True} if block else {}))
     sim.step()
     good = LastGoodState(sim)
     before = {k: v.copy() for k, v in sim._state.items()}

@@ -139,17 +139,20 @@ def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations
 
 
 @njit(parallel=True, cache=True)
-def density_pass(leaves, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
+def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
                  start, count, nxt, lower, upper, rmax, period,
                  rho, omega, div_v, n_neighbours, status):
     """Update ``h``, ``rho``, ``omega``, ``div_v`` and ``n_neighbours`` of the particles in ``leaves`` in place.
 
+    ``active`` is a boolean array (N,) that picks the particles of those
+    leaves to update (block time steps), or an empty array for all of them.
     The tree's ``rmax`` must hold the support radii of the current ``h``.
     ``status[i]`` is set to ``STATUS_NOT_CONVERGED`` for a particle whose
     smoothing length could not be found; the caller raises with its id.
     """
     n_leaves = leaves.size
     n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
+    some = active.size == pos.shape[0]
     for chunk in prange(n_chunks):
         cap = 512
         cand_idx = np.empty(cap, dtype=np.int64)
@@ -175,6 +178,8 @@ def density_pass(leaves, pos, vel, mass, h, kernel, support, h_fact, tolerance, 
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
             cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
             for i in range(start[leaf], start[leaf] + count[leaf]):
+                if some and not active[i]:
+                    continue
                 hi = h[i]
                 cache_radius = min(_CACHE_MARGIN * support * hi, reach)
                 c2 = cache_radius * cache_radius

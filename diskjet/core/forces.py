@@ -37,11 +37,14 @@ from .tree import gather_leaf
 
 
 @njit(parallel=True, cache=True)
-def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
+def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
                      kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs,
                      start, count, nxt, lower, upper, rmax, period,
                      acc, du_dt, vsig_max):
     """Overwrite ``acc``, ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the particles in ``leaves``.
+
+    ``active`` is a boolean array (N,) that picks the particles of those
+    leaves to update (block time steps), or an empty array for all of them.
 
     With ``all_pairs`` the viscosity acts on receding pairs too (a shear
     viscosity for disks, Lodato & Price 2010); it stays dissipative.
@@ -52,6 +55,7 @@ def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, so
     n_leaves = leaves.size
     n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     per_particle_alpha = alpha.size == pos.shape[0]
+    some = active.size == pos.shape[0]
     for chunk in prange(n_chunks):
         cap = 512
         cand_idx = np.empty(cap, dtype=np.int64)
@@ -70,6 +74,8 @@ def hydro_force_pass(leaves, pos, vel, mass, h, radius, rho, omega, pressure, so
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
             cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
             for i in range(start[leaf], start[leaf] + count[leaf]):
+                if some and not active[i]:
+                    continue
                 h_i = h[i]
                 radius_i = radius[i]
                 xi = pos[i, 0] - cx

@@ -775,9 +775,11 @@ SERIAL_BELOW = 2048
 
 
 @njit(inline="always", cache=True)
-def _sink_gas_range(lo, hi, pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial):
-    # particles lo..hi-1: pull of the sinks added to acc; reflex sums and energy into partial (S, 4)
+def _sink_gas_range(lo, hi, pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial):
+    # particles lo..hi-1: pull of the sinks added to acc (rows with update set, or all if update is empty);
+    # reflex sums and energy into partial (S, 4) from every particle
     n_sinks = sink_mass.size
+    some = update.size == pos.shape[0]
     for i in range(lo, hi):
         ax = 0.0
         ay = 0.0
@@ -803,24 +805,26 @@ def _sink_gas_range(lo, hi, pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G
             partial[s, 1] += fm * dy
             partial[s, 2] += fm * dz
             partial[s, 3] += G * sink_mass[s] * mass[i] * p
+        if some and not update[i]:
+            continue
         acc[i, 0] += ax
         acc[i, 1] += ay
         acc[i, 2] += az
 
 
 @njit(parallel=True, cache=True)
-def _sink_gas_parallel(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial):
+def _sink_gas_parallel(pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial):
     n = pos.shape[0]
     n_chunks = partial.shape[0]
     per_chunk = (n + n_chunks - 1) // n_chunks
     for c in prange(n_chunks):
-        _sink_gas_range(c * per_chunk, min(n, (c + 1) * per_chunk), pos, mass, acc, sink_pos, sink_mass, sink_h,
-                        mode, G, partial[c])
+        _sink_gas_range(c * per_chunk, min(n, (c + 1) * per_chunk), pos, mass, acc, update, sink_pos, sink_mass,
+                        sink_h, mode, G, partial[c])
 
 
 @njit(cache=True)
-def _sink_gas_serial(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial):
-    _sink_gas_range(0, pos.shape[0], pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial[0])
+def _sink_gas_serial(pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial):
+    _sink_gas_range(0, pos.shape[0], pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial[0])
 
 
 @njit(cache=True)
@@ -837,7 +841,7 @@ def _sink_reduce(partial, sink_moving):
     return sink_acc, energy
 
 
-def sink_gas_gravity(pos, mass, acc, sink_pos, sink_mass, sink_h, sink_moving, mode, G):
+def sink_gas_gravity(pos, mass, acc, sink_pos, sink_mass, sink_h, sink_moving, mode, G, update=None):
     """Pull of the sinks on the particles and the particles' pull on the sinks.
 
     Each sink ``s`` softens its pull with its own length ``sink_h[s]`` (the
@@ -846,16 +850,23 @@ def sink_gas_gravity(pos, mass, acc, sink_pos, sink_mass, sink_h, sink_moving, m
     ``(sink_acc (S, 3), energy)``: the reflex acceleration of each sink (zero
     where ``sink_moving[s]`` is False) and the sink-particle potential energy.
     The reflex sums are made per chunk of particles in a fixed order, so the
-    result does not depend on the thread count.  Code units.
+    result does not depend on the thread count.  ``update`` (a boolean (N,)
+    array, block time steps) limits the particles whose ``acc`` changes; the
+    reflex and the energy always come from every particle.  Code units.
     """
     n = pos.shape[0]
+    update = _EVERY if update is None else update
     if n < SERIAL_BELOW:
         partial = np.zeros((1, sink_mass.size, 4))
-        _sink_gas_serial(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial)
+        _sink_gas_serial(pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial)
     else:
         partial = np.zeros((64, sink_mass.size, 4))
-        _sink_gas_parallel(pos, mass, acc, sink_pos, sink_mass, sink_h, mode, G, partial)
+        _sink_gas_parallel(pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial)
     return _sink_reduce(partial, sink_moving)
+
+
+#: the "every particle" mask of :func:`sink_gas_gravity`
+_EVERY = np.zeros(0, dtype=np.bool_)
 
 
 @njit(cache=True)
@@ -960,6 +971,19 @@ def _orbit_serial(pos, sink_pos, sink_mass, sink_h, G, fraction):
     return _orbit_range(0, pos.shape[0], pos, sink_pos, sink_mass, sink_h, G, fraction)
 
 
+@njit(parallel=True, cache=True)
+def sink_orbit_timestep_each(active, pos, sink_pos, sink_mass, sink_h, G, fraction, out):
+    """``out[i] = min(out[i], fraction 2 pi sqrt(r^3 / (G M_s)))`` over the sinks, for the active particles.
+
+    The per-particle form of :func:`sink_orbit_timestep` (block time steps); code units.
+    """
+    for a in prange(active.size):
+        i = active[a]
+        dt = _orbit_range(i, i + 1, pos, sink_pos, sink_mass, sink_h, G, fraction)
+        if dt < out[i]:
+            out[i] = dt
+
+
 def sink_orbit_timestep(pos, sink_pos, sink_mass, sink_h, G, fraction):
     """Smallest ``fraction * 2 pi sqrt(r^3 / (G M_s))`` over particles and sinks (time, code units).
 
@@ -971,3 +995,67 @@ def sink_orbit_timestep(pos, sink_pos, sink_mass, sink_h, G, fraction):
     best = np.empty(64)
     _orbit_parallel(pos, sink_pos, sink_mass, sink_h, G, fraction, best)
     return best.min()
+
+
+@njit(parallel=True, cache=True)
+def sink_pulls(active, pos, acc, sink_pos, sink_mass, sink_h, mode, G, pull):
+    """Block steps: the pull of every sink on the active particles, kept per sink and added to ``acc``.
+
+    ``pull[i, 3 s : 3 s + 3]`` is the acceleration of particle ``i`` towards
+    sink ``s`` (code units); :func:`sink_reaction` gives each sink the
+    opposite momentum whenever the particle is kicked, so the pair's momentum
+    is kept exactly however differently the two are stepped.
+    """
+    n_sinks = sink_mass.size
+    for a in prange(active.size):
+        i = active[a]
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for s in range(n_sinks):
+            dx = pos[i, 0] - sink_pos[s, 0]
+            dy = pos[i, 1] - sink_pos[s, 1]
+            dz = pos[i, 2] - sink_pos[s, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            f = 0.0
+            if r2 > 0.0:
+                h = sink_h[s]
+                if h > 0.0:
+                    g, p = softened(mode, math.sqrt(r2), h)
+                else:
+                    g, p = softened(NEWTON, math.sqrt(r2), 1.0)
+                f = G * sink_mass[s] * g
+            pull[i, 3 * s] = -f * dx
+            pull[i, 3 * s + 1] = -f * dy
+            pull[i, 3 * s + 2] = -f * dz
+            ax -= f * dx
+            ay -= f * dy
+            az -= f * dz
+        acc[i, 0] += ax
+        acc[i, 1] += ay
+        acc[i, 2] += az
+
+
+@njit(cache=True)
+def sink_reaction(group, mass, pull, sink_mass, sink_moving, dt_half, sink_vel):
+    """Block steps: the particles ``group`` were kicked by ``dt_half``; give each moving sink the opposite momentum.
+
+    ``sink_vel[s] -= sum_i m_i pull[i, s] dt_half / M_s`` (a serial sum in
+    the order of ``group``, so the result does not depend on the thread count).
+    """
+    for s in range(sink_mass.size):
+        if not sink_moving[s] or sink_mass[s] <= 0.0:
+            continue
+        px = 0.0
+        py = 0.0
+        pz = 0.0
+        for a in range(group.size):
+            i = group[a]
+            m = mass[i]
+            px += m * pull[i, 3 * s]
+            py += m * pull[i, 3 * s + 1]
+            pz += m * pull[i, 3 * s + 2]
+        scale = dt_half / sink_mass[s]
+        sink_vel[s, 0] -= px * scale
+        sink_vel[s, 1] -= py * scale
+        sink_vel[s, 2] -= pz * scale

@@ -476,3 +476,20 @@ def custom_kernels(functions):
     kernels = Kernels(vectors, values)
     _CUSTOM_CACHE[key] = (functions, kernels)  # the functions are kept so their ids stay unique
     return kernels
+
+
+@njit(parallel=True, cache=True)
+def gyration_timestep(active, qm, omega, factor, out):
+    """``out[i] = min(out[i], factor / |omega_c,i|)`` for the active charged particles (block time steps).
+
+    ``omega`` holds ``(q/m) B`` at the particles [code frequency] (from :func:`gyration_vectors`).
+    """
+    for a in prange(active.size):
+        i = active[a]
+        if qm[i] == 0.0:
+            continue
+        w = math.sqrt(omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+        if w > 0.0:
+            dt = factor / w
+            if dt < out[i]:
+                out[i] = dt

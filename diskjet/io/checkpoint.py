@@ -9,6 +9,7 @@ writing leaves the previous checkpoint intact.
 """
 import json
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
     extra : dict, optional
         JSON-serialisable bookkeeping of the caller (e.g. the next output index).
     """
+    clock = time.perf_counter()
     path = Path(path)
     arrays = {f"state/{name}": values for name, values in sim._state.items()}
     for k, piece in enumerate(sim._pieces):
@@ -46,6 +48,8 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
         "wall_time": sim.wall_time,
         "step_range": [float(x) if np.isfinite(x) else None for x in sim.step_range],
         "units": sim.units.to_dict(),
+        "time_steps": "block" if sim._block is not None else "global",
+        "profile": sim.profile.to_dict(),
         "pieces": [type(p).__name__ for p in sim._pieces],
         "scene": scene_text,
         "extra": extra or {},
@@ -57,6 +61,7 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
         handle.flush()
         os.fsync(handle.fileno())
     os.replace(tmp, path)
+    sim.profile.lap("io", clock)
 
 
 def read_checkpoint(path):
@@ -87,6 +92,10 @@ def restore(sim, header, state, pieces):
 
     if UnitSystem.from_dict(header["units"]) != sim.units:
         raise ValueError(f"the checkpoint's units {header['units']} differ from the simulation's {sim.units!r}")
+    steps = "block" if sim._block is not None else "global"
+    if header.get("time_steps", "global") != steps:
+        raise ValueError(f"the checkpoint was written with {header.get('time_steps', 'global')} time steps, this "
+                         f"simulation uses {steps} time steps (TimeStepping(block=...) must be the same)")
     sim._state.clear()
     sim._state.update({name: np.array(values) for name, values in state.items()})
     sim._resize(sim._state["mass"].size)
@@ -96,6 +105,9 @@ def restore(sim, header, state, pieces):
     sim.steps_taken = header["steps_taken"]
     sim.particle_updates = header["particle_updates"]
     sim.wall_time = header["wall_time"]
+    from ..profiling import PassTimer
+
+    sim.profile = PassTimer(header.get("profile"))
     low, high = header.get("step_range", [None, 0.0])
     sim.step_range = [np.inf if low is None else low, high]
     for piece, values in zip(sim._pieces, pieces):

@@ -106,6 +106,12 @@ class TimeSeriesWriter:
         self._ds.sync()
         self.n_written += 1
 
+    def set_attributes(self, attrs):
+        """Set (or replace) global attributes of the file, e.g. the run's timing at its end."""
+        for key, value in attrs.items():
+            self._ds.setncattr(key, value)
+        self._ds.sync()
+
     def close(self):
         """Close the file (safe to call twice)."""
         if self._ds is not None:

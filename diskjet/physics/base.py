@@ -12,7 +12,17 @@ from ..parameters import Piece
 
 
 class PhysicsPiece(Piece):
-    """Base class of the pieces passed to :class:`diskjet.Simulation` (``central_mass=``, ``self_gravity=``, ``field=``)."""
+    """Base class of the pieces passed to :class:`diskjet.Simulation` (``central_mass=``, ``self_gravity=``, ``field=``).
+
+    With block time steps (``TimeStepping(block=True)``) only the *active*
+    particles ``sim._active`` (and ``sim._active_mask``, a boolean (N,) array,
+    None when every particle is active) are updated: :meth:`accelerate` adds
+    to their rows only, and :meth:`particle_timestep` gives each of them its
+    own limit.
+    """
+
+    #: the pass of :class:`diskjet.profiling.PassTimer` this piece's hooks are timed under
+    profile_name = "gravity"
 
     def bind(self, sim):
         """Called once by the Simulation: convert parameters to code units, add the arrays the piece needs."""
@@ -35,6 +45,9 @@ class PhysicsPiece(Piece):
     def kick(self, sim, dt_half):
         """Half kick of the piece's own bodies (sinks)."""
 
+    def kick_reaction(self, sim, group, dt_half):
+        """Block steps: the particles ``group`` were kicked by ``dt_half``; give the piece's bodies the reaction."""
+
     def drift(self, sim, dt):
         """Drift of the piece's own bodies (sinks)."""
 
@@ -43,6 +56,28 @@ class PhysicsPiece(Piece):
 
     def timestep(self, sim):
         """Largest stable step in code units (``inf``: no constraint)."""
+        return np.inf
+
+    def after_forces(self, sim):
+        """Block steps, after the forces of the active particles: refresh what the kicks and steps use."""
+
+    def particle_timestep(self, sim, out):
+        """Block steps: lower ``out[i]`` (code time) of each active particle ``i`` to this piece's limit.
+
+        The default applies :meth:`timestep` to every active particle (safe for
+        any piece); pieces with per-particle criteria override it.
+        """
+        dt = self.timestep(sim)
+        if dt < np.inf and sim._active.size:
+            active = sim._active
+            out[active] = np.minimum(out[active], dt)
+
+    def body_timestep(self, sim):
+        """Block steps: largest stable step of the piece's own bodies (sinks), code time (``inf``: none).
+
+        The sinks move with the shortest step of each moment; this criterion
+        shortens those steps where the sinks need it.
+        """
         return np.inf
 
     def potential_energy(self, sim):

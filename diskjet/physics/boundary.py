@@ -63,6 +63,8 @@ class OpenBoundary(PhysicsPiece):
         Centre of the sphere (default the origin).
     """
 
+    profile_name = "boundary"
+
     parameters = (
         Parameter("escape_radius", "length", required=True, minimum=0, strict=True,
                   doc="particles beyond this distance from the centre are removed"),

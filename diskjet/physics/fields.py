@@ -38,6 +38,8 @@ __all__ = [
 #: state array of the charged runs: the round-off deficit of ``|v|^2`` that the last rotation of each
 #: particle left over, made up at its next rotation [code velocity^2] (see diskjet.core.lorentz.rotate)
 RESIDUAL = "lorentz_residual"
+#: state array of the gyration vectors (q/m) B with block time steps (each particle's own, reordered with it)
+OMEGA = "lorentz_omega"
 
 #: default C_g of the gyration step ``dt <= C_g / |omega_c|`` (radians of gyration per step)
 DEFAULT_GYRATION_FACTOR = 0.1
@@ -58,6 +60,8 @@ class MagneticField(PhysicsPiece):
     preset components in code units) and, for a field of a user's own,
     ``_customs(units)`` (a list of ``(function, length_scale, field_scale)``).
     """
+
+    profile_name = "magnetic"
 
     # ------------------------------------------------------------ composition
     def __add__(self, other):
@@ -168,6 +172,14 @@ class MagneticField(PhysicsPiece):
     def drift(self, sim, dt):
         """Marks the field at the particles for re-evaluation (see :meth:`Lorentz.drift`)."""
         self._pusher().drift(sim, dt)
+
+    def after_forces(self, sim):
+        """Block steps: gyration vectors of the active particles (see :meth:`Lorentz.after_forces`)."""
+        self._pusher().after_forces(sim)
+
+    def particle_timestep(self, sim, out):
+        """Block steps: per-particle gyration step (see :meth:`Lorentz.particle_timestep`) [code time]."""
+        self._pusher().particle_timestep(sim, out)
 
 
 def _kernels(customs):
@@ -682,6 +694,8 @@ class Lorentz(PhysicsPiece):
     >>> piece = diskjet.Lorentz(diskjet.UniformField(B=[0, 0, 1] * u.mG), gyration_factor=0.05)
     """
 
+    profile_name = "magnetic"
+
     parameters = (
         Parameter("gyration_factor", "number", DEFAULT_GYRATION_FACTOR, minimum=0, strict=True,
                   doc="C_g of dt <= C_g / |omega_c| (None: off)"),
@@ -743,11 +757,21 @@ class Lorentz(PhysicsPiece):
         # (q/m) B at the current positions; recomputed after a drift or when the state was replaced
         s = sim._state
         position = s["position"]
+        targets = sim._active
+        if sim._block is not None:
+            # block steps: an inactive particle keeps the omega of its step's start (its opening kick used
+            # it), so omega is a state array that is reordered, removed and checkpointed with the particle
+            omega = s.get(OMEGA)
+            if omega is None or omega.shape[0] != position.shape[0]:
+                omega = s[OMEGA] = np.zeros((position.shape[0], 3))
+                b.fresh = False
+                targets = np.arange(position.shape[0])
+            b.omega = omega
         if b.fresh and position is b.position and b.omega.shape[0] == position.shape[0]:
             return
         if b.omega is None or b.omega.shape[0] != position.shape[0]:
             b.omega = np.zeros((position.shape[0], 3))
-        b.largest = float(b.kernels.gyration_vectors(sim._active, position, b.qm, b.kinds, b.params, b.scales,
+        b.largest = float(b.kernels.gyration_vectors(targets, position, b.qm, b.kinds, b.params, b.scales,
                                                      b.omega))
         b.position = position
         b.fresh = True
@@ -782,6 +806,22 @@ class Lorentz(PhysicsPiece):
         b = self._bindings.get(sim)
         if b is not None:
             b.fresh = False
+
+    def after_forces(self, sim):
+        """Block steps: the gyration vectors of the active particles at their new positions."""
+        b = self._binding(sim)
+        if self._charged(sim, b):
+            self._gyration_vectors(sim, b)
+
+    def particle_timestep(self, sim, out):
+        """Block steps: ``C_g / |omega_c|`` of each active charged particle (code time)."""
+        if self.gyration_factor is None:
+            return
+        b = self._binding(sim)
+        if not self._charged(sim, b):
+            return
+        self._gyration_vectors(sim, b)
+        core_lorentz.gyration_timestep(sim._active, b.qm, b.omega, self.gyration_factor, out)
 
     def max_gyrofrequency(self, sim):
         """Largest ``|omega_c|`` over the charged particles [code frequency] (0 if none)."""

@@ -24,6 +24,7 @@ from numba import njit
 
 from ..core import gravity as core_gravity
 from ..core import integrate as core_integrate
+from ..core.timebins import active_leaves
 from ..core.kernels import CUBIC, KERNEL_IDS, SUPPORT
 from ..core.tree import Tree
 from ..parameters import Parameter, Piece
@@ -33,6 +34,8 @@ __all__ = ["Sink", "CentralMass", "SelfGravity", "SinkView"]
 
 #: leaf size of the tree that self-gravity builds itself (gravity-only runs)
 GRAVITY_LEAF_SIZE = 16
+#: block steps: state array (N, 3 S) of each particle's acceleration towards each sink at its last force evaluation
+PULL = "sink_pull"
 
 
 def _refuse_periodic(sim, name):
@@ -300,6 +303,8 @@ class CentralMass(PhysicsPiece):
         self._accreting = bool(np.any(self._racc > 0.0))
         self._target = np.empty(0, dtype=np.int64)
         self._energy = 0.0
+        self._acc_bodies = np.zeros((n_sinks, 3))
+        self._nobody = np.zeros(0, dtype=np.bool_)
 
     @property
     def sinks(self):
@@ -317,15 +322,50 @@ class CentralMass(PhysicsPiece):
     def accelerate(self, sim, velocity):
         """Sink pull on the particles (added to the state's acceleration), reflex and sink-sink pulls."""
         s = sim._state
+        if sim._block is not None:
+            self._block_accelerate(sim)
+            return
         self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
                                                          self._mass, self._h, self._moving, self._mode, self._G)
         e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
                                                  self._G, self._acc)
         self._energy = e_gas + e_sinks
 
+    def _block_accelerate(self, sim):
+        # block steps: the particle-sink pairs are kicked with the particle's own step, on both sides
+        # (kick_reaction), the sinks' mutual pull with every substep; _acc (every particle's reflex plus
+        # the sinks' pull) and the energy are kept for the diagnostics and the softened sinks' step
+        s = sim._state
+        n_sinks = self._mass.size
+        pull = s.get(PULL)
+        if pull is None or pull.shape != (sim.n, 3 * n_sinks):
+            pull = s[PULL] = np.zeros((sim.n, 3 * n_sinks))
+        core_gravity.sink_pulls(sim._active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
+                                self._mode, self._G, pull)
+        if self._nobody.size != sim.n:
+            self._nobody = np.zeros(sim.n, dtype=np.bool_)
+        self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
+                                                         self._mass, self._h, self._moving, self._mode, self._G,
+                                                         update=self._nobody)
+        self._acc_bodies = np.zeros((n_sinks, 3))
+        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                                 self._G, self._acc_bodies)
+        self._acc += self._acc_bodies
+        self._energy = e_gas + e_sinks
+
     def kick(self, sim, dt_half):
-        """``v += a dt/2`` for the sinks that move."""
-        _advance(self._vel, self._acc, self._moving, dt_half)
+        """``v += a dt/2`` for the sinks that move (block steps: their mutual pull only)."""
+        if sim._block is not None:
+            _advance(self._vel, self._acc_bodies, self._moving, dt_half)
+        else:
+            _advance(self._vel, self._acc, self._moving, dt_half)
+
+    def kick_reaction(self, sim, group, dt_half):
+        """Block steps: the momentum the sinks' pull gave the particles ``group`` in a kick, taken from the sinks."""
+        pull = sim._state.get(PULL)
+        if pull is not None and group.size:
+            core_gravity.sink_reaction(group, sim._state["mass"], pull, self._mass, self._moving, dt_half,
+                                       self._vel)
 
     def drift(self, sim, dt):
         """``x += v dt`` for the sinks that move."""
@@ -378,6 +418,17 @@ class CentralMass(PhysicsPiece):
         if sim.n:
             dt = core_gravity.sink_orbit_timestep(s["position"], self._pos, self._mass, self._soft, self._G,
                                                   self.orbit_fraction)
+        return min(dt, self.body_timestep(sim))
+
+    def particle_timestep(self, sim, out):
+        """Block steps: each active particle's fraction of its orbital period about every sink."""
+        if sim._active.size:
+            core_gravity.sink_orbit_timestep_each(sim._active, sim._state["position"], self._pos, self._mass,
+                                                  self._soft, self._G, self.orbit_fraction, out)
+
+    def body_timestep(self, sim):
+        """Orbits of the pairs of sinks and the softened sinks' force criterion (code time)."""
+        dt = np.inf
         n_sinks = self._mass.size
         for a in range(n_sinks):
             for b in range(a + 1, n_sinks):
@@ -410,11 +461,14 @@ class CentralMass(PhysicsPiece):
 
     def checkpoint_state(self, sim):
         """The sinks' state and the accretion counters (code units)."""
-        return {"mass": self._mass, "position": self._pos, "velocity": self._vel, "acceleration": self._acc,
+        state = {"mass": self._mass, "position": self._pos, "velocity": self._vel, "acceleration": self._acc,
                 "spin": self._spin, "accreted_mass": self._accreted_mass,
                 "accreted_number": self._accreted_number, "accreted_momentum": self._accreted_momentum,
                 "accreted_angular_momentum": self._accreted_angular_momentum,
                 "energy": np.array(self._energy)}
+        if sim._block is not None:
+            state["acceleration_bodies"] = self._acc_bodies
+        return state
 
     def restore_state(self, sim, state):
         """Put back what :meth:`checkpoint_state` returned."""
@@ -428,6 +482,8 @@ class CentralMass(PhysicsPiece):
         self._accreted_momentum = np.array(state["accreted_momentum"], dtype=np.float64)
         self._accreted_angular_momentum = np.array(state["accreted_angular_momentum"], dtype=np.float64)
         self._energy = float(state["energy"])
+        if "acceleration_bodies" in state:
+            self._acc_bodies = np.array(state["acceleration_bodies"], dtype=np.float64)
 
 
 class SelfGravity(PhysicsPiece):
@@ -545,9 +601,11 @@ class SelfGravity(PhysicsPiece):
         s = sim._state
         soft = s["smoothing_length"] if self._adaptive else self._soft
         zeta = self._no_array
+        mask = sim._active_mask  # block steps: only the active particles' accelerations change
         if self._correct:
             tree = sim.tree
-            core_gravity.softening_zeta(tree.leaves, s["position"], s["mass"], soft, s["density"], s["omega"],
+            leaves = tree.leaves if mask is None else active_leaves(tree.leaves, tree.start, tree.count, mask)
+            core_gravity.softening_zeta(leaves, s["position"], s["mass"], soft, s["density"], s["omega"],
                                         self._mode, tree.start, tree.count, tree.next, tree.lower, tree.upper,
                                         tree.rmax, tree.period, self._zeta)
             zeta = self._zeta
@@ -556,8 +614,13 @@ class SelfGravity(PhysicsPiece):
                                         self._G, zeta, s["acceleration"], self._pot)
             self.interactions = n * (n - 1)
         else:
+            block = sim._block
             if sim.hydro is not None and sim.tree is not None:
                 tree = sim.tree  # built for the current (sorted) positions by the hydro pass
+            elif block is not None and block.keys is not None and block.keys.size == n:
+                # block steps: no reordering inside a step (the active set is fixed); the topology of the
+                # last sort, with boxes of the current positions
+                tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=block.keys)
             else:
                 _ensure_reorder_scratch(sim)
                 keys = sim._reorder()
@@ -569,10 +632,24 @@ class SelfGravity(PhysicsPiece):
                                                           self.quadrupole)
             groups = core_gravity.walk_groups(tree.count, tree.next, core_gravity.GROUP_SIZE)
             min_reach = self._support * self._h_fixed
+            acc = s["acceleration"]
+            if mask is not None:
+                # the groups with an active particle, into a scratch array whose active rows are kept
+                groups = active_leaves(groups, tree.start, tree.count, mask)
+                acc = np.zeros((n, 3))
             self.interactions = core_gravity.tree_gravity(
                 groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
-                tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, s["acceleration"], self._pot)
+                tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot)
+            if mask is not None:
+                s["acceleration"][sim._active] += acc[sim._active]
         self._energy = core_gravity.potential_energy(s["mass"], self._pot)
+
+    def particle_timestep(self, sim, out):
+        """Block steps, gravity-only runs: ``C_f sqrt(softening / |a|)`` of each active particle."""
+        if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
+            return
+        self._resize(sim.n)
+        core_integrate.force_timestep(sim._active, self._length, sim._state["acceleration"], self.force_factor, out)
 
     def timestep(self, sim):
         """Gravity-only runs: ``C_f sqrt(softening / |a|)`` (with hydro the Simulation applies it with h)."""

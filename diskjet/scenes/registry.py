@@ -43,6 +43,10 @@ RUN_PARAMETERS = (
     Parameter("force_factor", "number", 0.25, minimum=0.0, strict=True, doc="force time-step factor"),
     Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest time step"),
     Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant time step (overrides criteria)"),
+    Parameter("block_steps", "boolean", False,
+              doc="block time steps: each particle in a power-of-two bin of its own step (false: one global step)"),
+    Parameter("max_levels", "integer", 12, minimum=1, doc="block steps: number of bins (longest / shortest step = "
+                                                          "2**(max_levels - 1)), at most 40"),
     Parameter("threads", "integer", None, minimum=1, doc="Numba threads (default: all cores)"),
     Parameter("diagnostics_per_snapshot", "integer", 5, minimum=1,
               doc="rows of the diagnostics time series per snapshot interval (scenes with diagnostics)"),
@@ -145,7 +149,8 @@ class Scene:
         from ..simulation import TimeStepping
 
         timestepping = TimeStepping(courant=self.run["courant"], force=self.run["force_factor"],
-                                    max_step=self.run["max_step"], fixed_step=self.run["fixed_step"])
+                                    max_step=self.run["max_step"], fixed_step=self.run["fixed_step"],
+                                    block=self.run["block_steps"], max_levels=self.run["max_levels"])
         return self.spec.build(self.parameters, self.units, timestepping)
 
 

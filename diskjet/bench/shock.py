@@ -1,0 +1,305 @@
+"""Work-precision of the 3D Sod shock tube: wall time against the L1 density error, diskjet and PySPH.
+
+The problem is the ``shock_tube`` scene with its defaults (Sod 1978 in cgs,
+fcc lattices, periodic box) at several resolutions ``n_x``, run to t = 0.2 s.
+The error is the one ``tests/test_shock_tube.py`` checks: over |x| < 0.5 cm
+the particles are binned along x (bins as wide as the light side's spacing),
+and each bin's mean density is compared with the mean of the exact solution
+(:func:`diskjet.validation.riemann.exact_riemann`) at the same particles; the
+L1 error is the mean absolute difference over the bins [g/cm3].
+
+PySPH (Ramachandran et al. 2021), where it can be installed, runs the same
+particles (positions, masses, internal energies written by diskjet) with its
+compressible-flow scheme in the same box; its end state is measured with the
+same function.  See :mod:`diskjet.bench.pysph_sod`.
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .common import Section, Table, fastest_within, legend, load_average, loglog, new_figure, save_figure
+
+__all__ = ["SOD", "sod_l1_errors", "run_diskjet", "run_pysph", "pysph_available", "benchmark"]
+
+#: Sod's states: (rho_l [g/cm3], u_l [cm/s], p_l [Ba], rho_r, u_r, p_r, gamma)
+SOD = (1.0, 0.0, 1.0, 0.125, 0.0, 0.1, 1.4)
+
+
+def sod_l1_errors(x, density, velocity, pressure, n_x, t):
+    """L1 errors of density, velocity and pressure of a Sod tube against the exact solution.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Particle positions along the tube [cm].
+    density, velocity, pressure : numpy.ndarray
+        Density [g/cm3], x velocity [cm/s] and pressure [Ba] of the particles.
+    n_x : int
+        Resolution of the run; the bins are ``1 / (n_x / 2)`` cm wide.
+    t : float
+        Time of the state [s].
+
+    Returns
+    -------
+    tuple of float
+        L1 errors of density [g/cm3], velocity [cm/s] and pressure [Ba].
+    """
+    from ..validation.riemann import exact_riemann
+
+    sel = np.abs(x) < 0.5
+    exact = exact_riemann(x[sel], t, *SOD)
+    n_bins = max(1, n_x // 2)
+    index = np.clip(np.digitize(x[sel], np.linspace(-0.5, 0.5, n_bins + 1)) - 1, 0, n_bins - 1)
+    counts = np.bincount(index, minlength=n_bins)
+    filled = counts > 0
+    errors = []
+    for value, ref in zip((density[sel], velocity[sel], pressure[sel]), exact):
+        diff = np.bincount(index, value - ref, minlength=n_bins)[filled] / counts[filled]
+        errors.append(float(np.mean(np.abs(diff))))
+    return tuple(errors)
+
+
+def _scene(n_x, extra=()):
+    from ..scenes import load_scene
+
+    return load_scene("shock_tube", overrides=[f"n_x={n_x}", *extra])
+
+
+def run_diskjet(n_x, t_end=0.2, repeats=1, threads=None):
+    """Run the Sod tube with diskjet at resolution ``n_x``; the fastest of ``repeats`` runs.
+
+    Parameters
+    ----------
+    n_x : int
+        Resolution (see the ``shock_tube`` scene).
+    t_end : float
+        End time [s].
+    repeats : int
+        Runs; the wall time is the smallest, the error that of the last (all are the same).
+    threads : int, optional
+        Numba threads (default: as many as Numba has).
+
+    Returns
+    -------
+    dict
+        ``n_x``, ``n`` (particles), ``steps``, ``updates`` (particle updates),
+        ``seconds`` (wall time of the integration, set-up excluded) [s],
+        ``rate`` [updates/s], ``l1_density`` [g/cm3], ``l1_velocity`` [cm/s],
+        ``l1_pressure`` [Ba], ``threads``.
+    """
+    import astropy.units as u
+    import numba
+
+    from .common import numba_threads
+
+    best = None
+    with numba_threads(threads or numba.config.NUMBA_NUM_THREADS) as used:
+        for _ in range(max(1, repeats)):
+            sim = _scene(n_x).build()
+            started = time.perf_counter()
+            sim.evolve(t_end * u.s)
+            seconds = time.perf_counter() - started
+            if best is None or seconds < best["seconds"]:
+                best = {"seconds": seconds, "steps": sim.steps_taken, "updates": sim.particle_updates}
+    p = sim.particles
+    errors = sod_l1_errors(p.position[:, 0].to_value(u.cm), p.density.to_value(u.g / u.cm ** 3),
+                           p.velocity[:, 0].to_value(u.cm / u.s), p.pressure.to_value(u.Ba), n_x, t_end)
+    return {"n_x": n_x, "n": sim.n, "threads": used, **best, "rate": best["updates"] / best["seconds"],
+            "l1_density": errors[0], "l1_velocity": errors[1], "l1_pressure": errors[2]}
+
+
+def pysph_available(python=None):
+    """Whether ``python`` (default: this interpreter) can import PySPH, and why not.
+
+    Parameters
+    ----------
+    python : str, optional
+        Path of a Python interpreter.
+
+    Returns
+    -------
+    (bool, str)
+        Availability and a one-line reason or the PySPH version.
+    """
+    cmd = [python or sys.executable, "-c", "import pysph; print(pysph.__version__)"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        return False, f"could not start {cmd[0]}: {error}"
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        return False, f"`import pysph` fails in {cmd[0]}: {last}"
+    return True, f"PySPH {done.stdout.strip()}"
+
+
+def run_pysph(n_x, t_end=0.2, python=None, timeout=900.0, threads=None, workdir=None):
+    """Run the same Sod tube with PySPH in a subprocess and measure it like diskjet's.
+
+    Parameters
+    ----------
+    n_x : int
+        Resolution; the particles are those of diskjet's ``shock_tube`` scene.
+    t_end : float
+        End time [s].
+    python : str, optional
+        Interpreter with PySPH (default: this one).
+    timeout : float
+        Longest the run may take [s].
+    threads : int, optional
+        OpenMP threads of PySPH (default: as many as Numba has here).
+    workdir : path, optional
+        Folder for PySPH's files (default: a temporary folder).
+
+    Returns
+    -------
+    dict
+        As :func:`run_diskjet`, plus ``compile_seconds`` (PySPH's code
+        generation and C++ compilation, not in ``seconds``) [s]; or
+        ``{"n_x": ..., "failed": reason}``.
+    """
+    import numba
+
+    sim = _scene(n_x).build()
+    sim._ensure_initialised()  # smoothing lengths of the initial state, as the PySPH start
+    s = sim._state
+    lower, period = sim._box_lower, sim._period  # code units are cm, g, s
+    threads = threads or numba.config.NUMBA_NUM_THREADS
+    script = Path(__file__).with_name("pysph_sod.py")
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+        tmp = Path(tmp)
+        np.savez(tmp / "initial.npz", position=s["position"], velocity=s["velocity"], mass=s["mass"],
+                 internal_energy=s["internal_energy"], smoothing_length=s["smoothing_length"],
+                 lower=lower, upper=lower + period, gamma=SOD[6], t_end=t_end)
+        env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+        cmd = [python or sys.executable, str(script), str(tmp / "initial.npz"), str(tmp / "final.npz"),
+               "--output-dir", str(tmp / "pysph"), "--threads", str(threads)]
+        try:
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=tmp)
+        except subprocess.TimeoutExpired:
+            return {"n_x": n_x, "n": sim.n, "failed": f"stopped after {timeout:.0f} s (the time limit of a run)"}
+        if done.returncode != 0:
+            tail = " ".join((done.stderr or done.stdout).strip().splitlines()[-3:])[-400:]
+            return {"n_x": n_x, "n": sim.n, "failed": f"exit status {done.returncode}: {tail}"}
+        final = np.load(tmp / "final.npz")
+        info = json.loads(str(final["info"]))
+    errors = sod_l1_errors(final["x"], final["density"], final["velocity_x"], final["pressure"], n_x, t_end)
+    return {"n_x": n_x, "n": int(final["x"].size), "threads": threads, "seconds": info["seconds"],
+            "compile_seconds": info["compile_seconds"], "steps": info["steps"],
+            "updates": info["steps"] * int(final["x"].size),
+            "rate": info["steps"] * int(final["x"].size) / info["seconds"], "scheme": info["scheme"],
+            "version": info["version"], "l1_density": errors[0], "l1_velocity": errors[1],
+            "l1_pressure": errors[2]}
+
+
+def _warm_up(t_end):
+    # loads (or compiles) the Numba functions outside the timings
+    run_diskjet(32, t_end=min(t_end, 0.005))
+
+
+def benchmark(config, outdir, log=print):
+    """The shock-tube family: diskjet at ``config.sod_sizes``, PySPH at ``config.pysph_sizes``.
+
+    Parameters
+    ----------
+    config : BenchConfig
+    outdir : pathlib.Path
+        Folder of the figure.
+    log : callable
+        Progress messages.
+
+    Returns
+    -------
+    Section
+    """
+    started = time.perf_counter()
+    load0 = load_average()
+    _warm_up(config.sod_t_end)
+    rows = []
+    for n_x in config.sod_sizes:
+        row = run_diskjet(n_x, config.sod_t_end, config.run_repeats)
+        rows.append(row)
+        log(f"sod diskjet n_x={n_x} N={row['n']}: {row['seconds']:.2f} s, L1(rho) {row['l1_density']:.4f}")
+    peers = []
+    peer_note = "PySPH was not asked for (no --pysph-sizes)."
+    if config.pysph_sizes:
+        ok, why = pysph_available(config.pysph_python)
+        if ok:
+            peer_note = f"{why}, run in a subprocess by `{config.pysph_python or sys.executable}`."
+            for n_x in config.pysph_sizes:
+                row = run_pysph(n_x, config.sod_t_end, config.pysph_python, config.pysph_timeout)
+                peers.append(row)
+                log(f"sod pysph n_x={n_x}: " + (row.get("failed") or
+                                               f"{row['seconds']:.2f} s, L1(rho) {row['l1_density']:.4f}"))
+        else:
+            peer_note = f"PySPH skipped: {why}."
+    threads = rows[0]["threads"] if rows else 0
+    table = Table("Sod shock tube (3D, t = 0.2 s): wall time against L1 error",
+                  ["code", "n_x", "N", "threads", "steps", "wall time [s]", "particle updates/s",
+                   "L1 density [g/cm3]", "L1 velocity [cm/s]", "L1 pressure [Ba]"])
+    for row in rows:
+        table.add("diskjet", row["n_x"], row["n"], row["threads"], row["steps"], f"{row['seconds']:.3g}",
+                  f"{row['rate']:.3g}", f"{row['l1_density']:.4f}", f"{row['l1_velocity']:.4f}",
+                  f"{row['l1_pressure']:.4f}")
+    for row in peers:
+        if "failed" in row:
+            table.add("PySPH", row["n_x"], row["n"], "-", "-", "-", "-", "-", "-", f"failed: {row['failed']}")
+        else:
+            table.add(f"PySPH ({row['scheme']})", row["n_x"], row["n"], row["threads"], row["steps"],
+                      f"{row['seconds']:.3g}", f"{row['rate']:.3g}", f"{row['l1_density']:.4f}",
+                      f"{row['l1_velocity']:.4f}", f"{row['l1_pressure']:.4f}")
+    table.notes.append(f"Wall time of the integration (set-up excluded; PySPH's code generation and compilation "
+                       f"excluded), fastest of {config.run_repeats} run(s) for diskjet, one run for PySPH.")
+    table.notes.append(peer_note)
+    comparison = Table("Sod shock tube: diskjet against PySPH at equal or smaller L1 density error",
+                       ["PySPH n_x", "PySPH N", "threads", "PySPH L1 density [g/cm3]", "PySPH updates/s",
+                        "diskjet n_x", "diskjet N", "diskjet L1 density [g/cm3]", "diskjet updates/s",
+                        "update-rate ratio diskjet/PySPH", "wall-time ratio PySPH/diskjet"])
+    results = {"threads": threads}
+    ratios = []
+    for peer in peers:
+        if "failed" in peer:
+            continue
+        points = [{"error": r["l1_density"], "seconds": r["seconds"], "row": r} for r in rows]
+        match = fastest_within(points, peer["l1_density"])
+        if match is None:
+            comparison.add(peer["n_x"], peer["n"], peer["threads"], f"{peer['l1_density']:.4f}",
+                           f"{peer['rate']:.3g}", "-", "-", "none as accurate", "-", "-", "-")
+            continue
+        mine = match["row"]
+        ratio = mine["rate"] / peer["rate"]
+        ratios.append(ratio)
+        comparison.add(peer["n_x"], peer["n"], peer["threads"], f"{peer['l1_density']:.4f}", f"{peer['rate']:.3g}",
+                       mine["n_x"], mine["n"], f"{mine['l1_density']:.4f}", f"{mine['rate']:.3g}", f"{ratio:.1f}",
+                       f"{peer['seconds'] / mine['seconds']:.1f}")
+    comparison.notes.append("For each PySPH run, the fastest diskjet run whose L1 density error is at most "
+                            "PySPH's. Particle updates/s = particles x steps / wall time of each code's own run.")
+    if ratios:
+        results["pysph_rate_ratio"] = min(ratios)
+    results["pysph_note"] = peer_note
+    results["rows"] = rows
+    results["peers"] = peers
+
+    fig, (ax,) = new_figure()
+    loglog(ax, [r["l1_density"] for r in rows], [r["seconds"] for r in rows], "o-", label="diskjet")
+    for r in rows:
+        ax.annotate(f"N={r['n']}", (r["l1_density"], r["seconds"]), textcoords="offset points", xytext=(4, 4),
+                    fontsize=7)
+    good = [p for p in peers if "failed" not in p]
+    if good:
+        loglog(ax, [p["l1_density"] for p in good], [p["seconds"] for p in good], "s--", label="PySPH")
+    ax.set_xlabel("L1 density error [g/cm$^3$]")
+    ax.set_ylabel("wall time [s]")
+    ax.set_title(f"3D Sod tube to t = {config.sod_t_end:g} s, {threads} thread(s)")
+    legend(ax)
+    figure = save_figure(fig, outdir / "work_precision_shock_tube.png")
+    text = ("The `shock_tube` scene (Sod 1978, cgs, close-packed lattices, periodic box) at resolutions n_x. "
+            "Error: the L1 density error of `tests/test_shock_tube.py` (bins along x over |x| < 0.5 cm, mean of "
+            "the particles against the mean of the exact Riemann solution at the same particles).")
+    return Section("shock_tube", "Shock tube", text, [table, comparison] if peers else [table], [figure], results,
+                   (load0, load_average()), time.perf_counter() - started)

@@ -1,0 +1,424 @@
+"""Block (hierarchical) time steps of a :class:`diskjet.Simulation` (``TimeStepping(block=True)``).
+
+Each particle steps with the longest power-of-two fraction of a *cycle*
+``dt_top`` that its own criteria allow (Courant, force, orbits about the sinks,
+gyration; see :mod:`diskjet.core.timebins` for the bins and the integer time
+line).  A cycle runs from one moment when every particle is synchronised to
+the next; ``Simulation.step`` and every call of the ``evolve`` callback take
+whole cycles, so checkpoints, diagnostics and snapshots always see a
+synchronised state.
+
+Within a cycle every particle follows its own kick-drift-kick leapfrog:
+``v += a dt_i/2`` when its step starts, a drift with the rest, and
+``v += a_new dt_i/2`` when its step ends, which is second order and, for a
+fixed bin, symplectic.  At every tick where some step ends (a *substep*):
+
+1. the sinks take the opening half of their kick from each other (they move
+   with the shortest step of the moment); the pull between a sink and a
+   particle is kicked with the particle's own step on both sides (the sink
+   takes the opposite momentum), so each pair keeps its momentum and the
+   scheme stays symplectic for gravity;
+2. every particle is drifted (the inactive ones too: they are their active
+   neighbours' neighbours), the sinks as well; accretion and escape;
+3. inactive particles are *predicted*: ``h`` and ``rho`` by the continuity
+   equation, ``v`` and ``u`` to first order in their own step, and their
+   pressure from the EOS, so that active particles see them where and as they are;
+4. the tree is refit to the drifted positions, and rebuilt (Morton sort, new
+   topology) at the start of every cycle and whenever the particle updates
+   since the last rebuild reach :data:`REBUILD_FRACTION` of N (at every
+   substep in a periodic box, where a particle that wraps round would stretch
+   a refit leaf across the box);
+5. density and forces of the particles whose step ends now (the *active*
+   ones), then their closing half kick, new steps with the growth limit and
+   the Saitoh & Makino limiter (an inactive particle within reach of a much
+   shorter step is woken: its step is cut short and its opening kick is
+   redone for the shorter step), and their next opening half kick;
+6. the sinks' closing half kick from each other.
+
+The last substep of a cycle ends every step; the desired steps of all
+particles (limited) then give the next cycle, as the global step is chosen
+after a global step.  With one bin (``max_levels=1``) this is the global
+leapfrog.
+"""
+import math
+import time as wallclock
+
+import numpy as np
+
+from .core import integrate as core_integrate
+from .core import timebins as core_timebins
+from .core.tree import Tree
+
+#: the tree is rebuilt (sort and topology) when the particle updates since the last rebuild reach this
+#: fraction of N, and at the start of every cycle; in between it is refit to the drifted positions
+REBUILD_FRACTION = 1.0
+
+#: the bins are aligned on this fraction of the shortest desired step, so that the shortest-stepping particles
+#: do not fall to half their step at the first small decrease of their criterion
+ALIGN_MARGIN = 0.8
+
+#: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time]
+BLOCK_ARRAYS = {"time_bin": np.int64, "tick_start": np.int64, "tick_end": np.int64, "dt_desired": np.float64}
+
+
+class BlockSteps:
+    """The block-step integrator of one Simulation (made by the Simulation when ``TimeStepping(block=True)``).
+
+    Attributes
+    ----------
+    levels : int
+        Number of bins.
+    woken : int
+        Particles woken by the limiter so far.
+    clipped : int
+        Steps whose criterion asked for less than the shortest bin in the middle of a cycle
+        (taken at the shortest bin; the next cycle is shortened to fit).
+    """
+
+    def __init__(self, sim):
+        self.sim = sim
+        ts = sim.timestepping
+        self.levels = int(ts.max_levels)
+        self.apart = int(ts.limiter_levels)
+        self.top = 1 << (self.levels - 1)
+        self.tick = 0.0
+        self.now = 0
+        self.keys = None
+        self.updates = 0
+        self.woken = 0
+        self.clipped = 0
+        self._rebuild = True
+        self._periodic = bool(np.any(sim._period > 0))
+        self._woken_end = np.empty(0, dtype=np.int64)
+        self._everyone = np.empty(0, dtype=np.int64)
+        s = sim._state
+        for name, dtype in BLOCK_ARRAYS.items():
+            s[name] = np.zeros(sim.n, dtype=dtype)
+
+    # ------------------------------------------------------------ helpers
+    def _all(self, n):
+        if self._everyone.size != n:
+            self._everyone = np.arange(n, dtype=np.int64)
+        return self._everyone
+
+    def _dt_buffer(self):
+        sim = self.sim
+        buffer = getattr(sim, "_dt_particles", None)
+        if buffer is None or buffer.size != sim.n:
+            buffer = sim._dt_particles = np.empty(sim.n)
+        return buffer
+
+    def _limiter_on(self):
+        sim = self.sim
+        return sim.hydro is not None and sim.tree is not None and sim.n > 0
+
+    def viscosity_switch(self, active):
+        """Morris & Monaghan switch of the active particles, each over its own step."""
+        sim = self.sim
+        s = sim._state
+        visc = sim.hydro.viscosity
+        core_timebins.viscosity_switch(active, s["alpha"], s["div_v"], s["smoothing_length"], s["sound_speed"],
+                                       visc.alpha_min, visc.alpha, visc.decay, s["tick_start"], s["tick_end"],
+                                       self.tick)
+
+    # -------------------------------------------------------------- kicks
+    def _kick(self, idx, sign, lengths=None):
+        """Gas half kicks ``sign * (step length)/2`` of the particles ``idx``, one call per step length."""
+        if idx.size == 0:
+            return
+        s = self.sim._state
+        if lengths is None:
+            lengths = s["tick_end"][idx] - s["tick_start"][idx]
+        values = np.unique(lengths)
+        for length in values:
+            group = idx if values.size == 1 else idx[lengths == length]
+            self._gas_half_kick(group, sign * 0.5 * float(length) * self.tick)
+
+    def _gas_half_kick(self, group, dt_half):
+        sim = self.sim
+        s = sim._state
+        clock = wallclock.perf_counter()
+        saved = sim._active
+        sim._active = group  # the pieces' half kicks act on sim._active
+        if any(piece.half_kick(sim, dt_half) for piece in sim._pieces):
+            clock = sim.profile.lap("magnetic", clock)
+        else:
+            core_integrate.kick(group, s["velocity"], s["acceleration"], dt_half)
+        if sim.hydro is not None and sim._energy_on:
+            core_integrate.kick_scalar(group, s["internal_energy"], s["du_dt"], dt_half)
+        clock = sim.profile.lap("kicks", clock)
+        for piece in sim._pieces:
+            piece.kick_reaction(sim, group, dt_half)  # the sinks take the opposite momentum
+        sim._active = saved
+        sim.profile.lap("gravity", clock)
+
+    def _body_kick(self, dt_half):
+        clock = wallclock.perf_counter()
+        for piece in self.sim._pieces:
+            piece.kick(self.sim, dt_half)
+        self.sim.profile.lap("kicks", clock)
+
+    # --------------------------------------------------------- time steps
+    def _desired(self, active, limit_growth):
+        """Desired steps of the active particles into the state's ``dt_desired`` (code time)."""
+        sim = self.sim
+        s = sim._state
+        ts = sim.timestep_code
+        out = self._dt_buffer()
+        if sim.hydro is not None:
+            core_integrate.hydro_timestep(active, s["smoothing_length"], s["vsig_max"], ts["courant"], out)
+            core_integrate.force_timestep(active, s["smoothing_length"], s["acceleration"], ts["force"], out)
+        else:
+            out[active] = np.inf
+        for piece in sim._pieces:
+            piece.particle_timestep(sim, out)
+        core_timebins.limit_growth(active, out, s["tick_start"], s["tick_end"], self.tick,
+                                   ts["growth"] if limit_growth else 0.0, ts["max"])
+        s["dt_desired"][active] = out[active]
+
+    def _check_collapse(self, active):
+        # as Simulation._check_timestep, per particle: below min_step, or a fall by more than collapse_factor
+        sim = self.sim
+        if active.size == 0:
+            return
+        s = sim._state
+        ts = sim.timestep_code
+        dt = s["dt_desired"][active]
+        last = (s["tick_end"][active] - s["tick_start"][active]) * self.tick
+        k = int(np.argmin(dt))
+        collapsed = (dt < ts["min"]) | (dt * ts["collapse"] < last)
+        if not (collapsed.any() or sim._time + dt[k] == sim._time):
+            return
+        from .simulation import SimulationError
+
+        k = int(np.argmax(collapsed)) if collapsed.any() else k
+        i = active[k]
+        where = ""
+        if sim.hydro is not None:
+            where = (f"; the limiting particle is id {s['ids'][i]} at {s['position'][i]} with h = "
+                     f"{s['smoothing_length'][i]:.4g}, v_sig = {s['vsig_max'][i]:.4g}, |a| = "
+                     f"{np.linalg.norm(s['acceleration'][i]):.4g} (code units)")
+        raise SimulationError(f"the time step of particle id {s['ids'][i]} collapsed from {last[k]:.4g} to "
+                              f"{dt[k]:.4g} code times at t = {sim.time:.6g} (step {sim.steps_taken}){where}. "
+                              f"Likely cause: a particle pair that came very close, a density spike or an "
+                              f"unresolved shock.", ids=s["ids"][[i]], cause="timestep-collapse")
+
+    def _limit(self, mask, now):
+        """Run the limiter on the current tree; return the woken particles (their old ``tick_end`` kept)."""
+        sim = self.sim
+        s = sim._state
+        tree = sim.tree
+        if self._woken_end.size != sim.n:
+            self._woken_end = np.empty(sim.n, dtype=np.int64)
+        n_woken = core_timebins.limiter(tree.leaves, mask, now, self.levels, self.apart, s["position"],
+                                        s["support_radius"], tree.start, tree.count, tree.next, tree.lower,
+                                        tree.upper, tree.rmax, tree.period, s["time_bin"], s["tick_start"],
+                                        s["tick_end"], self._woken_end)
+        if n_woken == 0:
+            return np.empty(0, dtype=np.int64)
+        self.woken += int(n_woken)
+        return np.flatnonzero(self._woken_end >= 0)
+
+    def _plan_next(self, previous):
+        """Length of the next cycle from the desired steps of every particle (all synchronised now)."""
+        sim = self.sim
+        s = sim._state
+        ts = sim.timestep_code
+        dt = s["dt_desired"]
+        body = min([piece.body_timestep(sim) for piece in sim._pieces], default=np.inf)
+        dt_next = min(ts["max"], body * self.top)
+        limit = ts["growth"] * previous if previous is not None else np.inf
+        if sim.n:
+            # the shortest desired step times the largest power of two that stays within the longest desired
+            # step (and the bins, and the growth limit): the shortest step is then taken exactly, as the global
+            # step would be, and every other particle steps a power-of-two multiple of it
+            margin = ALIGN_MARGIN if self.levels > 1 else 1.0  # one bin has no halving to avoid
+            shortest, longest = margin * float(dt.min()), float(dt.max())
+            cap = min(dt_next, longest, limit)
+            if shortest <= cap:
+                m = min(self.levels - 1, int(math.floor(math.log2(cap / shortest))))
+                while m > 0 and math.ldexp(shortest, m) > cap:
+                    m -= 1
+                dt_next = math.ldexp(shortest, m)
+            else:
+                dt_next = cap
+        dt_next = min(dt_next, limit)
+        if not np.isfinite(dt_next) and sim.n > 0:
+            from .simulation import SimulationError
+
+            raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
+                                  "TimeStepping(max_step=...) or fixed_step")
+        if self._limiter_on() and np.isfinite(dt_next):
+            # limit in the bins of the next cycle; the capped desired steps keep the limit for any shorter cycle
+            core_timebins.start_cycle(dt, dt_next, self.levels, s["time_bin"], s["tick_start"], s["tick_end"])
+            self._limit(np.ones(sim.n, dtype=np.bool_), 0)
+            core_timebins.cap_desired(dt, s["time_bin"], dt_next)
+        return dt_next
+
+    def initialise(self):
+        """Desired steps of every particle after the first forces; returns the first cycle's length."""
+        sim = self.sim
+        clock = wallclock.perf_counter()
+        sim._active = self._all(sim.n)
+        sim._active_mask = None
+        for piece in sim._pieces:
+            piece.after_forces(sim)
+        self._desired(sim._active, False)
+        dt_next = self._plan_next(None)
+        sim.profile.lap("timesteps", clock)
+        return dt_next
+
+    # ---------------------------------------------------------------- tree
+    def _tree(self):
+        """Rebuild or refit the neighbour tree (a rebuild reorders every state array)."""
+        sim = self.sim
+        s = sim._state
+        n = sim.n
+        if n == 0:  # every particle accreted or escaped: the sinks coast
+            return
+        clock = wallclock.perf_counter()
+        # periodic boxes: a particle that wraps round would stretch its leaf across the box, so no refits
+        rebuild = (self._rebuild or self.updates >= REBUILD_FRACTION * n or self.keys is None
+                   or self.keys.size != n or self._periodic)
+        if sim.hydro is not None:
+            support = sim.hydro.support
+            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
+            if rebuild or sim.tree is None:
+                self.keys = sim._reorder()
+                sim.tree = Tree(s["position"], s["support_radius"], sim._period, keys=self.keys)
+                self.updates = 0
+            else:
+                sim.tree.refit(s["position"], s["support_radius"])
+        elif rebuild and getattr(sim.self_gravity, "method", None) == "tree":
+            from .physics.gravity import _ensure_reorder_scratch
+
+            _ensure_reorder_scratch(sim)
+            self.keys = sim._reorder()  # self-gravity builds its tree on this order (see SelfGravity.accelerate)
+            self.updates = 0
+        self._rebuild = False
+        sim.profile.lap("tree", clock)
+
+    # --------------------------------------------------------------- cycle
+    def cycle(self, dt_top):
+        """Advance every particle by ``dt_top`` (code time) in block steps, ending synchronised."""
+        sim = self.sim
+        s = sim._state
+        self.tick = dt_top / self.top  # exact: a power of two
+        t0 = sim._time
+        clock = wallclock.perf_counter()
+        core_timebins.start_cycle(s["dt_desired"], dt_top, self.levels, s["time_bin"], s["tick_start"],
+                                  s["tick_end"])
+        self.now = 0
+        self._rebuild = True
+        everyone = self._all(sim.n)
+        sim._active = everyone
+        sim._active_mask = None
+        for piece in sim._pieces:
+            piece.after_forces(sim)  # the magnetic push's vectors after a restart (no-op otherwise)
+        sim.profile.lap("timesteps", clock)
+        self._kick(everyone, +1)  # opening half kicks of every particle
+        while self.now < self.top:
+            self._substep(t0, dt_top)
+        sim._time = t0 + dt_top
+        sim._active = self._all(sim.n)
+        sim._active_mask = None
+
+    def _substep(self, t0, dt_top):
+        sim = self.sim
+        s = sim._state
+        now = self.now
+        top = self.top
+        tick = self.tick
+        clock = wallclock.perf_counter()
+        # the next tick at which a step ends (a particle's, or the sinks' own criterion)
+        end = int(s["tick_end"].min()) if sim.n else top
+        body = min([piece.body_timestep(sim) for piece in sim._pieces], default=np.inf)
+        if body < np.inf:
+            step = top >> core_timebins.bin_of(body, dt_top, self.levels)
+            end = min(end, (now // step + 1) * step)
+        dt_sub = (end - now) * tick
+        sim.profile.lap("timesteps", clock)
+        self._body_kick(0.5 * dt_sub)
+        clock = wallclock.perf_counter()
+        core_integrate.drift(s["position"], s["velocity"], dt_sub, sim._box_lower, sim._period)
+        for piece in sim._pieces:
+            piece.drift(sim, dt_sub)
+        self.now = now = end
+        sim._time = t0 + now * tick
+        clock = sim._after_drift(clock)
+        s = sim._state  # pieces may have removed particles
+        n = sim.n
+        hydro = sim.hydro
+        if hydro is not None and n:
+            core_timebins.predict_density(s["smoothing_length"], s["density"], s["div_v"], dt_sub)
+            sim.profile.lap("drift", clock)
+        self._tree()  # may reorder: the active set is found after it
+        clock = wallclock.perf_counter()
+        mask = s["tick_end"] == now
+        active = np.flatnonzero(mask)
+        everyone = active.size == n
+        sim._active = active
+        sim._active_mask = None if everyone else mask
+        velocity = s["velocity"]
+        if hydro is not None and n:
+            core_timebins.predict_vector(s["velocity"], s["acceleration"], s["tick_start"], s["tick_end"], now,
+                                         tick, s["velocity_predicted"])
+            if sim._energy_on:
+                core_timebins.predict_scalar(s["internal_energy"], s["du_dt"], s["tick_start"], s["tick_end"], now,
+                                             tick, s["internal_energy_predicted"])
+                u_eval = s["internal_energy_predicted"]
+            else:
+                u_eval = s.get("internal_energy", sim._no_energy)
+            velocity = s["velocity_predicted"]
+            sim.profile.lap("drift", clock)
+            s["acceleration"][active] = 0.0  # after the predictions, which use the old accelerations
+            tree = sim.tree
+            if everyone:
+                leaves, passes_mask = tree.leaves, sim._all_particles
+            else:
+                leaves = core_timebins.active_leaves(tree.leaves, tree.start, tree.count, mask)
+                passes_mask = mask
+            sim._hydro_passes(tree, leaves, passes_mask, active, self._all(n), velocity, u_eval, 0.0)
+        else:
+            s["acceleration"][active] = 0.0
+        sim._piece_forces(velocity)
+        clock = wallclock.perf_counter()
+        for piece in sim._pieces:
+            piece.after_forces(sim)
+        sim.profile.lap("magnetic", clock)
+        self._kick(active, +1)  # closing half kicks
+        self._body_kick(0.5 * dt_sub)
+        sim.steps_taken += 1
+        sim.particle_updates += active.size
+        self.updates += active.size
+        if active.size:
+            lengths = s["tick_end"][active] - s["tick_start"][active]
+            sim.step_range[0] = min(sim.step_range[0], float(lengths.min()) * tick)
+            sim.step_range[1] = max(sim.step_range[1], float(lengths.max()) * tick)
+        clock = wallclock.perf_counter()
+        sim._check_finite()
+        clock = sim.profile.lap("guards", clock)
+        self._desired(active, True)
+        self._check_collapse(active)
+        if now >= top:
+            sim._dt_next = self._plan_next(dt_top)
+            sim.profile.lap("timesteps", clock)
+            return
+        finest = math.ldexp(dt_top, -(self.levels - 1))
+        if active.size and float(s["dt_desired"][active].min()) < finest:
+            self.clipped += int(np.count_nonzero(s["dt_desired"][active] < finest))
+        core_timebins.next_bins(active, s["dt_desired"], dt_top, self.levels, now, s["time_bin"])
+        woken = self._limit(mask, now) if self._limiter_on() else np.empty(0, dtype=np.int64)
+        core_timebins.start_steps(active, now, self.levels, s["time_bin"], s["tick_start"], s["tick_end"])
+        sim.profile.lap("timesteps", clock)
+        self._kick(active, +1)  # opening half kicks of the next steps
+        if woken.size:
+            # a woken particle's step was cut short: take back its opening kick, give the shorter one, and
+            # move it to where that kick's drift would have taken it
+            before = s["velocity"][woken]
+            self._kick(woken, -1, self._woken_end[woken] - s["tick_start"][woken])
+            self._kick(woken, +1)
+            clock = wallclock.perf_counter()
+            core_timebins.shift_woken(woken, s["position"], s["velocity"], before, s["tick_start"], now, tick,
+                                      sim._box_lower, sim._period)
+            sim.profile.lap("drift", clock)

@@ -1,0 +1,301 @@
+"""Block (hierarchical) time steps: bins on an integer time line, predictions and the step limiter.
+
+A *cycle* of length ``dt_top`` (code time) is cut into ``T = 2**(L - 1)``
+ticks, ``L`` the number of levels.  A particle in bin ``b`` (0 <= b < L) takes
+steps of ``T >> b`` ticks, i.e. ``dt_top / 2**b``; each particle's current
+step runs from ``tick_start`` to ``tick_end`` (int64).  The bin of a desired
+step ``dt`` is the smallest ``b`` with ``dt_top / 2**b <= dt``, so a step is
+never longer than the particle's criteria allow and ``dt_j <= 2**D dt_i``
+implies ``b_j >= b_i - D`` for any ``dt_top``: the limiter keeps holding when
+the next cycle is shortened to land on an output time.
+
+The limiter (Saitoh & Makino 2009) asks every particle to be in a bin at most
+``D`` (default 2) levels above the largest bin among the particles whose
+kernels overlap its own.  It walks the neighbour tree once per
+leaf, pruned by the largest bin in each node, and compares particle pairs only
+in the leaves whose bins ask for more (the neighbours of ``j`` being the
+particles within ``max(R_i, R_j)``, as in the force pass); an inactive particle
+that fails it is *woken*: its step is cut to end at the next step of the
+particles that triggered it.
+
+Code units throughout; all passes are compiled ``prange`` loops except the
+bottom-up node maxima (a few operations per node).
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .tree import box_box_distance2, box_distance2, min_image
+
+#: largest number of levels (ticks are int64 and the cycle has 2**(L-1) of them)
+MAX_LEVELS = 40
+
+
+@njit(inline="always", cache=True)
+def bin_of(dt, dt_top, n_levels):
+    """Smallest bin ``b`` in ``[0, n_levels)`` with ``dt_top / 2**b <= dt`` (``n_levels - 1`` if none)."""
+    if not dt < dt_top:  # also catches inf
+        return 0
+    if not dt > 0.0:
+        return n_levels - 1
+    b = int(math.ceil(math.log2(dt_top / dt)))
+    b = min(max(b, 0), n_levels - 1)
+    # log2 may be off by one ulp: make the choice exact with powers of two
+    while b < n_levels - 1 and math.ldexp(dt_top, -b) > dt:
+        b += 1
+    while b > 0 and math.ldexp(dt_top, -(b - 1)) <= dt:
+        b -= 1
+    return b
+
+
+@njit(parallel=True, cache=True)
+def start_cycle(dt_desired, dt_top, n_levels, bins, tick_start, tick_end):
+    """Bins of every particle at the start of a cycle; every step starts at tick 0."""
+    top = np.int64(1) << np.int64(n_levels - 1)
+    for i in prange(dt_desired.size):
+        b = bin_of(dt_desired[i], dt_top, n_levels)
+        bins[i] = b
+        tick_start[i] = 0
+        tick_end[i] = top >> np.int64(b)
+
+
+@njit(parallel=True, cache=True)
+def next_bins(active, dt_desired, dt_top, n_levels, now, bins):
+    """Bins of the active particles for their next step, which starts at tick ``now``.
+
+    A longer step is allowed only where ``now`` is one of its boundaries
+    (the bins stay nested); a shorter one always is.
+    """
+    top = np.int64(1) << np.int64(n_levels - 1)
+    for a in prange(active.size):
+        i = active[a]
+        b = bin_of(dt_desired[i], dt_top, n_levels)
+        while b < n_levels - 1 and now % (top >> np.int64(b)) != 0:
+            b += 1
+        bins[i] = b
+
+
+@njit(parallel=True, cache=True)
+def start_steps(active, now, n_levels, bins, tick_start, tick_end):
+    """The active particles start a step of their bin at tick ``now``."""
+    top = np.int64(1) << np.int64(n_levels - 1)
+    for a in prange(active.size):
+        i = active[a]
+        tick_start[i] = now
+        tick_end[i] = now + (top >> np.int64(bins[i]))
+
+
+@njit(parallel=True, cache=True)
+def limit_growth(active, dt, tick_start, tick_end, tick, growth, max_step):
+    """``dt <= min(max_step, growth x the step just finished)`` for the active particles (``growth <= 0``: no limit)."""
+    for a in prange(active.size):
+        i = active[a]
+        d = min(dt[i], max_step)
+        if growth > 0.0:
+            d = min(d, growth * (tick_end[i] - tick_start[i]) * tick)
+        dt[i] = d
+
+
+@njit(parallel=True, cache=True)
+def cap_desired(dt, bins, dt_top):
+    """``dt = min(dt, dt_top / 2**bin)``: the desired steps keep the limiter's bins for any later ``dt_top``."""
+    for i in prange(dt.size):
+        dt[i] = min(dt[i], math.ldexp(dt_top, -bins[i]))
+
+
+@njit(parallel=True, cache=True)
+def predict_vector(base, rate, tick_start, tick_end, now, tick, out):
+    """``out = base + rate (now - start - (end - start)/2) tick``: each particle's value at tick ``now``.
+
+    ``base`` is the half-kicked velocity of the particle's current step, so for
+    a particle whose step ends at ``now`` this is the KDK prediction
+    ``v_1/2 + a dt/2``; for the others it is the velocity at ``now`` to first order.
+    """
+    for i in prange(base.shape[0]):
+        f = ((now - tick_start[i]) - 0.5 * (tick_end[i] - tick_start[i])) * tick
+        for k in range(3):
+            out[i, k] = base[i, k] + rate[i, k] * f
+
+
+@njit(parallel=True, cache=True)
+def predict_scalar(base, rate, tick_start, tick_end, now, tick, out):
+    """As :func:`predict_vector` for an (N,) array (the internal energy)."""
+    for i in prange(base.size):
+        f = ((now - tick_start[i]) - 0.5 * (tick_end[i] - tick_start[i])) * tick
+        out[i] = base[i] + rate[i] * f
+
+
+@njit(parallel=True, cache=True)
+def predict_density(h, rho, div_v, dt):
+    """``h *= exp(div_v dt / 3)``, ``rho *= exp(-div_v dt)`` for every particle (continuity equation).
+
+    Keeps ``rho = m (h_fact / h)^3`` of the inactive particles, whose
+    densities their active neighbours use; the active ones are solved afresh.
+    """
+    for i in prange(h.size):
+        d = div_v[i] * dt
+        h[i] *= math.exp(d / 3.0)
+        rho[i] *= math.exp(-d)
+
+
+@njit(parallel=True, cache=True)
+def viscosity_switch(active, alpha, div_v, h, sound_speed, alpha_min, alpha_max, decay, tick_start, tick_end, tick):
+    """Morris & Monaghan switch (as :func:`diskjet.core.integrate.viscosity_switch`) over each particle's own step."""
+    for a in prange(active.size):
+        i = active[a]
+        dt = (tick_end[i] - tick_start[i]) * tick
+        inv_tau = decay * sound_speed[i] / h[i]
+        source = max(-div_v[i], 0.0)
+        alpha[i] = (alpha[i] + dt * (alpha_min * inv_tau + source * alpha_max)) / (1.0 + dt * (inv_tau + source))
+
+
+@njit(cache=True)
+def active_leaves(leaves, start, count, mask):
+    """The leaves that hold at least one particle with ``mask`` set."""
+    out = np.empty(leaves.size, dtype=np.int64)
+    found = 0
+    for li in range(leaves.size):
+        leaf = leaves[li]
+        for i in range(start[leaf], start[leaf] + count[leaf]):
+            if mask[i]:
+                out[found] = leaf
+                found += 1
+                break
+    return out[:found].copy()
+
+
+@njit(cache=True)
+def _node_max_bins(bins, start, count, nxt):
+    # largest bin in every node, bottom-up (children follow their parent in pre-order)
+    n_nodes = start.size
+    node_max = np.empty(n_nodes, dtype=np.int64)
+    for node in range(n_nodes - 1, -1, -1):
+        if nxt[node] == node + 1:
+            b = bins[start[node]]
+            for j in range(start[node] + 1, start[node] + count[node]):
+                b = max(b, bins[j])
+            node_max[node] = b
+        else:
+            c = node + 1
+            b = node_max[c]
+            while c < nxt[node]:
+                b = max(b, node_max[c])
+                c = nxt[c]
+            node_max[node] = b
+    return node_max
+
+
+@njit(parallel=True, cache=True)
+def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count, nxt, lower, upper, rmax, period,
+            bins, tick_start, tick_end, woken_end):
+    """Saitoh & Makino (2009) limiter: no particle more than ``levels_apart`` bins above a neighbour's.
+
+    Parameters
+    ----------
+    leaves : int64 array
+        Every leaf of the tree.
+    mask : bool array (N,)
+        The particles that start a new step at tick ``now`` (their ``bins``
+        hold the new choice and are raised in place where needed).
+    now, n_levels, levels_apart : int
+        Current tick, number of levels, largest allowed difference of bins.
+    pos, radius : arrays
+        Positions [length] and support radii [length] (the tree's ``rmax`` is built from them).
+    start, count, nxt, lower, upper, rmax, period : tree arrays
+    bins, tick_start, tick_end : int64 arrays (N,)
+        Updated: an inactive particle that must wake gets the required bin
+        and a step that ends at the next step of the bin that woke it.
+    woken_end : int64 array (N,)
+        Set to the previous ``tick_end`` of each woken particle (``-1`` for the others).
+
+    Returns
+    -------
+    int
+        Number of particles woken.
+    """
+    top = np.int64(1) << np.int64(n_levels - 1)
+    node_max = _node_max_bins(bins, start, count, nxt)
+    # the pass reads the bins as they were and writes the raised ones: no cascade within a pass, and no
+    # dependence on the order in which the threads take the leaves
+    given = bins.copy()
+    n_nodes = start.size
+    total = 0
+    for li in prange(leaves.size):
+        leaf = leaves[li]
+        s = start[leaf]
+        c = count[leaf]
+        low = given[s]
+        for j in range(s + 1, s + c):
+            low = min(low, given[j])
+        for j in range(s, s + c):
+            woken_end[j] = -1
+        if node_max[0] - levels_apart <= low:
+            continue
+        need = np.empty(c, dtype=np.int64)
+        for k in range(c):
+            need[k] = given[s + k]
+        node = 0
+        while node < n_nodes:
+            required = node_max[node] - levels_apart
+            reach = max(rmax[leaf], rmax[node])
+            if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
+                if nxt[node] == node + 1:
+                    for k in range(c):
+                        j = s + k
+                        if required <= need[k]:
+                            continue
+                        r = max(radius[j], rmax[node])
+                        if box_distance2(pos[j, 0], pos[j, 1], pos[j, 2], lower, upper, node, period) >= r * r:
+                            continue
+                        # the particles of this leaf whose bin asks for more, within reach of j
+                        for i in range(start[node], start[node] + count[node]):
+                            b = given[i] - levels_apart
+                            if b <= need[k]:
+                                continue
+                            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+                            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+                            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+                            reach_ij = max(radius[j], radius[i])
+                            if dx * dx + dy * dy + dz * dz < reach_ij * reach_ij:
+                                need[k] = b
+                    node = nxt[node]
+                else:
+                    node += 1
+            else:
+                node = nxt[node]
+        for k in range(c):
+            j = s + k
+            if need[k] <= given[j]:
+                continue
+            if mask[j]:
+                bins[j] = need[k]  # a shorter step always fits the current tick
+                continue
+            bins[j] = need[k]
+            step = top >> np.int64(min(need[k] + levels_apart, n_levels - 1))
+            end = (now // step + 1) * step
+            if end < tick_end[j]:
+                woken_end[j] = tick_end[j]
+                tick_end[j] = end
+                total += 1
+    return total
+
+
+@njit(parallel=True, cache=True)
+def shift_woken(idx, pos, vel, vel_before, tick_start, now, tick, lower, period):
+    """Drift the woken particles ``idx`` by ``(v - v_before)(now - tick_start) tick``.
+
+    A woken particle has drifted since its step started with the velocity of
+    its first (longer) opening kick; with the kick redone for the shorter step
+    this moves it to where that shorter step's drift would have taken it, so
+    its step is an exact kick-drift-kick of the new length.  Periodic axes wrap.
+    """
+    for a in prange(idx.size):
+        i = idx[a]
+        dt = (now - tick_start[i]) * tick
+        for k in range(3):
+            x = pos[i, k] + (vel[i, k] - vel_before[a, k]) * dt
+            L = period[k]
+            if L > 0.0:
+                x = lower[k] + (x - lower[k]) % L
+            pos[i, k] = x

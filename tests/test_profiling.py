@@ -1,0 +1,46 @@
+"""Time per pass: the timer, the table ``diskjet run`` prints and the attributes of diagnostics.nc."""
+import time
+
+import netCDF4
+import pytest
+
+from diskjet.cli import main
+from diskjet.profiling import PASSES, PassTimer
+
+
+def test_timer_adds_laps_and_tabulates_them():
+    timer = PassTimer()
+    clock = time.perf_counter()
+    time.sleep(0.01)
+    clock = timer.lap("density", clock)
+    timer.add("io", 0.5)
+    assert timer.seconds["density"] >= 0.01 and timer.seconds["io"] == 0.5
+    table = timer.table(total=2.0)
+    lines = table.splitlines()
+    assert lines[1].startswith("io") and "other" in table  # sorted by time, the untimed rest as "other"
+    assert lines[-1].split()[1] == "2.000"
+    attrs = timer.attributes(total=2.0)
+    assert set(attrs) == {"profile", "profile_total_seconds"} | {f"profile_{name}_seconds" for name in PASSES}
+    assert attrs["profile_total_seconds"] == 2.0
+    # a restarted run keeps counting from the checkpoint's seconds
+    again = PassTimer(timer.to_dict())
+    assert again.seconds == timer.seconds and again.session_start == pytest.approx(timer.seconds["density"] + 0.5)
+
+
+@pytest.mark.parametrize("block", ["false", "true"])
+def test_run_prints_the_table_and_writes_it_into_the_diagnostics(tmp_path, capsys, block):
+    out = tmp_path / "run"
+    assert main(["run", "-o", str(out), "-q", "--no-plots", "--set", "n_particles=300",
+                 "--set", 'run.t_end="0.02 yr"', "--set", "run.n_snapshots=1", "--set",
+                 f"run.block_steps={block}"]) == 0
+    printed = capsys.readouterr().out
+    assert "time per pass:" in printed
+    table = printed.split("time per pass:\n", 1)[1]
+    for name in ("density", "forces", "tree", "io", "total"):
+        assert f"\n{name} " in "\n" + table, name
+    with netCDF4.Dataset(out / "diagnostics.nc") as ds:
+        seconds = {name: float(ds.getncattr(f"profile_{name}_seconds")) for name in PASSES}
+        total = float(ds.getncattr("profile_total_seconds"))
+        assert seconds["density"] > 0 and seconds["forces"] > 0 and seconds["io"] > 0
+        assert sum(seconds.values()) <= total * (1 + 1e-9)
+        assert ds.getncattr("profile").splitlines()[0].split() == ["pass", "seconds", "share"]
