@@ -159,6 +159,39 @@ def test_sink_and_massive_bodies_keep_momentum_and_energy():
     assert np.abs(momentum).max() < 1e-15
 
 
+def test_evrard_collapse_with_block_steps_keeps_energy_and_momentum():
+    # tree self-gravity with hydro through the bounce (1000 particles, t = 1.3 in G = M = R = 1 units).
+    # Block kicks are not pairwise: an active particle feels an inactive one that is kicked back only over
+    # its own, longer step, so the two impulses differ by the integration error and momentum is kept to that
+    # order, not to round-off as with the global step.  Measured: max |dE/E| global 2.1e-4,
+    # block 9.7e-4; max |P| / sum(m |v|) global 7.9e-10, block 6.9e-5; block updates 0.77 of the global ones
+    # (the collapse is nearly homologous, so the bins spread little).
+    # Tolerances: the issue's energy bound of 1%, and momentum to 1e-3 (the order of that integration error)
+    results = {}
+    for block in (False, True):
+        sim = build("evrard", ["n_particles=1000"], block)
+        sim._ensure_initialised()
+        E = sim.units.unit("energy")
+        T = sim.units.unit("time")
+        energies, momenta = [], []
+        while True:
+            energies.append(sum(x.to_value(E) for x in (sim.kinetic_energy, sim.thermal_energy,
+                                                         sim.potential_energy)))
+            mv = sim._state["mass"][:, None] * sim._state["velocity"]
+            momenta.append(np.linalg.norm(mv.sum(axis=0)) / max(np.linalg.norm(mv, axis=1).sum(), 1e-300))
+            if sim.time_code >= 1.3 - 1e-9:
+                break
+            sim.evolve((sim.time_code + 0.05) * T)
+        results[block] = (max(abs(e - energies[0]) for e in energies) / abs(energies[0]), max(momenta), sim)
+    (e_global, p_global, ref), (e_block, p_block, sim) = results[False], results[True]
+    print(f"\nEvrard block steps: |dE/E| global {e_global:.2e} block {e_block:.2e}; momentum global "
+          f"{p_global:.2e} block {p_block:.2e}; updates {sim.particle_updates / ref.particle_updates:.3f}")
+    assert e_block < 0.01 and e_global < 0.01
+    assert p_global < 1e-8 and p_block < 1e-3
+    assert sim.particle_updates < ref.particle_updates
+    assert np.unique(sim._state["time_bin"]).size >= 2
+
+
 # ------------------------------------------------------------------ hydro
 def sod_profiles(block, n_x=32):
     scene = load_scene("shock_tube", overrides=[f"n_x={n_x}"])
@@ -242,20 +275,25 @@ def test_limiter_holds_between_neighbours_at_every_synchronisation():
 
 
 # ----------------------------------------------------------- disk and runs
-def test_wide_disk_block_steps_agree_with_global_for_fewer_updates():
-    # R_out / R_in = 30, 2000 particles, 0.4 yr.  Measured: 7.1x fewer particle updates, masses equal,
-    # L_z to 2e-8 and the total energy to 4e-6; tolerances 2 particle masses and 1e-4
-    overrides = WIDE_DISK + ["n_particles=2000", 'run.t_end="0.4 yr"']
+def _global_and_block_disk_rows(overrides):
+    """The disk's diagnostics row at the end of a global-step and of a block-step run: ((row, sim), (row, sim))."""
     scene = load_scene("accretion_disk", overrides=overrides)
-    rows = {}
+    out = []
     for block in (False, True):
         sim = build("accretion_disk", overrides, block)
         sim._ensure_initialised()
         state = {}
         disk_row(sim, scene.parameters, state)
         sim.evolve(scene.t_end)
-        rows[block] = (disk_row(sim, scene.parameters, state), sim)
-    (ref, ref_sim), (blk, sim) = rows[False], rows[True]
+        out.append((disk_row(sim, scene.parameters, state), sim))
+    return out
+
+
+def test_wide_disk_block_steps_agree_with_global_for_fewer_updates():
+    # R_out / R_in = 30, 2000 particles, 0.4 yr.  Measured: 7.1x fewer particle updates, masses equal,
+    # L_z to 2e-8 and the total energy to 4e-6; tolerances 2 particle masses and 1e-4
+    overrides = WIDE_DISK + ["n_particles=2000", 'run.t_end="0.4 yr"']
+    (ref, ref_sim), (blk, sim) = _global_and_block_disk_rows(overrides)
     particle = float(sim._state["mass"][0])
     for key in ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_other", "mass_accreted", "mass_escaped"):
         assert abs(blk[key] - ref[key]) <= 2 * particle + 1e-15, key
@@ -292,16 +330,7 @@ def test_wide_disk_at_full_resolution_agrees_with_global():
     # the benchmark's disk (10^4 particles, R_out/R_in = 30) over 2 yr.  Measured: 7.6x fewer updates,
     # L_z to 5e-7, total energy to 6e-5, masses to one particle, jet speed to 3e-4
     overrides = WIDE_DISK + ['run.t_end="2 yr"']
-    scene = load_scene("accretion_disk", overrides=overrides)
-    rows = {}
-    for block in (False, True):
-        sim = build("accretion_disk", overrides, block)
-        sim._ensure_initialised()
-        state = {}
-        disk_row(sim, scene.parameters, state)
-        sim.evolve(scene.t_end)
-        rows[block] = (disk_row(sim, scene.parameters, state), sim)
-    (ref, ref_sim), (blk, sim) = rows[False], rows[True]
+    (ref, ref_sim), (blk, sim) = _global_and_block_disk_rows(overrides)
     particle = float(sim._state["mass"][0])
     for key in ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_accreted", "mass_escaped"):
         assert abs(blk[key] - ref[key]) <= 3 * particle + 1e-15, key

@@ -51,17 +51,21 @@ THREADED = """
 import hashlib, json, sys, numba
 from diskjet.scenes import load_scene
 out = {"threads": numba.get_num_threads()}
-for name, overrides in json.loads(sys.argv[1]):
+for case, (name, overrides) in enumerate(json.loads(sys.argv[1])):
     scene = load_scene(name, overrides=overrides)
     sim = scene.build()
     sim.evolve(scene.t_end)
-    out[name] = {"steps": sim.steps_taken,
+    out[str(case)] = {"steps": sim.steps_taken,
                  "state": {k: hashlib.sha256(v.tobytes()).hexdigest() for k, v in sorted(sim._state.items())}}
 print(json.dumps(out))
 """
-# the disk (sink, field, open boundary, viscosity) and self-gravity with hydro (Evrard)
+# the disk (sink, field, open boundary, viscosity) and self-gravity with hydro (Evrard), each with the global
+# step and with block steps (active subsets of every size go through the parallel loops)
 SCENES = [("accretion_disk", ["n_particles=300", 'run.t_end="0.3 yr"']),
-          ("evrard", ["n_particles=300", 'run.t_end="10 Myr"'])]
+          ("evrard", ["n_particles=300", 'run.t_end="10 Myr"']),
+          ("accretion_disk", ["n_particles=400", 'run.t_end="0.3 yr"', 'outer_radius="30 AU"',
+                              'infall_outer_radius="40 AU"', 'escape_radius="100 AU"', "run.block_steps=true"]),
+          ("evrard", ["n_particles=300", 'run.t_end="10 Myr"', "run.block_steps=true"])]
 
 
 def threaded_runs(threads):
@@ -76,6 +80,7 @@ def test_results_do_not_depend_on_the_thread_count():
     # every pass writes per-particle results only (no cross-thread sums): 1 and 2 threads give the same bits
     one, two = threaded_runs(1), threaded_runs(2)
     assert one["threads"] == 1 and two["threads"] == 2
-    for name, _ in SCENES:
-        assert one[name]["steps"] == two[name]["steps"] > 5, name
-        assert one[name]["state"] == two[name]["state"], name
+    for case, (name, overrides) in enumerate(SCENES):
+        label = f"{name} {overrides}"
+        assert one[str(case)]["steps"] == two[str(case)]["steps"] > 5, label
+        assert one[str(case)]["state"] == two[str(case)]["state"], label

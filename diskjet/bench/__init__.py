@@ -209,6 +209,7 @@ def run_suite(config, outdir, command="python -m diskjet.bench", log=print):
     """
     import json
 
+    from .common import load_average
     from .report import write_report
 
     outdir = Path(outdir)
@@ -219,7 +220,10 @@ def run_suite(config, outdir, command="python -m diskjet.bench", log=print):
     for family in config.families:
         t0 = time.perf_counter()
         log(f"== {family}")
+        load = load_average()
         section = _runner(family)(config, outdir, log=log)
+        section.load = (load, load_average())
+        section.seconds = time.perf_counter() - t0
         section.command = command
         section.date = datetime.datetime.now().isoformat(timespec="minutes")
         sections[family] = section

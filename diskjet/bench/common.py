@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["min_time", "load_average", "machine_line", "numba_threads", "Table", "Section", "loglog_slope",
-           "new_figure", "save_figure", "fastest_within", "format_seconds", "positive", "loglog", "legend"]
+           "new_figure", "save_figure", "fastest_within", "format_seconds", "positive", "loglog", "legend", "family"]
 
 
 def min_time(function, repeats):
@@ -103,6 +103,44 @@ def numba_threads(threads):
         yield use
     finally:
         numba.set_num_threads(previous)
+
+
+_FAMILY_SECTIONS = """
+
+Parameters
+----------
+config : BenchConfig
+    Sizes, repeats and choices of the suite.
+outdir : pathlib.Path
+    Folder of the figures.
+log : callable
+    Progress messages.
+
+Returns
+-------
+Section
+    Tables, figures and the numbers the targets are checked against (the
+    suite adds the load averages, the wall time, the command and the date).
+"""
+
+
+def family(function):
+    """Mark ``function(config, outdir, log=print) -> Section`` as a benchmark family.
+
+    Every family has the same signature; this appends its parameters and
+    return value to the family's one-line docstring.
+
+    Parameters
+    ----------
+    function : callable
+
+    Returns
+    -------
+    callable
+        ``function`` itself, with the completed docstring.
+    """
+    function.__doc__ = (function.__doc__ or "").strip() + _FAMILY_SECTIONS.replace("\n", "\n    ")
+    return function
 
 
 def _cell(value):

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .common import Section, Table, legend, load_average, loglog, new_figure, save_figure
+from .common import Section, family, Table, legend, loglog, new_figure, save_figure
 
 __all__ = ["EDGES", "profile", "run_quiet_disk", "benchmark"]
 
@@ -92,23 +92,9 @@ def run_quiet_disk(n, orbits, repeats=1):
             "sigma_change": change, "aspect_before": first[1], "aspect_after": last[1]}
 
 
+@family
 def benchmark(config, outdir, log=print):
-    """The disk family: surface-density drift against N and wall time.
-
-    Parameters
-    ----------
-    config : BenchConfig
-    outdir : pathlib.Path
-        Folder of the figure.
-    log : callable
-        Progress messages.
-
-    Returns
-    -------
-    Section
-    """
-    started = time.perf_counter()
-    load0 = load_average()
+    """The disk family: surface-density drift against N and wall time."""
     run_quiet_disk(200, 0.01)  # loads the compiled functions outside the timings
     rows = []
     for n in config.disk_sizes:
@@ -136,5 +122,4 @@ def benchmark(config, outdir, log=print):
     text = ("The `accretion_disk` scene with `infall_fraction=0` and `field_strength=\"0 G\"`: a viscous disk in "
             "equilibrium around a 1 solar-mass sink (hydro + sink gravity). Measure of "
             "`tests/test_disk_equilibrium.py`.")
-    return Section("disk", "Disk equilibrium", text, [table], [figure], {"rows": rows},
-                   (load0, load_average()), time.perf_counter() - started)
+    return Section("disk", "Disk equilibrium", text, [table], [figure], {"rows": rows})

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .common import (Section, Table, fastest_within, legend, load_average, loglog, new_figure, numba_threads,
+from .common import (Section, family, Table, fastest_within, legend, loglog, new_figure, numba_threads,
                      save_figure)
 
 __all__ = ["diskjet_forces", "direct_reference", "direct_forces", "rebound_forces", "errors", "compare",
@@ -241,27 +241,13 @@ def compare(n, thetas, thread_counts, repeats, rebound_max_n, direct_max_n, rng)
     return rows
 
 
+@family
 def benchmark(config, outdir, log=print):
-    """The tree-gravity family: force error against theta and time, diskjet and REBOUND.
-
-    Parameters
-    ----------
-    config : BenchConfig
-    outdir : pathlib.Path
-        Folder of the figure.
-    log : callable
-        Progress messages.
-
-    Returns
-    -------
-    Section
-    """
+    """The tree-gravity family: force error against theta and time, diskjet and REBOUND."""
     import rebound
 
     from ..scenes.plummer import plummer_sphere
 
-    started = time.perf_counter()
-    load0 = load_average()
     rng = np.random.default_rng(1)
     small, _ = plummer_sphere(2000, rng)
     diskjet_forces(small, np.full(2000, 1 / 2000), 0.5)  # compile or load outside the timings
@@ -327,5 +313,4 @@ def benchmark(config, outdir, log=print):
             "to 1000 random particles.")
     results = {"rows": rows, "rebound_ratio": [{"n": k[0], "threads": k[1], "ratio": min(v)}
                                                for k, v in ratios.items()]}
-    return Section("gravity", "Tree gravity", text, [table, comparison], [figure], results,
-                   (load0, load_average()), time.perf_counter() - started)
+    return Section("gravity", "Tree gravity", text, [table, comparison], [figure], results)

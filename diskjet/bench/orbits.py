@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from .common import Section, Table, legend, load_average, loglog, new_figure, save_figure
+from .common import Section, family, Table, legend, loglog, new_figure, save_figure
 
 __all__ = ["FIGURE_EIGHT", "kepler_simulation", "three_body_simulation", "integrate", "benchmark"]
 
@@ -250,25 +250,11 @@ def _table(title, result, error_label, threads):
     return table
 
 
+@family
 def benchmark(config, outdir, log=print):
-    """The few-body family: Kepler and three-body work-precision against REBOUND.
-
-    Parameters
-    ----------
-    config : BenchConfig
-    outdir : pathlib.Path
-        Folder of the figures.
-    log : callable
-        Progress messages.
-
-    Returns
-    -------
-    Section
-    """
+    """The few-body family: Kepler and three-body work-precision against REBOUND."""
     import numba
 
-    started = time.perf_counter()
-    load0 = load_average()
     integrate(kepler_simulation, 1.0, 0.1)  # loads the compiled functions outside the timings
     threads = numba.get_num_threads()
     kepler = _problem("kepler", kepler_simulation, config.kepler_orbits, config.kepler_steps, config.repeats,
@@ -286,4 +272,4 @@ def benchmark(config, outdir, log=print):
             "exact reference, with REBOUND's leapfrog at the same step alongside. Errors at the end of the run; "
             "energy errors the largest over the run.")
     return Section("orbits", "Kepler and three-body orbits", text, tables, figures,
-                   {"kepler": kepler, "three_body": three}, (load0, load_average()), time.perf_counter() - started)
+                   {"kepler": kepler, "three_body": three})

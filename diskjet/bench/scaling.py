@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from .common import Section, Table, legend, load_average, loglog, loglog_slope, new_figure, save_figure
+from .common import Section, family, Table, legend, loglog, loglog_slope, new_figure, save_figure
 
 __all__ = ["disk_simulation", "peak_rss", "reset_peak_rss", "measure_steps", "run_child", "time_to_first_step",
            "benchmark", "startup_benchmark"]
@@ -243,23 +243,9 @@ def time_to_first_step(scene="accretion_disk", cold_cache=True, runs=2):
     return out
 
 
+@family
 def benchmark(config, outdir, log=print):
-    """The scaling family: step time against N and threads, memory per particle.
-
-    Parameters
-    ----------
-    config : BenchConfig
-    outdir : pathlib.Path
-        Folder of the figures.
-    log : callable
-        Progress messages.
-
-    Returns
-    -------
-    Section
-    """
-    started = time.perf_counter()
-    load0 = load_average()
+    """The scaling family: step time against N and threads, memory per particle."""
     results = []
     cases = [(n, False) for n in config.scaling_sizes] + [(n, True) for n in config.self_gravity_sizes]
     for n, gravity in cases:
@@ -327,26 +313,12 @@ def benchmark(config, outdir, log=print):
     text = ("The quiet disk (`accretion_disk`, `infall_fraction=0`, `field_strength=\"0 G\"`: hydro with the "
             "Shakura-Sunyaev viscosity, a 1 solar-mass sink, open boundary), one fresh process per N.")
     return Section("scaling", "Scaling and memory", text, [table, memory], [figure],
-                   {"results": results, "slopes": slopes}, (load0, load_average()), time.perf_counter() - started)
+                   {"results": results, "slopes": slopes})
 
 
+@family
 def startup_benchmark(config, outdir, log=print):
-    """Time to the first step of two successive fresh processes.
-
-    Parameters
-    ----------
-    config : BenchConfig
-    outdir : pathlib.Path
-        Unused (no figure); for the same signature as the other families.
-    log : callable
-        Progress messages.
-
-    Returns
-    -------
-    Section
-    """
-    started = time.perf_counter()
-    load0 = load_average()
+    """Time to the first step of two successive fresh processes."""
     runs = time_to_first_step(config.startup_scene, config.cold_cache)
     table = Table(f"Time from process start to the first completed step (`{config.startup_scene}` defaults)",
                   ["run", "N", "threads", "Numba cache", "imports done [s]", "scene built [s]",
@@ -360,8 +332,7 @@ def startup_benchmark(config, outdir, log=print):
         log(f"first step, run {k + 1}: {r['first_step_seconds']:.2f} s")
     table.notes.append("Each run is a new Python process (`python -c`: import diskjet, load the scene, build it, "
                        "one step); times from just before the process is started.")
-    return Section("startup", "Time to first step", "", [table], [], {"runs": runs},
-                   (load0, load_average()), time.perf_counter() - started)
+    return Section("startup", "Time to first step", "", [table], [], {"runs": runs})
 
 
 def _main(argv):

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import Section, Table, fastest_within, legend, load_average, loglog, new_figure, save_figure
+from .common import Section, family, Table, fastest_within, legend, loglog, new_figure, save_figure
 
 __all__ = ["SOD", "sod_l1_errors", "run_diskjet", "run_pysph", "pysph_available", "benchmark"]
 
@@ -202,23 +202,9 @@ def _warm_up(t_end):
     run_diskjet(32, t_end=min(t_end, 0.005))
 
 
+@family
 def benchmark(config, outdir, log=print):
-    """The shock-tube family: diskjet at ``config.sod_sizes``, PySPH at ``config.pysph_sizes``.
-
-    Parameters
-    ----------
-    config : BenchConfig
-    outdir : pathlib.Path
-        Folder of the figure.
-    log : callable
-        Progress messages.
-
-    Returns
-    -------
-    Section
-    """
-    started = time.perf_counter()
-    load0 = load_average()
+    """The shock-tube family: diskjet at ``config.sod_sizes``, PySPH at ``config.pysph_sizes``."""
     _warm_up(config.sod_t_end)
     rows = []
     for n_x in config.sod_sizes:
@@ -301,5 +287,4 @@ def benchmark(config, outdir, log=print):
     text = ("The `shock_tube` scene (Sod 1978, cgs, close-packed lattices, periodic box) at resolutions n_x. "
             "Error: the L1 density error of `tests/test_shock_tube.py` (bins along x over |x| < 0.5 cm, mean of "
             "the particles against the mean of the exact Riemann solution at the same particles).")
-    return Section("shock_tube", "Shock tube", text, [table, comparison] if peers else [table], [figure], results,
-                   (load0, load_average()), time.perf_counter() - started)
+    return Section("shock_tube", "Shock tube", text, [table, comparison] if peers else [table], [figure], results)
