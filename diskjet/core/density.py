@@ -20,13 +20,15 @@ Code units throughout.
 import numpy as np
 from numba import njit, prange
 
-from .kernels import kernel_dwdr, kernel_w_dwdh_dwdr
+from .kernels import shape
 from .tree import gather, gather_leaf, min_image
 
 #: relative margin of the neighbour cache radius over the current support radius
 _CACHE_MARGIN = 1.05
 #: leaves per parallel chunk (one set of buffers per chunk)
 LEAF_CHUNK = 4
+# columns of the per-leaf candidate table of density_pass (mass and velocity of each candidate)
+_C_MASS, _C_VX, _C_VY, _C_VZ = range(4)
 
 STATUS_OK = 0
 STATUS_NOT_CONVERGED = 1
@@ -37,13 +39,16 @@ def _sums(kernel, h, support, idx, r2, nfound, mass):
     rho = 0.0
     drho_dh = 0.0
     rsup2 = (support * h) ** 2
+    inv_h = 1.0 / h
     for k in range(nfound):
         if r2[k] < rsup2:
             m = mass[idx[k]]
-            w, dwdh, _ = kernel_w_dwdh_dwdr(kernel, np.sqrt(r2[k]), h)
-            rho += m * w
-            drho_dh += m * dwdh
-    return rho, drho_dh
+            q = np.sqrt(r2[k]) * inv_h
+            f, df = shape(kernel, q)
+            rho += m * f
+            drho_dh -= m * (3.0 * f + q * df)
+    inv_h3 = inv_h * inv_h * inv_h
+    return rho * inv_h3, drho_dh * inv_h3 * inv_h
 
 
 @njit(inline="always", cache=True)
@@ -54,22 +59,55 @@ def _sums_and_divergence(i, kernel, h, support, idx, r2, nfound, mass, pos, vel,
     dv = 0.0
     nn = 0
     rsup2 = (support * h) ** 2
+    inv_h = 1.0 / h
     for k in range(nfound):
         if r2[k] < rsup2:
             j = idx[k]
             m = mass[j]
             r = np.sqrt(r2[k])
-            w, dwdh, dwdr = kernel_w_dwdh_dwdr(kernel, r, h)
-            rho += m * w
-            drho_dh += m * dwdh
+            q = r * inv_h
+            f, df = shape(kernel, q)
+            rho += m * f
+            drho_dh -= m * (3.0 * f + q * df)
             nn += 1
             if r > 0.0:
                 dx = min_image(pos[i, 0] - pos[j, 0], period[0])
                 dy = min_image(pos[i, 1] - pos[j, 1], period[1])
                 dz = min_image(pos[i, 2] - pos[j, 2], period[2])
                 vr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
-                dv += m * vr * dwdr / r
-    return rho, drho_dh, dv, nn
+                dv += m * vr * df / r
+    # the kernel's powers of 1/h once per particle, not per pair
+    inv_h3 = inv_h * inv_h * inv_h
+    inv_h4 = inv_h3 * inv_h
+    return rho * inv_h3, drho_dh * inv_h4, dv * inv_h4, nn
+
+
+@njit(inline="always", cache=True)
+def _sums_and_divergence_leaf(kernel, h, support, kidx, r2, nfound, xi, yi, zi, vxi, vyi, vzi, cand_dx, cand):
+    # as _sums_and_divergence, for neighbours given as rows k of the leaf's candidate table (offsets from
+    # the leaf centre, velocities and masses stored contiguously by the leaf's gather)
+    rho = 0.0
+    drho_dh = 0.0
+    dv = 0.0
+    nn = 0
+    rsup2 = (support * h) ** 2
+    inv_h = 1.0 / h
+    for n in range(nfound):
+        # no branch: every kernel shape is zero beyond its support, and df = 0 at r = 0 (i itself)
+        k = kidx[n]
+        m = cand[k, _C_MASS]
+        r = np.sqrt(r2[n])
+        q = r * inv_h
+        f, df = shape(kernel, q)
+        rho += m * f
+        drho_dh -= m * (3.0 * f + q * df)
+        nn += r2[n] < rsup2
+        vr = ((vxi - cand[k, _C_VX]) * (xi - cand_dx[0, k]) + (vyi - cand[k, _C_VY]) * (yi - cand_dx[1, k])
+              + (vzi - cand[k, _C_VZ]) * (zi - cand_dx[2, k]))
+        dv += m * vr * df / max(r, 1e-300)
+    inv_h3 = inv_h * inv_h * inv_h
+    inv_h4 = inv_h3 * inv_h
+    return rho * inv_h3, drho_dh * inv_h4, dv * inv_h4, nn
 
 
 @njit(cache=True)
@@ -138,7 +176,7 @@ def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations
     return hm, h_hi - h_lo < tolerance * h_lo, rho_sum, drho_dh, idx, r2, nfound
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, error_model="numpy", cache=True)
 def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
                  start, count, nxt, lower, upper, rmax, period,
                  rho, omega, div_v, n_neighbours, status):
@@ -158,8 +196,10 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
         cand_idx = np.empty(cap, dtype=np.int64)
         cand_dx = np.empty((3, cap))
         idx = np.empty(cap, dtype=np.int64)
+        kidx = np.empty(cap, dtype=np.int64)
         r2 = np.empty(cap)
         d2 = np.empty(cap)
+        cand = np.empty((cap, 4))
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
             reach = _CACHE_MARGIN * rmax[leaf]
@@ -170,10 +210,18 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
                 cand_idx = np.empty(cap, dtype=np.int64)
                 cand_dx = np.empty((3, cap))
                 idx = np.empty(cap, dtype=np.int64)
+                kidx = np.empty(cap, dtype=np.int64)
                 r2 = np.empty(cap)
                 d2 = np.empty(cap)
+                cand = np.empty((cap, 4))
                 n_cand = gather_leaf(leaf, reach, False, pos, h, start, count, nxt, lower, upper, rmax, period,
                                      cand_idx, cand_dx)
+            for k in range(n_cand):
+                j = cand_idx[k]
+                cand[k, _C_MASS] = mass[j]
+                cand[k, _C_VX] = vel[j, 0]
+                cand[k, _C_VY] = vel[j, 1]
+                cand[k, _C_VZ] = vel[j, 2]
             cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
             cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
@@ -186,7 +234,7 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
                 xi = pos[i, 0] - cx
                 yi = pos[i, 1] - cy
                 zi = pos[i, 2] - cz
-                if idx.size < n_cand:
+                if idx.size < n_cand:  # _solve_h regathered into shorter arrays for the last particle
                     idx = np.empty(cap, dtype=np.int64)
                     r2 = np.empty(cap)
                 # distances first (a loop the compiler vectorises), then the compaction
@@ -197,13 +245,14 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
                     d2[k] = dx * dx + dy * dy + dz * dz
                 nfound = 0
                 for k in range(n_cand):
-                    if d2[k] < c2:
-                        idx[nfound] = cand_idx[k]
-                        r2[nfound] = d2[k]
-                        nfound += 1
+                    # without a branch: most candidates of a leaf are outside one particle's reach
+                    idx[nfound] = cand_idx[k]
+                    kidx[nfound] = k
+                    r2[nfound] = d2[k]
+                    nfound += d2[k] < c2
                 # the predicted h is usually already converged: test it with one fused loop
-                rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
-                                                                pos, vel, period)
+                rho_sum, drho_dh, dv, nn = _sums_and_divergence_leaf(kernel, hi, support, kidx, r2, nfound, xi, yi, zi,
+                                                                     vel[i, 0], vel[i, 1], vel[i, 2], cand_dx, cand)
                 rho_h = mass[i] * (h_fact / hi) ** 3
                 df = drho_dh + 3.0 * rho_h / hi
                 converged = df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df

@@ -32,11 +32,16 @@ import numpy as np
 from numba import njit, prange
 
 from .density import LEAF_CHUNK
-from .kernels import kernel_dwdr
+from .kernels import shape
 from .tree import gather_leaf
 
+# columns of the per-leaf candidate table of hydro_force_pass (one row of 80 bytes per candidate: a pair
+# reads one or two cache lines; the support radii, scanned by every particle, are kept apart)
+_INV_H, _INV_H4, _P_TERM, _MASS, _RHO, _SOUND, _ALPHA, _VX, _VY, _VZ = range(10)
+CANDIDATE_FIELDS = 10
 
-@njit(parallel=True, cache=True)
+
+@njit(parallel=True, error_model="numpy", cache=True)
 def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
                      kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs,
                      start, count, nxt, lower, upper, rmax, period,
@@ -60,75 +65,114 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
         cap = 512
         cand_idx = np.empty(cap, dtype=np.int64)
         cand_dx = np.empty((3, cap))
+        cand = np.empty((cap, CANDIDATE_FIELDS))
+        pairs = np.empty(cap, dtype=np.int64)
+        d2 = np.empty(cap)
+        reach2 = np.empty(cap)
+        cand_radius = np.empty(cap)
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
             n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
                                  cand_idx, cand_dx)
             if n_cand > cap:
-                cap = 2 * n_cand
+                cap = max(2 * n_cand, 512)
                 cand_idx = np.empty(cap, dtype=np.int64)
                 cand_dx = np.empty((3, cap))
+                cand = np.empty((cap, CANDIDATE_FIELDS))
+                pairs = np.empty(cap, dtype=np.int64)
+                d2 = np.empty(cap)
+                reach2 = np.empty(cap)
+                cand_radius = np.empty(cap)
                 n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
                                      cand_idx, cand_dx)
+            # what every particle of the leaf needs of a candidate, computed once per leaf and stored
+            # contiguously: the divisions leave the pair loop and its reads run along memory
+            for k in range(n_cand):
+                j = cand_idx[k]
+                inv_h = 1.0 / h[j]
+                rho_j = rho[j]
+                cand_radius[k] = radius[j]
+                cand[k, _INV_H] = inv_h
+                cand[k, _INV_H4] = (inv_h * inv_h) * (inv_h * inv_h)
+                cand[k, _P_TERM] = pressure[j] / (omega[j] * rho_j * rho_j)
+                cand[k, _MASS] = mass[j]
+                cand[k, _RHO] = rho_j
+                cand[k, _SOUND] = sound_speed[j]
+                cand[k, _ALPHA] = alpha[j] if per_particle_alpha else alpha_constant
+                cand[k, _VX] = vel[j, 0]
+                cand[k, _VY] = vel[j, 1]
+                cand[k, _VZ] = vel[j, 2]
             cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
             cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
             for i in range(start[leaf], start[leaf] + count[leaf]):
                 if some and not active[i]:
                     continue
-                h_i = h[i]
                 radius_i = radius[i]
+                inv_h_i = 1.0 / h[i]
+                inv_h4_i = (inv_h_i * inv_h_i) * (inv_h_i * inv_h_i)
                 xi = pos[i, 0] - cx
                 yi = pos[i, 1] - cy
                 zi = pos[i, 2] - cz
+                vxi = vel[i, 0]
+                vyi = vel[i, 1]
+                vzi = vel[i, 2]
                 rho_i = rho[i]
-                p_term_i = pressure[i] / (omega[i] * rho_i * rho_i)
+                p_i = pressure[i]
+                u_i = u[i] if energy_on else 0.0  # u is empty without an energy equation
+                p_term_i = p_i / (omega[i] * rho_i * rho_i)
                 c_i = sound_speed[i]
                 alpha_i = alpha[i] if per_particle_alpha else alpha_constant
+                # the pairs first, without branches (about one candidate in five is a neighbour, so a
+                # test in the force loop would be mispredicted often); r = 0 drops i itself
+                for k in range(n_cand):  # vectorised by the compiler
+                    dx = xi - cand_dx[0, k]
+                    dy = yi - cand_dx[1, k]
+                    dz = zi - cand_dx[2, k]
+                    reach = max(radius_i, cand_radius[k])
+                    r2 = dx * dx + dy * dy + dz * dz
+                    d2[k] = r2 if r2 > 0.0 else np.inf
+                    reach2[k] = reach * reach
+                n_pairs = 0
+                for k in range(n_cand):
+                    pairs[n_pairs] = k
+                    n_pairs += d2[k] < reach2[k]
                 ax = 0.0
                 ay = 0.0
                 az = 0.0
                 du = 0.0
                 vsig_i = c_i
-                for k in range(n_cand):
-                    j = cand_idx[k]
+                for n in range(n_pairs):
+                    k = pairs[n]
                     dx = xi - cand_dx[0, k]
                     dy = yi - cand_dx[1, k]
                     dz = zi - cand_dx[2, k]
-                    r2 = dx * dx + dy * dy + dz * dz
-                    reach = max(radius_i, radius[j])
-                    if r2 >= reach * reach or j == i or r2 == 0.0:
-                        continue
-                    r = np.sqrt(r2)
+                    r = np.sqrt(dx * dx + dy * dy + dz * dz)
                     inv_r = 1.0 / r
                     ex = dx * inv_r
                     ey = dy * inv_r
                     ez = dz * inv_r
-                    f_i = kernel_dwdr(kernel, r, h_i)
-                    f_j = kernel_dwdr(kernel, r, h[j])
-                    m_j = mass[j]
-                    rho_j = rho[j]
-                    p_term_j = pressure[j] / (omega[j] * rho_j * rho_j)
-                    w = ((vel[i, 0] - vel[j, 0]) * ex + (vel[i, 1] - vel[j, 1]) * ey
-                         + (vel[i, 2] - vel[j, 2]) * ez)
-                    fp = -m_j * (p_term_i * f_i + p_term_j * f_j)
+                    f_i = shape(kernel, r * inv_h_i)[1] * inv_h4_i
+                    f_j = shape(kernel, r * cand[k, _INV_H])[1] * cand[k, _INV_H4]
+                    m_j = cand[k, _MASS]
+                    w = (vxi - cand[k, _VX]) * ex + (vyi - cand[k, _VY]) * ey + (vzi - cand[k, _VZ]) * ez
+                    fp = -m_j * (p_term_i * f_i + cand[k, _P_TERM] * f_j)
                     if energy_on:
                         du += p_term_i * m_j * w * f_i
-                    c_j = sound_speed[j]
                     f_bar = 0.5 * (f_i + f_j)
-                    rho_bar = 0.5 * (rho_i + rho_j)
-                    vsig = c_i + c_j - beta * min(w, 0.0)
-                    if vsig > vsig_i:
-                        vsig_i = vsig
+                    rho_bar = 0.5 * (rho_i + cand[k, _RHO])
+                    vsig = c_i + cand[k, _SOUND] - beta * min(w, 0.0)
+                    vsig_i = max(vsig_i, vsig)
                     if viscosity_on and (w < 0.0 or all_pairs):
-                        alpha_ij = 0.5 * (alpha_i + (alpha[j] if per_particle_alpha else alpha_constant))
+                        alpha_ij = 0.5 * (alpha_i + cand[k, _ALPHA])
                         visc = -0.5 * alpha_ij * vsig * w / rho_bar
                         fp -= m_j * visc * f_bar
                         if energy_on:
                             du += 0.5 * m_j * visc * w * f_bar
                     if energy_on and conductivity_alpha > 0.0:
-                        vsig_u = np.sqrt(abs(pressure[i] - pressure[j]) / rho_bar)
-                        du += m_j * conductivity_alpha * vsig_u * (u[i] - u[j]) / rho_bar * f_bar
+                        j = cand_idx[k]
+                        vsig_u = np.sqrt(abs(p_i - pressure[j]) / rho_bar)
+                        du += m_j * conductivity_alpha * vsig_u * (u_i - u[j]) / rho_bar * f_bar
                     ax += fp * ex
                     ay += fp * ey
                     az += fp * ez

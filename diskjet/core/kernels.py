@@ -47,12 +47,11 @@ def neighbour_number(kernel, h_fact):
 def shape(kernel, q):
     """Normalised dimensionless kernel ``sigma f(q)`` and its derivative ``sigma df/dq``."""
     if kernel == CUBIC:
-        if q < 1.0:
-            return (1.0 - 1.5 * q * q + 0.75 * q * q * q) / math.pi, (-3.0 * q + 2.25 * q * q) / math.pi
-        if q < 2.0:
-            t = 2.0 - q
-            return 0.25 * t * t * t / math.pi, -0.75 * t * t / math.pi
-        return 0.0, 0.0
+        # 1/4 (2-q)_+^3 - (1-q)_+^3 without branches: whether a neighbour is inside q = 1 is a coin toss
+        # for the branch predictor, and the pair loops evaluate this twice per pair
+        t = max(2.0 - q, 0.0)
+        s = max(1.0 - q, 0.0)
+        return (0.25 * t * t * t - s * s * s) * (1.0 / math.pi), (3.0 * s * s - 0.75 * t * t) * (1.0 / math.pi)
     if kernel == QUINTIC:
         if q >= 3.0:
             return 0.0, 0.0
