@@ -35,6 +35,8 @@ CASES = {
     "wide": ("R_out/R_in = 30, toroidal field (the scene's default field and charges)", WIDE, "2 yr"),
     "wide-neutral": ("R_out/R_in = 30, no field (orbit and Courant criteria only)", WIDE + ['field_strength="0 G"'],
                      "2 yr"),
+    "wide-cg03": ("R_out/R_in = 30, toroidal field, gyration step C_g = 0.3 (drift error 0.2%)",
+                  WIDE + ["gyration_factor=0.3"], "2 yr"),
     "wider": ("R_out/R_in = 100, toroidal field", WIDER, "4 yr"),
 }
 

@@ -63,6 +63,8 @@ PARAMETERS = (
               doc="B0 of the toroidal field at R0 above the plane (0 G: no field)"),
     Parameter("field_scale_height", "length", "0.1 AU", minimum=0, strict=True, doc="z0 of tanh(z/z0)"),
     Parameter("magnetisation", "number", 2.0, doc="omega_c / Omega_K at R0 (its sign is the sign of q; 0: neutral)"),
+    Parameter("gyration_factor", "number", 0.1, minimum=0, strict=True,
+              doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (drift error ~ C_g^2 / 48)"),
     Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
     Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
@@ -137,7 +139,7 @@ def build_accretion_disk(values, units, timestepping=None):
                   viscosity=viscosity)
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping,
                      central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
-                     field=Lorentz(field) if field is not None else None,
+                     field=Lorentz(field, gyration_factor=values["gyration_factor"]) if field is not None else None,
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
                      boundary=OpenBoundary(escape_radius=values["escape_radius"]))
     return sim
