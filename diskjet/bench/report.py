@@ -145,11 +145,12 @@ def render(sections, command, config, started, finished):
              "deterministic. The machine is shared: the 1-minute load average at the start and the end of each "
              "family is given, and with a load above the core count the timings are upper bounds on the cost "
              "(rates are lower bounds). Benchmarks are not tests: nothing here is asserted.", ""]
-    table = Table("Targets", ["target", "threshold", "measured", "N", "threads", "load (start / end)", "verdict"])
+    table = Table("Thresholds and measured values",
+                  ["target", "threshold", "measured", "N", "threads", "load (start / end)", "verdict"])
     for key, value, n, threads, load, verdict in targets(sections):
         what, threshold = TARGETS[key]
         table.add(what, threshold, value, n, threads, load, verdict)
-    lines.append(table.to_markdown())
+    lines += ["## Targets", "", table.to_markdown()]
     for section in sections.values():
         measured = f"Measured {section.date.replace('T', ' ')} by `{section.command}`. " if section.command else ""
         lines += [f"## {section.title}", "",

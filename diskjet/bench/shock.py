@@ -2,7 +2,7 @@
 
 The problem is the ``shock_tube`` scene with its defaults (Sod 1978 in cgs,
 fcc lattices, periodic box) at several resolutions ``n_x``, run to t = 0.2 s.
-The error is the one ``tests/test_shock_tube.py`` checks: over |x| < 0.5 cm
+The error is the one ``tests/test_shock_tube.py`` checks: over ``|x| < 0.5 cm``
 the particles are binned along x (bins as wide as the light side's spacing),
 and each bin's mean density is compared with the mean of the exact solution
 (:func:`diskjet.validation.riemann.exact_riemann`) at the same particles; the
