@@ -158,11 +158,18 @@ class Particles:
         return view
 
     def to_units(self, units):
-        """Copy of the code arrays converted to another UnitSystem (dict of arrays)."""
+        """Copy of the particle fields (:data:`FIELDS` and ``ids``) converted to another UnitSystem (dict of arrays).
+
+        A running Simulation's :attr:`~diskjet.Simulation.particles` also holds its work arrays
+        (``omega``, time bins, ...); they are not particle data and are left out, so that the
+        particles of one simulation can start another.
+        """
         out = {}
         for name, values in self._arrays.items():
             if name == "ids":
                 out[name] = values.copy()
+                continue
+            if name not in FIELDS:
                 continue
             kind = FIELDS[name][1]
             quantity = self.units.to_physical(values, kind)

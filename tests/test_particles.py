@@ -64,3 +64,19 @@ def test_setting_positions_through_the_view_updates_the_simulation():
     new = sim.particles.position + 1 * u.AU
     sim.particles.position = new
     np.testing.assert_allclose(sim._state["position"], new.to_value(u.AU))
+
+
+def test_the_particles_of_a_running_simulation_start_another():
+    # a stepped simulation's state holds work arrays (omega, div_v, ...) besides the particle fields;
+    # a new Simulation (here with a magnetic field added) takes the fields and leaves the rest
+    scene = diskjet.load_scene("accretion_disk", overrides=["n_particles=300", 'field_strength="0 G"'])
+    first = scene.build()
+    first.step()
+    assert "omega" in first._state
+    field = diskjet.Lorentz(diskjet.UniformField(B=[0, 0, 1] * u.mG))
+    second = diskjet.Simulation(first.particles, units=first.units, hydro=first.hydro, field=field,
+                                central_mass=diskjet.CentralMass(mass=1 * u.M_sun, accretion_radius=0.1 * u.AU))
+    for name in ("position", "velocity", "mass", "smoothing_length", "ids"):
+        np.testing.assert_array_equal(second._state[name], first._state[name], err_msg=name)
+    second.step()
+    assert second.steps_taken == 1 and np.isfinite(second._state["acceleration"]).all()
