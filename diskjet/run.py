@@ -437,7 +437,12 @@ def restart_run(outdir, progress=True, handle_signals=True):
     if scene.spec.diagnostics is not None:
         diagnostics = DiagnosticsOutput(scene, sim, outdir / DIAGNOSTICS_FILE, append=True,
                                         rows=extra["diagnostic_rows"], state=extra["diagnostic_state"])
-    writer = SnapshotWriter.append_to(outdir / SNAPSHOT_FILE)
+    try:
+        writer = SnapshotWriter.append_to(outdir / SNAPSHOT_FILE)
+    except BaseException:
+        if diagnostics is not None:
+            diagnostics.writer.close()  # so that the run can be started again in this process
+        raise
     try:
         if writer.n_written < next_output:
             write_snapshot(writer, sim, scene)  # the crash came between checkpoint and snapshot

@@ -17,7 +17,7 @@ from diskjet.cli import main
 from diskjet.run import run_scene
 from diskjet.scenes import load_scene
 from diskjet.sweep import load_sweep, parse_sweep, resume_sweep, run_status, run_sweep
-from diskjet.sweep.layout import read_record
+from diskjet.sweep.layout import read_record, write_json
 
 distributed = pytest.importorskip("distributed")
 
@@ -240,15 +240,28 @@ def test_open_sweep_dimensions_coordinates_units_and_values(serial_sweep):
 
 
 def _kill_a_running_worker(out, stop, killed):
-    """SIGKILL the worker of the first run seen running past its first checkpoint."""
+    """SIGKILL the worker of the first run seen running past its first checkpoint, while it steps.
+
+    The kill waits until the snapshot that follows the checkpoint has been
+    written (the snapshot file is newer than the checkpoint) and then 20 ms
+    more, so that it lands while the run computes: a kill inside an HDF5
+    write may leave that netCDF file torn (HDF5 keeps no journal), and the
+    run then starts again instead of continuing (that path has its own test).
+    """
     while not stop.is_set():
         for run_dir in sorted(out.glob("run-*")):
             record = read_record(run_dir)
-            if record and record["status"] == "running" and (run_dir / "checkpoint.npz").exists():
+            try:
+                checkpoint = (run_dir / "checkpoint.npz").stat().st_mtime_ns
+                snapshot = (run_dir / "snapshots.nc").stat().st_mtime_ns
+            except FileNotFoundError:
+                continue
+            if record and record["status"] == "running" and snapshot > checkpoint:
+                time.sleep(0.02)
                 os.kill(record["pid"], signal.SIGKILL)
                 killed.append(record)
                 return
-        time.sleep(0.02)
+        time.sleep(0.002)
 
 
 def test_killed_worker_mid_sweep_every_run_completes_equal_to_serial(sweep_file, serial_sweep, tmp_path):
@@ -274,6 +287,27 @@ def test_killed_worker_mid_sweep_every_run_completes_equal_to_serial(sweep_file,
     for i in range(4):
         name = f"run-{i:04d}"
         assert_bitwise_equal(diagnostics(out / name), diagnostics(serial_sweep / name), name)
+
+
+def test_run_whose_output_was_torn_by_the_kill_starts_again_equal_to_serial(serial_sweep, tmp_path):
+    # a kill inside an HDF5 write can leave the netCDF file torn: here diagnostics.nc lost its second half
+    import shutil
+
+    out = tmp_path / "sweep"
+    shutil.copytree(serial_sweep, out)
+    victim = out / "run-0000"
+    record = read_record(victim)
+    write_json(victim / "run.json", dict(record, status="running"))  # as its worker left it
+    torn = victim / "diagnostics.nc"
+    data = torn.read_bytes()
+    torn.write_bytes(data[: len(data) // 2])
+    report = resume_sweep(out, serial=True, progress=False)
+    assert report.submitted == ["run-0000"] and report.complete, report.describe()
+    summary = report.summaries["run-0000"]
+    assert summary["how"].startswith("restarted: the checkpoint could not be continued (OSError: cannot reopen")
+    assert "diagnostics.nc" in summary["how"] and "Traceback" in summary["continue_traceback"]
+    assert read_record(victim)["continue_traceback"] == summary["continue_traceback"]  # kept for people
+    assert_bitwise_equal(diagnostics(victim), diagnostics(serial_sweep / "run-0000"), "run-0000")
 
 
 def _scheduler_address(path, seconds):

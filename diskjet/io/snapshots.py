@@ -313,6 +313,10 @@ class SnapshotWriter:
             ) from exc
         try:
             n_particles, specs, time_units, n_written = cls._read_header(ds, path)
+        except RuntimeError as exc:  # the netCDF library's own errors
+            ds.close()
+            raise OSError(f"snapshot file {str(path)!r} cannot be read back for appending ({exc}); "
+                          f"it may have been torn by a crash in a write") from exc
         except BaseException:
             ds.close()
             raise

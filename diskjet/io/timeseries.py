@@ -80,12 +80,21 @@ class TimeSeriesWriter:
         """Reopen an existing time series to add rows (after a restart)."""
         self = cls.__new__(cls)
         self.path = Path(path)
-        self._ds = netCDF4.Dataset(self.path, "a")
-        self.variables = {name: {"units": var.units, "long_name": var.long_name,
-                                 "axis": var.dimensions[1] if len(var.dimensions) == 2 else None}
-                          for name, var in self._ds.variables.items()
-                          if var.dimensions and var.dimensions[0] == "time" and name != "time"}
-        times = self._ds.variables["time"][:]
+        try:
+            self._ds = netCDF4.Dataset(self.path, "a")
+        except OSError as error:
+            raise OSError(f"cannot reopen the time series {str(self.path)!r} for appending ({error}); "
+                          "is another process holding it open?") from error
+        try:
+            self.variables = {name: {"units": var.units, "long_name": var.long_name,
+                                     "axis": var.dimensions[1] if len(var.dimensions) == 2 else None}
+                              for name, var in self._ds.variables.items()
+                              if var.dimensions and var.dimensions[0] == "time" and name != "time"}
+            times = self._ds.variables["time"][:]
+        except (RuntimeError, KeyError, AttributeError) as error:
+            self._ds.close()  # an open handle would block whoever rewrites the file next
+            raise OSError(f"the time series {str(self.path)!r} cannot be read back for appending "
+                          f"({type(error).__name__}: {error}); it may have been torn by a crash in a write") from error
         self.n_written = int(np.count_nonzero(~np.ma.getmaskarray(times) & np.isfinite(np.ma.filled(times, np.nan))))
         return self
 

@@ -31,23 +31,26 @@ from .spec import SweepRun
 def _continue_or_start(scene, run_dir):
     """Continue a run interrupted in ``run_dir`` from its checkpoint, else start it afresh.
 
-    Returns the :class:`diskjet.run.RunResult` and what happened (``"started"``,
-    ``"continued"`` or ``"restarted: <why the checkpoint could not be used>"``).
+    Returns the :class:`diskjet.run.RunResult`, what happened (``"started"``,
+    ``"continued"`` or ``"restarted: <why the checkpoint could not be used>"``)
+    and, for a checkpoint that could not be continued, the traceback of why
+    (else None).
     """
     from ..run import CHECKPOINT_FILE, restart_run, run_scene
 
-    how = "started"
+    how, why = "started", None
     scene_file = run_dir / "scene.toml"
     if (run_dir / CHECKPOINT_FILE).exists() and scene_file.exists():
         if scene_file.read_text() == scene.resolved_text():
             try:
-                return restart_run(run_dir, progress=False), "continued"
-            except Exception as error:  # a checkpoint from a torn write: the run starts again
+                return restart_run(run_dir, progress=False), "continued", None
+            except Exception as error:  # e.g. an output file torn by the kill: the run starts again
                 how = f"restarted: the checkpoint could not be continued ({type(error).__name__}: {error})"
+                why = traceback.format_exc()
         else:
             how = "restarted: the run directory holds another scene"
     # only unfinished output of this same run is replaced here (finished runs never reach this point)
-    return run_scene(scene, run_dir, overwrite=True, progress=False), how
+    return run_scene(scene, run_dir, overwrite=True, progress=False), how, why
 
 
 def run_task(sweep_dir, base_text, base_source, run):
@@ -66,8 +69,10 @@ def run_task(sweep_dir, base_text, base_source, run):
     -------
     dict
         ``status`` (``"complete"`` or ``"failed"``), ``name``, ``index``, ``values``,
-        ``seed``, ``host``, ``pid``, ``wall_s`` [s], and ``steps``, ``n_particles``
-        and ``t_end`` when complete, or ``error`` and ``traceback`` when failed.
+        ``seed``, ``host``, ``pid``, ``attempt``, ``wall_s`` [s], and ``how``
+        (started, continued or restarted), ``steps``, ``n_particles`` and ``t_end``
+        when complete (with ``continue_traceback`` when a checkpoint could not
+        be continued), or ``error`` and ``traceback`` when failed.
         Exceptions of the run are caught here, so that one bad run does not stop the sweep.
     """
     import tomllib
@@ -88,10 +93,12 @@ def run_task(sweep_dir, base_text, base_source, run):
     try:
         scene = scene_from_document(tomllib.loads(base_text), text=base_text, source=base_source,
                                     overrides=list(run.overrides))
-        result, how = _continue_or_start(scene, run_dir)
+        result, how, why = _continue_or_start(scene, run_dir)
         sim = result.simulation
         summary = dict(info, status=COMPLETE, how=how, steps=int(sim.steps_taken), n_particles=int(sim.n),
                        t_end=f"{sim.time.to(result.time_unit):.6g}", wall_s=time.time() - started)
+        if why is not None:
+            summary["continue_traceback"] = why
     except Exception as error:
         summary = dict(info, status=FAILED, error=f"{type(error).__name__}: {error}",
                        traceback=traceback.format_exc(), wall_s=time.time() - started)
