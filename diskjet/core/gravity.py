@@ -73,7 +73,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import CUBIC, QUINTIC, WENDLAND_C2, WENDLAND_C4, kernel_dwdr
+from .kernels import CUBIC, QUINTIC, WENDLAND_C2, WENDLAND_C4, kernel_dwdr, shape
 from .tree import gather_leaf
 
 #: softening mode of a Plummer sphere ``(r^2 + eps^2)^(-1/2)``
@@ -144,6 +144,31 @@ def _kernel_softening(kernel, q):
     d = 55.0 / 32.0 + q2 * (-495.0 / 128.0 + q2 * (1155.0 / 256.0 + q2 * (-5775.0 / 1024.0 + q * (
         165.0 / 32.0 + q * (-17325.0 / 8192.0 + q * (55.0 / 128.0 - q * 1155.0 / 32768.0))))))
     return g, p, d
+
+
+@njit(inline="always", cache=True)
+def _cubic_softening_minus_newton(q, inv_q):
+    """``(g h^3 - 1/q^3, P + 1/q)`` of cubic-spline softening at any ``q = r/h > 0`` (``inv_q = 1/q``).
+
+    The same polynomials as :func:`_kernel_softening`, evaluated on both
+    pieces and selected without branches (zero beyond the support): the tree
+    walk calls this twice for every softened pair, whose q falls on either
+    side of 1 at random.
+    """
+    qa = min(q, 1.0)
+    qb = min(max(q, 1.0), 2.0)
+    inv_qb = 1.0 if q < 1.0 else (inv_q if q < 2.0 else 0.5)
+    qa2 = qa * qa
+    qb2 = qb * qb
+    inv_qb3 = inv_qb * inv_qb * inv_qb
+    g_in = 4.0 / 3.0 - 1.2 * qa2 + 0.5 * qa2 * qa
+    p_in = qa2 * (2.0 / 3.0 + qa2 * (-0.3 + 0.1 * qa)) - 1.4
+    g_out = 8.0 / 3.0 - 3.0 * qb + 1.2 * qb2 - qb2 * qb / 6.0 - inv_qb3 / 15.0
+    p_out = qb2 * (4.0 / 3.0 + qb * (-1.0 + qb * (0.3 - qb / 30.0))) - 1.6 + inv_qb / 15.0
+    inv_q3 = inv_q * inv_q * inv_q
+    g = g_in if q < 1.0 else (g_out if q < 2.0 else inv_q3)
+    p = p_in if q < 1.0 else (p_out if q < 2.0 else -inv_q)
+    return g - inv_q3, p + inv_q
 
 
 @njit(inline="always", cache=True)
@@ -568,12 +593,13 @@ def _far_field(nd, n_list, xs, ys, zs, eps2):
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True)
 def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                  node_box, scale_length, scale_mass, nd, pd, near, acc, pot):
+                  node_box, scale_length, scale_mass, nd, pd, pn, sel, near_r2, acc, pot):
     # forces on the particles of one group from its interaction lists
     correct = zeta_omega.size == pos.shape[0]
     eps2 = eps * eps if mode == PLUMMER else 0.0
     support = kernel_support(mode)
-    # particles of the list that may fall inside the kernel support of a group member
+    # particles of the list that may fall inside the kernel support of a group member, copied
+    # contiguously (x y z, m, h, zeta/omega, 1/h) so that each member scans them without gathers
     n_near = 0
     if mode >= 0:
         for k in range(p_list):
@@ -582,7 +608,9 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
             dy = max(node_box[grp, 1] - pd[1, k], pd[1, k] - node_box[grp, 4], 0.0)
             dz = max(node_box[grp, 2] - pd[2, k], pd[2, k] - node_box[grp, 5], 0.0)
             if dx * dx + dy * dy + dz * dz < reach * reach:
-                near[n_near] = k
+                for row in range(6):
+                    pn[row, n_near] = pd[row, k]
+                pn[6, n_near] = 1.0 / pd[4, k]
                 n_near += 1
     gcx = 0.5 * (node_box[grp, 0] + node_box[grp, 3])
     gcy = 0.5 * (node_box[grp, 1] + node_box[grp, 4])
@@ -620,25 +648,51 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
             phi -= m * inv
         h_i = soft[i] if mode >= 0 else 0.0
         if mode >= 0:
-            # ... then the pairs inside a kernel support are corrected, from the short list of near ones
+            # ... then the pairs inside a kernel support are corrected: selected from the near ones
+            # without branches (most of them lie outside every support), then evaluated
             zo_i = zeta_omega[i] if correct else 0.0
-            for n_k in range(n_near):
-                k = near[n_k]
-                dx = xi - pd[0, k]
-                dy = yi - pd[1, k]
-                dz = zi - pd[2, k]
+            for k in range(n_near):  # distances first, in a loop that vectorises ...
+                dx = xi - pn[0, k]
+                dy = yi - pn[1, k]
+                dz = zi - pn[2, k]
                 r2 = dx * dx + dy * dy + dz * dz
-                reach = support * max(h_i, pd[4, k])
-                if r2 >= reach * reach or r2 == 0.0:
-                    continue
-                g, p = _pair(mode, r2, h_i, pd[4, k], eps)
-                r = math.sqrt(r2)
-                inv = 1.0 / r
-                g -= inv * inv * inv
-                p += inv
-                if correct:
-                    g += _grad_h_term(mode, r, h_i, pd[4, k], zo_i, pd[5, k])
-                m = pd[3, k]
+                reach = support * max(h_i, pn[4, k])
+                near_r2[k] = r2 if r2 < reach * reach else -1.0
+            n_sel = 0
+            for k in range(n_near):  # ... then the selection, which does not (r2 = 0: the particle itself)
+                sel[n_sel] = k
+                n_sel += 1 if near_r2[k] > 0.0 else 0
+            inv_hi = 1.0 / h_i
+            for t in range(n_sel):
+                k = sel[t]
+                dx = xi - pn[0, k]
+                dy = yi - pn[1, k]
+                dz = zi - pn[2, k]
+                r2 = near_r2[k]
+                if mode == CUBIC:  # the default kernel: no branch and no division but one
+                    inv = 1.0 / math.sqrt(r2)
+                    r = r2 * inv
+                    inv_hj = pn[6, k]
+                    q_i = r * inv_hi
+                    q_j = r * inv_hj
+                    dg_i, dp_i = _cubic_softening_minus_newton(q_i, h_i * inv)
+                    dg_j, dp_j = _cubic_softening_minus_newton(q_j, pn[4, k] * inv)
+                    g = 0.5 * (dg_i * inv_hi * inv_hi * inv_hi + dg_j * inv_hj * inv_hj * inv_hj)
+                    p = 0.5 * (dp_i * inv_hi + dp_j * inv_hj)
+                    if correct:
+                        _, df_i = shape(CUBIC, q_i)
+                        _, df_j = shape(CUBIC, q_j)
+                        g += 0.5 * inv * (zo_i * df_i * (inv_hi * inv_hi) * (inv_hi * inv_hi)
+                                          + pn[5, k] * df_j * (inv_hj * inv_hj) * (inv_hj * inv_hj))
+                else:
+                    g, p = _pair(mode, r2, h_i, pn[4, k], eps)
+                    r = math.sqrt(r2)
+                    inv = 1.0 / r
+                    g -= inv * inv * inv
+                    p += inv
+                    if correct:
+                        g += _grad_h_term(mode, r, h_i, pn[4, k], zo_i, pn[5, k])
+                m = pn[3, k]
                 ax -= m * g * dx
                 ay -= m * g * dy
                 az -= m * g * dz
@@ -697,6 +751,9 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
         # one set of list buffers per chunk of groups (allocating per group costs page faults)
         nd = np.empty((10, _LIST_CAPACITY), dtype=np.float32)   # com x y z, mass, quadrupole xx yy zz xy xz yz
         pd = np.empty((6, _LIST_CAPACITY))    # x y z, mass, h, zeta/omega
+        pn = np.empty((7, _LIST_CAPACITY))    # the near ones of pd, and their 1/h
+        sel = np.empty(_LIST_CAPACITY, dtype=np.int64)
+        near_r2 = np.empty(_LIST_CAPACITY)
         for gi in range(chunk * _GROUP_CHUNK, min((chunk + 1) * _GROUP_CHUNK, groups.size)):
             grp = groups[gi]
             reach_g = max(rmax[grp], min_reach)
@@ -705,11 +762,13 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
             while n_list < 0:
                 nd = np.empty((10, 2 * nd.shape[1]), dtype=np.float32)
                 pd = np.empty((6, 2 * pd.shape[1]))
+                pn = np.empty((7, pd.shape[1]))
+                sel = np.empty(pd.shape[1], dtype=np.int64)
+                near_r2 = np.empty(pd.shape[1])
                 n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count,
                                              nxt, rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
-            near = np.empty(p_list if mode >= 0 else 0, dtype=np.int64)
             _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                          node_box, scale_length, scale_mass, nd, pd, near, acc, pot)
+                          node_box, scale_length, scale_mass, nd, pd, pn, sel, near_r2, acc, pot)
             total += count[grp] * (n_list + p_list)
     return total
 
