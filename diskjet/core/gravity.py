@@ -65,8 +65,12 @@ Precision: the far field (accepted nodes) is summed in single precision,
 about the group's centre in units of the root node's size and mass.  Its
 error is that of the multipole expansion (1e-4 at theta = 0.5), far above
 single-precision round-off (1e-7), and the vector units then process twice
-as many interactions.  Opened leaves and every softened pair are summed in
-double precision.
+as many interactions.  With kernel softening the particles of opened leaves
+that lie beyond every kernel support of the group (about half of them in a
+disk) are summed the same way, as point masses; those that may lie inside a
+support are summed in double precision, Newtonian without branches and then
+corrected by (softened - Newtonian) for the pairs inside a support.  Plummer
+and Newtonian modes (gravity-only runs) sum opened leaves in double precision.
 """
 import math
 
@@ -592,15 +596,43 @@ def _far_field(nd, n_list, xs, ys, zs, eps2):
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True)
+def _far_particles(pf, n_far, xs, ys, zs):
+    # point masses beyond every kernel support of the group, single precision (scaled units; r > 0)
+    fx = np.float32(0.0)
+    fy = np.float32(0.0)
+    fz = np.float32(0.0)
+    fphi = np.float32(0.0)
+    for k in range(n_far):
+        dx = xs - pf[0, k]
+        dy = ys - pf[1, k]
+        dz = zs - pf[2, k]
+        inv_r = np.float32(1.0) / np.sqrt(dx * dx + dy * dy + dz * dz)
+        m_inv_r = pf[3, k] * inv_r
+        mg = m_inv_r * inv_r * inv_r
+        fx -= mg * dx
+        fy -= mg * dy
+        fz -= mg * dz
+        fphi -= m_inv_r
+    return fx, fy, fz, fphi
+
+
+@njit(fastmath=_FAST, error_model="numpy", cache=True)
 def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                  node_box, scale_length, scale_mass, nd, pd, pn, sel, near_r2, acc, pot):
+                  node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot):
     # forces on the particles of one group from its interaction lists
     correct = zeta_omega.size == pos.shape[0]
     eps2 = eps * eps if mode == PLUMMER else 0.0
     support = kernel_support(mode)
-    # particles of the list that may fall inside the kernel support of a group member, copied
-    # contiguously (x y z, m, h, zeta/omega, 1/h) so that each member scans them without gathers
+    gcx = 0.5 * (node_box[grp, 0] + node_box[grp, 3])
+    gcy = 0.5 * (node_box[grp, 1] + node_box[grp, 4])
+    gcz = 0.5 * (node_box[grp, 2] + node_box[grp, 5])
+    inv_l = 1.0 / scale_length
+    inv_m = 1.0 / scale_mass
+    # kernel modes: the particles of the list that may fall inside the kernel support of a group
+    # member, copied contiguously (x y z, m, h, zeta/omega, 1/h) so that each member scans them
+    # without gathers; the others are point masses for every member, summed like the far field
     n_near = 0
+    n_far = 0
     if mode >= 0:
         for k in range(p_list):
             reach = max(reach_g, support * pd[4, k])
@@ -612,10 +644,12 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
                     pn[row, n_near] = pd[row, k]
                 pn[6, n_near] = 1.0 / pd[4, k]
                 n_near += 1
-    gcx = 0.5 * (node_box[grp, 0] + node_box[grp, 3])
-    gcy = 0.5 * (node_box[grp, 1] + node_box[grp, 4])
-    gcz = 0.5 * (node_box[grp, 2] + node_box[grp, 5])
-    inv_l = 1.0 / scale_length
+            else:
+                pf[0, n_far] = np.float32((pd[0, k] - gcx) * inv_l)
+                pf[1, n_far] = np.float32((pd[1, k] - gcy) * inv_l)
+                pf[2, n_far] = np.float32((pd[2, k] - gcz) * inv_l)
+                pf[3, n_far] = np.float32(pd[3, k] * inv_m)
+                n_far += 1
     eps2_s = np.float32(eps2 * inv_l * inv_l)
     far_acc = G * scale_mass * inv_l * inv_l
     far_pot = G * scale_mass * inv_l
@@ -632,22 +666,42 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
         ay = 0.0
         az = 0.0
         phi = 0.0
-        # opened leaves: Newtonian (or Plummer) sum without branches, so that it vectorises ...
-        for k in range(p_list):
-            dx = xi - pd[0, k]
-            dy = yi - pd[1, k]
-            dz = zi - pd[2, k]
-            r2 = dx * dx + dy * dy + dz * dz
-            present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
-            inv = 1.0 / math.sqrt(r2 + eps2 if present else 1.0)
-            m = pd[3, k] if present else 0.0
-            mg = m * inv * inv * inv
-            ax -= mg * dx
-            ay -= mg * dy
-            az -= mg * dz
-            phi -= m * inv
+        if mode < 0:
+            # gravity-only modes: every opened leaf, Newtonian or Plummer, without branches
+            for k in range(p_list):
+                dx = xi - pd[0, k]
+                dy = yi - pd[1, k]
+                dz = zi - pd[2, k]
+                r2 = dx * dx + dy * dy + dz * dz
+                present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
+                inv = 1.0 / math.sqrt(r2 + eps2 if present else 1.0)
+                m = pd[3, k] if present else 0.0
+                mg = m * inv * inv * inv
+                ax -= mg * dx
+                ay -= mg * dy
+                az -= mg * dz
+                phi -= m * inv
         h_i = soft[i] if mode >= 0 else 0.0
         if mode >= 0:
+            gx, gy, gz, gphi = _far_particles(pf, n_far, xs, ys, zs)
+            fx += gx
+            fy += gy
+            fz += gz
+            fphi += gphi
+            # the near ones: Newtonian without branches, so that it vectorises ...
+            for k in range(n_near):
+                dx = xi - pn[0, k]
+                dy = yi - pn[1, k]
+                dz = zi - pn[2, k]
+                r2 = dx * dx + dy * dy + dz * dz
+                present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
+                inv = 1.0 / math.sqrt(r2 if present else 1.0)
+                m = pn[3, k] if present else 0.0
+                mg = m * inv * inv * inv
+                ax -= mg * dx
+                ay -= mg * dy
+                az -= mg * dz
+                phi -= m * inv
             # ... then the pairs inside a kernel support are corrected: selected from the near ones
             # without branches (most of them lie outside every support), then evaluated
             zo_i = zeta_omega[i] if correct else 0.0
@@ -754,6 +808,7 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
         pn = np.empty((7, _LIST_CAPACITY))    # the near ones of pd, and their 1/h
         sel = np.empty(_LIST_CAPACITY, dtype=np.int64)
         near_r2 = np.empty(_LIST_CAPACITY)
+        pf = np.empty((4, _LIST_CAPACITY), dtype=np.float32)  # far ones of pd: x y z, mass (scaled)
         for gi in range(chunk * _GROUP_CHUNK, min((chunk + 1) * _GROUP_CHUNK, groups.size)):
             grp = groups[gi]
             reach_g = max(rmax[grp], min_reach)
@@ -765,10 +820,11 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
                 pn = np.empty((7, pd.shape[1]))
                 sel = np.empty(pd.shape[1], dtype=np.int64)
                 near_r2 = np.empty(pd.shape[1])
+                pf = np.empty((4, pd.shape[1]), dtype=np.float32)
                 n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count,
                                              nxt, rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
             _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                          node_box, scale_length, scale_mass, nd, pd, pn, sel, near_r2, acc, pot)
+                          node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot)
             total += count[grp] * (n_list + p_list)
     return total
 
