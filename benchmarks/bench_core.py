@@ -57,7 +57,8 @@ def measure(sim, repeats):
         core_density.density_pass(tree.leaves, every, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
                                   hydro.kernel_id, hydro.support, hydro.h_fact, hydro.h_tolerance, 50,
                                   tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
-                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
+                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
+                                  np.zeros(0))
 
     def forces():
         core_forces.hydro_force_pass(tree.leaves, every, s["position"], s["velocity"], s["mass"],

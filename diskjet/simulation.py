@@ -198,6 +198,7 @@ class Simulation:
         self._active_mask = None
         self._all_particles = np.zeros(0, dtype=np.bool_)  # the passes' "every particle" mask
         self._block = None
+        self._wants_zeta = False  # self-gravity's grad-h term needs zeta/Omega from the density pass
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
 
@@ -271,6 +272,7 @@ class Simulation:
         self._conductivity_alpha = hydro.conductivity.alpha_u if hydro.conductivity is not None else 0.0
         self._no_alpha = np.zeros(1)
         self._no_energy = np.zeros(1)
+        self._no_zeta = np.zeros(0)  # no self-gravity grad-h term: the density pass skips it
         self._scratch_vector = np.empty((n, 3))
         self._scratch_scalar = np.empty(n)
         self._scratch_int = np.empty(n, dtype=np.int64)
@@ -383,10 +385,13 @@ class Simulation:
         hydro = self.hydro
         support = hydro.support
         clock = wallclock.perf_counter()
+        if self._wants_zeta and "zeta_omega" not in s:  # restored from a checkpoint written without it
+            s["zeta_omega"] = np.zeros(self.n)
         core_density.density_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
                                   hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, 50,
                                   tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
-                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"])
+                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
+                                  s.get("zeta_omega", self._no_zeta))
         if np.any(s["status"][active] != 0):
             bad = active[s["status"][active] != 0]
             k = bad[0]

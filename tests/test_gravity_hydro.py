@@ -78,8 +78,8 @@ def test_softened_force_is_minus_the_gradient_of_the_softened_energy(one_thread,
     with_term = check(True)
     without = check(False)
     # measured 4e-9 (finite-difference error) with the term; 4% off without it.  The tree sums the point masses
-    # beyond every kernel support in single precision (as its far field), a round-off of 1e-7 in the potential
-    # energy that the difference over 1e-4 h amplifies: measured 2e-5 there
+    # beyond every kernel support of a group in single precision (as its far field), a round-off of 1e-7 in the
+    # potential energy that the difference over 1e-4 h amplifies: measured 2e-5 there
     assert with_term < (1e-6 if method == "direct" else 1e-4), with_term
     assert without > 1e-3, without
 

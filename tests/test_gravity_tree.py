@@ -149,9 +149,9 @@ def test_direct_summation_matches_numpy_oracle(case):
 
 
 def test_tree_with_theta_zero_is_direct_summation():
-    # theta = 0 accepts no node: the walk then sums every pair (kernel-softened, variable h); the pairs that may
-    # be softened in double precision, the point masses beyond every support in single precision like the far
-    # field, so agreement to single-precision round-off (6e-8 per term; 1e-7 in the median once 3000 terms with
+    # theta = 0 accepts no node: the walk then sums every pair (kernel-softened, variable h); the pairs inside a
+    # kernel support in double precision, the point masses beyond it in single precision like the far field,
+    # so agreement to single-precision round-off (6e-8 per term; 1e-7 in the median once 3000 terms with
     # cancelling directions are summed)
     rng = np.random.default_rng(4)
     pos, keys = sorted_set(plummer(3000, rng))
@@ -163,13 +163,11 @@ def test_tree_with_theta_zero_is_direct_summation():
     error = np.linalg.norm(acc - acc_ref, axis=1) / np.linalg.norm(acc_ref, axis=1)
     assert np.median(error) < 5e-7 and error.max() < 1e-5, (np.median(error), error.max())
     assert np.abs(pot - pot_ref).max() < 1e-6 * np.abs(pot_ref).max()
-    # and the softened pairs in double precision: with a support covering the whole set every pair is near.  The
-    # walk adds (softened - Newtonian) to a Newtonian sum, so its round-off is that of the Newtonian force of the
-    # closest pairs, which here is 1e3 times the softened one: 1e-10
+    # and the softened pairs in double precision: with a support covering the whole set every pair is softened
     wide = np.full(n, 20.0)
     acc, pot, _ = tree_forces(pos, mass, keys, 0.0, mode=CUBIC, soft=wide)
     acc_ref, pot_ref = direct_forces(pos, mass, mode=CUBIC, soft=wide)
-    assert np.abs(acc - acc_ref).max() < 1e-10 * np.abs(acc_ref).max()
+    assert np.abs(acc - acc_ref).max() < 1e-12 * np.abs(acc_ref).max()
     assert np.abs(pot - pot_ref).max() < 1e-12 * np.abs(pot_ref).max()
 
 

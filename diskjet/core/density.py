@@ -20,6 +20,7 @@ Code units throughout.
 import numpy as np
 from numba import njit, prange
 
+from .gravity import dphi_dh_shape
 from .kernels import shape
 from .tree import gather, gather_leaf, min_image
 
@@ -110,6 +111,18 @@ def _sums_and_divergence_leaf(kernel, h, support, kidx, r2, nfound, xi, yi, zi, 
     return rho * inv_h3, drho_dh * inv_h4, dv * inv_h4, nn
 
 
+@njit(inline="always", cache=True)
+def _zeta_omega(soft_mode, h, rho, omega, r2, nfound, masses, rows):
+    # zeta_i / Omega_i of adaptive kernel softening (Price & Monaghan 2007), zeta_i =
+    # -h_i/(3 rho_i) sum_j m_j dphi(r_ij, h_i)/dh_i over the neighbours (i itself included);
+    # neighbour n has mass masses[rows[n]] and squared distance r2[n]
+    inv_h = 1.0 / h
+    total = 0.0
+    for n in range(nfound):
+        total += masses[rows[n]] * dphi_dh_shape(soft_mode, np.sqrt(r2[n]) * inv_h)
+    return -h / (3.0 * rho) * total * inv_h * inv_h / omega
+
+
 @njit(cache=True)
 def _regather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2):
     # per-particle search when a smoothing length outgrows the leaf's candidate list
@@ -179,7 +192,7 @@ def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations
 @njit(parallel=True, error_model="numpy", cache=True)
 def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
                  start, count, nxt, lower, upper, rmax, period,
-                 rho, omega, div_v, n_neighbours, status):
+                 rho, omega, div_v, n_neighbours, status, zeta_omega):
     """Update ``h``, ``rho``, ``omega``, ``div_v`` and ``n_neighbours`` of the particles in ``leaves`` in place.
 
     ``active`` is a boolean array (N,) that picks the particles of those
@@ -187,10 +200,14 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
     The tree's ``rmax`` must hold the support radii of the current ``h``.
     ``status[i]`` is set to ``STATUS_NOT_CONVERGED`` for a particle whose
     smoothing length could not be found; the caller raises with its id.
+    ``zeta_omega`` of size N also receives ``zeta_i / Omega_i`` of adaptive
+    kernel softening with this kernel [length^3/mass] (self-gravity's grad-h
+    term, from the same neighbours); size 0 skips it.
     """
     n_leaves = leaves.size
     n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     some = active.size == pos.shape[0]
+    want_zeta = zeta_omega.size == pos.shape[0]
     for chunk in prange(n_chunks):
         cap = 512
         cand_idx = np.empty(cap, dtype=np.int64)
@@ -256,17 +273,24 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
                 rho_h = mass[i] * (h_fact / hi) ** 3
                 df = drho_dh + 3.0 * rho_h / hi
                 converged = df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df
+                leaf_rows = True  # the neighbours are rows kidx of the leaf's table
                 if not converged:
                     hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(
                         i, hi, mass[i], kernel, support, h_fact, tolerance, max_iterations, pos, mass, start, count,
                         nxt, lower, upper, period, idx, r2, nfound, cache_radius)
                     rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
                                                                     pos, vel, period)
+                    leaf_rows = False  # ... and now particles idx
                 status[i] = 0 if converged else STATUS_NOT_CONVERGED
                 h[i] = hi
                 rho[i] = rho_sum
                 om = 1.0 + hi / (3.0 * rho_sum) * drho_dh
                 omega[i] = om
+                if want_zeta:
+                    if leaf_rows:
+                        zeta_omega[i] = _zeta_omega(kernel, hi, rho_sum, om, r2, nfound, cand[:, _C_MASS], kidx)
+                    else:
+                        zeta_omega[i] = _zeta_omega(kernel, hi, rho_sum, om, r2, nfound, mass, idx)
                 div_v[i] = -dv / (om * rho_sum)
                 n_neighbours[i] = nn
 

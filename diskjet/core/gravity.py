@@ -78,7 +78,6 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import CUBIC, QUINTIC, WENDLAND_C2, WENDLAND_C4, kernel_dwdr, shape
-from .tree import gather_leaf
 
 #: softening mode of a Plummer sphere ``(r^2 + eps^2)^(-1/2)``
 PLUMMER = -1
@@ -151,13 +150,12 @@ def _kernel_softening(kernel, q):
 
 
 @njit(inline="always", cache=True)
-def _cubic_softening_minus_newton(q, inv_q):
-    """``(g h^3 - 1/q^3, P + 1/q)`` of cubic-spline softening at any ``q = r/h > 0`` (``inv_q = 1/q``).
+def _cubic_softening(q, inv_q):
+    """``(g h^3, P)`` of cubic-spline softening at any ``q = r/h > 0`` (``inv_q = 1/q``; Newtonian beyond 2).
 
-    The same polynomials as :func:`_kernel_softening`, evaluated on both
-    pieces and selected without branches (zero beyond the support): the tree
-    walk calls this twice for every softened pair, whose q falls on either
-    side of 1 at random.
+    The polynomials of :func:`_kernel_softening`, evaluated on both pieces
+    and selected without branches: the tree walk calls this twice for every
+    softened pair, whose q falls on either side of 1 at random.
     """
     qa = min(q, 1.0)
     qb = min(max(q, 1.0), 2.0)
@@ -169,10 +167,31 @@ def _cubic_softening_minus_newton(q, inv_q):
     p_in = qa2 * (2.0 / 3.0 + qa2 * (-0.3 + 0.1 * qa)) - 1.4
     g_out = 8.0 / 3.0 - 3.0 * qb + 1.2 * qb2 - qb2 * qb / 6.0 - inv_qb3 / 15.0
     p_out = qb2 * (4.0 / 3.0 + qb * (-1.0 + qb * (0.3 - qb / 30.0))) - 1.6 + inv_qb / 15.0
-    inv_q3 = inv_q * inv_q * inv_q
-    g = g_in if q < 1.0 else (g_out if q < 2.0 else inv_q3)
+    g = g_in if q < 1.0 else (g_out if q < 2.0 else inv_q * inv_q * inv_q)
     p = p_in if q < 1.0 else (p_out if q < 2.0 else -inv_q)
-    return g - inv_q3, p + inv_q
+    return g, p
+
+
+@njit(inline="always", cache=True)
+def dphi_dh_shape(mode, q):
+    """``D(q) = h^2 dphi/dh`` of kernel softening at any ``q >= 0`` (0 beyond the support).
+
+    The cubic spline (the default kernel) is evaluated on both pieces and
+    selected without branches; the density pass sums this over every
+    neighbour for the grad-h term of adaptive softening.
+    """
+    if mode == CUBIC:
+        qa = min(q, 1.0)
+        qb = min(max(q, 1.0), 2.0)  # D(2) = 0: the clamp gives 0 beyond the support
+        qa2 = qa * qa
+        qb2 = qb * qb
+        d_in = 1.4 + qa2 * (-2.0 + qa2 * (1.5 - 0.6 * qa))
+        d_out = 1.6 + qb2 * (-4.0 + qb * (4.0 + qb * (-1.5 + 0.2 * qb)))
+        return d_in if q < 1.0 else d_out
+    if mode < 0 or q >= kernel_support(mode):
+        return 0.0
+    g, p, d = _kernel_softening(mode, q)
+    return d
 
 
 @njit(inline="always", cache=True)
@@ -688,32 +707,34 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
             fy += gy
             fz += gz
             fphi += gphi
-            # the near ones: Newtonian without branches, so that it vectorises ...
+            # the near ones: which pairs lie inside a kernel support (double precision, in a loop that
+            # vectorises), ...
+            zo_i = zeta_omega[i] if correct else 0.0
             for k in range(n_near):
                 dx = xi - pn[0, k]
                 dy = yi - pn[1, k]
                 dz = zi - pn[2, k]
                 r2 = dx * dx + dy * dy + dz * dz
-                present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
-                inv = 1.0 / math.sqrt(r2 if present else 1.0)
-                m = pn[3, k] if present else 0.0
+                reach = support * max(h_i, pn[4, k])
+                near_r2[k] = r2 if r2 < reach * reach else -1.0  # r2 = 0: the particle itself, inside
+            # ... the others as point masses (double precision: close pairs, where single-precision round-off
+            # would cost momentum conservation), masked without branches, ...
+            for k in range(n_near):
+                outside = near_r2[k] < 0.0
+                dx = xi - pn[0, k]
+                dy = yi - pn[1, k]
+                dz = zi - pn[2, k]
+                r2 = dx * dx + dy * dy + dz * dz
+                inv = 1.0 / math.sqrt(r2 if outside else 1.0)
+                m = pn[3, k] if outside else 0.0
                 mg = m * inv * inv * inv
                 ax -= mg * dx
                 ay -= mg * dy
                 az -= mg * dz
                 phi -= m * inv
-            # ... then the pairs inside a kernel support are corrected: selected from the near ones
-            # without branches (most of them lie outside every support), then evaluated
-            zo_i = zeta_omega[i] if correct else 0.0
-            for k in range(n_near):  # distances first, in a loop that vectorises ...
-                dx = xi - pn[0, k]
-                dy = yi - pn[1, k]
-                dz = zi - pn[2, k]
-                r2 = dx * dx + dy * dy + dz * dz
-                reach = support * max(h_i, pn[4, k])
-                near_r2[k] = r2 if r2 < reach * reach else -1.0
+            # ... and the softened pairs, selected (without branches) and summed in double precision
             n_sel = 0
-            for k in range(n_near):  # ... then the selection, which does not (r2 = 0: the particle itself)
+            for k in range(n_near):
                 sel[n_sel] = k
                 n_sel += 1 if near_r2[k] > 0.0 else 0
             inv_hi = 1.0 / h_i
@@ -729,10 +750,10 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
                     inv_hj = pn[6, k]
                     q_i = r * inv_hi
                     q_j = r * inv_hj
-                    dg_i, dp_i = _cubic_softening_minus_newton(q_i, h_i * inv)
-                    dg_j, dp_j = _cubic_softening_minus_newton(q_j, pn[4, k] * inv)
-                    g = 0.5 * (dg_i * inv_hi * inv_hi * inv_hi + dg_j * inv_hj * inv_hj * inv_hj)
-                    p = 0.5 * (dp_i * inv_hi + dp_j * inv_hj)
+                    g_i, p_i = _cubic_softening(q_i, h_i * inv)
+                    g_j, p_j = _cubic_softening(q_j, pn[4, k] * inv)
+                    g = 0.5 * (g_i * inv_hi * inv_hi * inv_hi + g_j * inv_hj * inv_hj * inv_hj)
+                    p = 0.5 * (p_i * inv_hi + p_j * inv_hj)
                     if correct:
                         _, df_i = shape(CUBIC, q_i)
                         _, df_j = shape(CUBIC, q_j)
@@ -740,12 +761,8 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
                                           + pn[5, k] * df_j * (inv_hj * inv_hj) * (inv_hj * inv_hj))
                 else:
                     g, p = _pair(mode, r2, h_i, pn[4, k], eps)
-                    r = math.sqrt(r2)
-                    inv = 1.0 / r
-                    g -= inv * inv * inv
-                    p += inv
                     if correct:
-                        g += _grad_h_term(mode, r, h_i, pn[4, k], zo_i, pn[5, k])
+                        g += _grad_h_term(mode, math.sqrt(r2), h_i, pn[4, k], zo_i, pn[5, k])
                 m = pn[3, k]
                 ax -= m * g * dx
                 ay -= m * g * dy
@@ -827,49 +844,6 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
                           node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot)
             total += count[grp] * (n_list + p_list)
     return total
-
-
-@njit(parallel=True, cache=True)
-def softening_zeta(leaves, pos, mass, h, rho, omega, mode, start, count, nxt, lower, upper, rmax, period,
-                   out):
-    """``zeta_i / Omega_i`` of the grad-h term of adaptive kernel softening (Price & Monaghan 2007).
-
-    ``zeta_i = -h_i/(3 rho_i) sum_j m_j dphi(r_ij, h_i)/dh_i`` with ``j = i``
-    included; the tree's ``rmax`` must cover every particle's kernel support.
-    Writes ``out`` [length^3/mass].
-    """
-    for li in prange(leaves.size):
-        leaf = leaves[li]
-        cap = 512
-        cand_idx = np.empty(cap, dtype=np.int64)
-        cand_dx = np.empty((3, cap))
-        n_cand = gather_leaf(leaf, rmax[leaf], False, pos, h, start, count, nxt, lower, upper, rmax, period,
-                             cand_idx, cand_dx)
-        if n_cand > cap:
-            cap = 2 * n_cand
-            cand_idx = np.empty(cap, dtype=np.int64)
-            cand_dx = np.empty((3, cap))
-            n_cand = gather_leaf(leaf, rmax[leaf], False, pos, h, start, count, nxt, lower, upper, rmax, period,
-                                 cand_idx, cand_dx)
-        cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
-        cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
-        cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
-        s = kernel_support(mode)
-        for i in range(start[leaf], start[leaf] + count[leaf]):
-            h_i = h[i]
-            reach2 = (s * h_i) ** 2
-            xi = pos[i, 0] - cx
-            yi = pos[i, 1] - cy
-            zi = pos[i, 2] - cz
-            total = 0.0
-            for k in range(n_cand):
-                dx = xi - cand_dx[0, k]
-                dy = yi - cand_dx[1, k]
-                dz = zi - cand_dx[2, k]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 < reach2:
-                    total += mass[cand_idx[k]] * softened_dphi_dh(mode, math.sqrt(r2), h_i)
-            out[i] = -h_i / (3.0 * rho[i]) * total / omega[i]
 
 
 @njit(cache=True)

@@ -568,11 +568,16 @@ class SelfGravity(PhysicsPiece):
                 self._h_fixed = length
         self._support = float(SUPPORT[self._mode]) if self._mode >= 0 else 0.0
         self._correct = self._adaptive and self.grad_h
+        if self._correct:
+            # zeta/Omega of the grad-h term: the density pass sums it from the neighbours it visits
+            # anyway; a state array, so that it is reordered, compacted and checkpointed with the particles
+            # (block steps use an inactive neighbour's value from its last update, like its h and rho)
+            sim._state.setdefault("zeta_omega", np.zeros(sim.n))
+            sim._wants_zeta = True
         self._no_array = np.zeros(0)
         self._pot = np.zeros(0)
         self._soft = np.zeros(0)
         self._radius = np.zeros(0)
-        self._zeta = np.zeros(0)
         self._dt = np.zeros(0)
         self._energy = 0.0
         self.interactions = 0
@@ -587,8 +592,6 @@ class SelfGravity(PhysicsPiece):
             else:
                 self._soft = np.zeros(n)
                 self._radius = np.zeros(n)
-            if self._correct:
-                self._zeta = np.zeros(n)
             self._length = np.full(n, self._eps if self._mode == core_gravity.PLUMMER else self._h_fixed)
 
     def accelerate(self, sim, velocity):
@@ -603,12 +606,7 @@ class SelfGravity(PhysicsPiece):
         zeta = self._no_array
         mask = sim._active_mask  # block steps: only the active particles' accelerations change
         if self._correct:
-            tree = sim.tree
-            leaves = tree.leaves if mask is None else active_leaves(tree.leaves, tree.start, tree.count, mask)
-            core_gravity.softening_zeta(leaves, s["position"], s["mass"], soft, s["density"], s["omega"],
-                                        self._mode, tree.start, tree.count, tree.next, tree.lower, tree.upper,
-                                        tree.rmax, tree.period, self._zeta)
-            zeta = self._zeta
+            zeta = s["zeta_omega"]  # from this evaluation's density pass
         if self.method == "direct":
             core_gravity.direct_gravity(sim._active, s["position"], s["mass"], soft, self._mode, self._eps,
                                         self._G, zeta, s["acceleration"], self._pot)
