@@ -435,7 +435,14 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
         cx /= m_tot
         cy /= m_tot
         cz /= m_tot
-        q = np.zeros(6)
+        # scalars, not a small array: in a parallel function np.zeros becomes a parallel loop of its own,
+        # launched once per node
+        qxx = 0.0
+        qyy = 0.0
+        qzz = 0.0
+        qxy = 0.0
+        qxz = 0.0
+        qyz = 0.0
         c = node + 1
         while c < nxt[node]:
             m = node_mass[c]
@@ -443,19 +450,23 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
             dy = node_com[c, 1] - cy
             dz = node_com[c, 2] - cz
             d2 = dx * dx + dy * dy + dz * dz
-            q[0] += node_quad[c, 0] + m * (3.0 * dx * dx - d2)
-            q[1] += node_quad[c, 1] + m * (3.0 * dy * dy - d2)
-            q[2] += node_quad[c, 2] + m * (3.0 * dz * dz - d2)
-            q[3] += node_quad[c, 3] + m * 3.0 * dx * dy
-            q[4] += node_quad[c, 4] + m * 3.0 * dx * dz
-            q[5] += node_quad[c, 5] + m * 3.0 * dy * dz
+            qxx += node_quad[c, 0] + m * (3.0 * dx * dx - d2)
+            qyy += node_quad[c, 1] + m * (3.0 * dy * dy - d2)
+            qzz += node_quad[c, 2] + m * (3.0 * dz * dz - d2)
+            qxy += node_quad[c, 3] + m * 3.0 * dx * dy
+            qxz += node_quad[c, 4] + m * 3.0 * dx * dz
+            qyz += node_quad[c, 5] + m * 3.0 * dy * dz
             c = nxt[c]
         node_mass[node] = m_tot
         node_com[node, 0] = cx
         node_com[node, 1] = cy
         node_com[node, 2] = cz
-        for k in range(6):
-            node_quad[node, k] = q[k]
+        node_quad[node, 0] = qxx
+        node_quad[node, 1] = qyy
+        node_quad[node, 2] = qzz
+        node_quad[node, 3] = qxy
+        node_quad[node, 4] = qxz
+        node_quad[node, 5] = qyz
     return node_mass, node_com, node_quad, node_size
 
 
