@@ -72,8 +72,14 @@ def machine_line():
 
     try:
         layer = numba.threading_layer()
-    except ValueError:  # no parallel region has run yet
-        layer = "not yet chosen"
+    except ValueError:  # no parallel region has run in this process yet (the families ran in children)
+        from ..core.integrate import kick
+
+        kick(np.zeros(1, dtype=np.int64), np.zeros((1, 3)), np.zeros((1, 3)), 0.0)  # makes Numba choose
+        try:
+            layer = numba.threading_layer()
+        except ValueError:
+            layer = "not chosen"
     wait = os.environ.get("OMP_WAIT_POLICY", "unset")
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
             f"{platform.python_version()}, numba {numba.__version__} (up to {numba.config.NUMBA_NUM_THREADS} "
