@@ -67,7 +67,7 @@ def measure(sim, repeats):
                                      s["sound_speed"], s["internal_energy"], s["alpha"], hydro.kernel_id, True,
                                      1.0, 2.0, 0.0, True, False, tree.start, tree.count, tree.next, tree.lower,
                                      tree.upper, tree.rmax, tree.period, s["acceleration"], s["du_dt"],
-                                     s["vsig_max"])
+                                     s["vsig_max"], 0.0, np.zeros(0), np.zeros(0))
 
     return {
         "tree": median_time(tree_build, repeats),

@@ -199,6 +199,7 @@ class Simulation:
         self._all_particles = np.zeros(0, dtype=np.bool_)  # the passes' "every particle" mask
         self._block = None
         self._wants_zeta = False  # self-gravity's grad-h term needs zeta/Omega from the density pass
+        self._gravity_pairs = None  # self-gravity whose softened pairs the hydro force pass adds
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
 
@@ -426,13 +427,16 @@ class Simulation:
                                             s["sound_speed"], visc.alpha_min, visc.alpha, visc.decay, dt)
         alpha = s.get("alpha", self._no_alpha)
         du_dt = s.get("du_dt", self._no_energy)
+        grav_G, zeta, grav_pot = 0.0, self._no_zeta, self._no_zeta
+        if self._gravity_pairs is not None:
+            grav_G, zeta, grav_pot = self._gravity_pairs.hydro_pair_terms(self)
         core_forces.hydro_force_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
                                      self._viscosity_on, self._alpha_constant, self._beta,
                                      self._conductivity_alpha, self._energy_on, self._all_pairs,
                                      tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
-                                     tree.period, s["acceleration"], du_dt, s["vsig_max"])
+                                     tree.period, s["acceleration"], du_dt, s["vsig_max"], grav_G, zeta, grav_pot)
         self.profile.lap("forces", clock)
 
     def _check_minimum_image(self, tree):

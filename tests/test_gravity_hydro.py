@@ -36,17 +36,20 @@ def gas_ball(n, grad_h, method, seed=2):
     pos = np.random.default_rng(seed).normal(size=(n, 3)) * 0.5
     particles = diskjet.Particles(position=pos * u.pc, velocity=np.zeros((n, 3)) * units.unit("velocity"),
                                   mass=1.0 / n * u.M_sun, units=units)
-    hydro = diskjet.Hydro(eos=diskjet.Isothermal(sound_speed=1 * units.unit("velocity")), h_tolerance=1e-12)
+    # pressure forces 1e-16 of gravity: the test sees gravity alone, through every pass that computes it
+    hydro = diskjet.Hydro(eos=diskjet.Isothermal(sound_speed=1e-8 * units.unit("velocity")), h_tolerance=1e-12)
     gravity = diskjet.SelfGravity(method=method, grad_h=grad_h, theta=0.0)
     return diskjet.Simulation(particles, units=units, hydro=hydro, self_gravity=gravity)
 
 
 def gravity_and_energy(sim):
-    """Recompute h (density pass) and the gravity alone at the current positions."""
+    """Recompute h (density pass) and the forces at the current positions; the potential energy.
+
+    The gas is at rest with a negligible sound speed, so the acceleration is that of gravity (with
+    the tree, the hydro force pass adds the softened part of the pairs inside a kernel support).
+    """
     s = sim._state
     sim._compute_forces(s["velocity"], sim._no_energy)
-    s["acceleration"][...] = 0.0
-    sim.self_gravity.accelerate(sim, s["velocity"])
     return sim.self_gravity.potential_energy(sim)
 
 
@@ -77,7 +80,7 @@ def test_softened_force_is_minus_the_gradient_of_the_softened_energy(one_thread,
 
     with_term = check(True)
     without = check(False)
-    # measured 4e-9 (finite-difference error) with the term; 4% off without it.  The tree sums the point masses
+    # measured 1.7e-8 (finite-difference error) with the term; 4% off without it.  The tree sums the point masses
     # beyond every kernel support of a group in single precision (as its far field), a round-off of 1e-7 in the
     # potential energy that the difference over 1e-4 h amplifies: measured 2e-5 there
     assert with_term < (1e-6 if method == "direct" else 1e-4), with_term
@@ -148,3 +151,23 @@ def test_self_gravity_reuses_the_hydro_tree_and_matches_direct(one_thread):
     assert np.percentile(err, 99) < 0.01
     # fewer interactions than direct summation (at N = 2000 the saving is modest: 2.8e6 against 4.0e6)
     assert ball_tree.self_gravity.interactions < 0.8 * 2000 * 1999
+
+
+def test_softened_pairs_added_by_the_hydro_pass_equal_the_walk_evaluating_them(one_thread):
+    # with adaptive softening on the tree the hydro force pass adds what softening changes of the pairs
+    # inside a kernel support, and the walk sums every pair as Newtonian; the walk can also evaluate those
+    # pairs itself: both give the same forces and potential (round-off: (softened - Newtonian) of the
+    # closest pairs is subtracted from their Newtonian sum, measured 2.6e-12 of the gravity at worst)
+    ball = gas_ball(2000, True, "tree")
+    ball.self_gravity.theta = 0.5
+    ball._state["velocity"][:] = np.random.default_rng(5).normal(size=(2000, 3))  # viscosity and du/dt too
+    s = ball._state
+    gravity = ball.self_gravity
+    ball._compute_forces(s["velocity"], ball._no_energy)
+    folded, energy = s["acceleration"].copy(), gravity.potential_energy(ball)
+    ball._gravity_pairs, gravity._pairs_in_hydro = None, False
+    ball._compute_forces(s["velocity"], ball._no_energy)
+    walked = s["acceleration"].copy()
+    scale = np.linalg.norm(walked, axis=1)
+    assert np.max(np.linalg.norm(folded - walked, axis=1) / scale) < 1e-10
+    assert abs((gravity.potential_energy(ball) - energy) / energy) < 1e-12

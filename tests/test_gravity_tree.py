@@ -74,7 +74,8 @@ def tree_forces(pos, mass, keys, theta, quadrupole=True, mode=g.NEWTON, eps=0.0,
     acc = np.zeros((n, 3))
     pot = np.zeros(n)
     interactions = g.tree_gravity(groups, pos, mass, soft, mode, eps, 1.0, np.zeros(0), 0.0, tree.start,
-                                  tree.count, tree.next, tree.rmax, node_box, node_data, acc, pot)
+                                  tree.count, tree.next, tree.rmax, node_box, node_data, acc, pot,
+                                  np.zeros(0))
     return acc, pot, interactions
 
 

@@ -24,6 +24,15 @@ Artificial conductivity (Price 2008), all pairs, adiabatic runs only::
 
     du_i/dt += sum_j m_j alpha_u v_sig,u (u_i - u_j) / rho_bar_ij F_bar_ij,  v_sig,u = sqrt(|P_i - P_j| / rho_bar_ij)
 
+Self-gravity softened by h (tree walk, Price & Monaghan 2007), when ``grav_G > 0``:
+the pairs visited here are the pairs inside a kernel support, so this pass adds
+what softening changes of each (the walk sums every pair as Newtonian)::
+
+    dv_i/dt -= G sum_j m_j [ (g_ij - 1/r^3) + (zeta_i/Omega_i F_ij(h_i) + zeta_j/Omega_j F_ij(h_j)) / (2 r) ] r_ij
+    phi_i   += G sum_j m_j (phi_ij + 1/r)
+
+with ``g_ij``, ``phi_ij`` the softened pair of :mod:`diskjet.core.gravity`.
+
 The pass also returns the largest signal velocity seen by each particle, for the
 Courant time step.  The acceleration is *added* to ``acc``, so other
 force passes (gravity, ...) can share the array.  Code units throughout.
@@ -32,6 +41,7 @@ import numpy as np
 from numba import njit, prange
 
 from .density import LEAF_CHUNK
+from .gravity import pair_softening_minus_newton
 from .kernels import shape
 from .tree import gather_leaf
 
@@ -45,8 +55,8 @@ CANDIDATE_FIELDS = 10
 def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
                      kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs,
                      start, count, nxt, lower, upper, rmax, period,
-                     acc, du_dt, vsig_max):
-    """Overwrite ``acc``, ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the particles in ``leaves``.
+                     acc, du_dt, vsig_max, grav_G, zeta_omega, grav_pot):
+    """Add to ``acc``; overwrite ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the particles in ``leaves``.
 
     ``active`` is a boolean array (N,) that picks the particles of those
     leaves to update (block time steps), or an empty array for all of them.
@@ -56,11 +66,18 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
     ``radius`` is each particle's support radius ``support * h`` (the tree's
     ``rmax`` is built from it).  ``alpha`` holds per-particle viscosity parameters when a switch is used
     (``alpha.size == pos.shape[0]``); otherwise ``alpha_constant`` applies to all.
+
+    With ``grav_G > 0`` the softened part of self-gravity is added too (see
+    the module docstring; ``kernel`` softens it): ``zeta_omega`` (size N, or
+    0 without the grad-h term) and ``grav_pot`` (size N), whose entries of
+    the updated particles are overwritten with the pairs' potential.
     """
     n_leaves = leaves.size
     n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     per_particle_alpha = alpha.size == pos.shape[0]
     some = active.size == pos.shape[0]
+    gravity = grav_G > 0.0
+    grad_h = gravity and zeta_omega.size == pos.shape[0]
     for chunk in prange(n_chunks):
         cap = 512
         cand_idx = np.empty(cap, dtype=np.int64)
@@ -70,6 +87,7 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
         d2 = np.empty(cap)
         reach2 = np.empty(cap)
         cand_radius = np.empty(cap)
+        cand_zeta = np.empty(cap)
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
             n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
@@ -83,6 +101,7 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
                 d2 = np.empty(cap)
                 reach2 = np.empty(cap)
                 cand_radius = np.empty(cap)
+                cand_zeta = np.empty(cap)
                 n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
                                      cand_idx, cand_dx)
             # what every particle of the leaf needs of a candidate, computed once per leaf and stored
@@ -102,6 +121,8 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
                 cand[k, _VX] = vel[j, 0]
                 cand[k, _VY] = vel[j, 1]
                 cand[k, _VZ] = vel[j, 2]
+                if grad_h:
+                    cand_zeta[k] = zeta_omega[j]
             cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
             cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
             cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
@@ -141,6 +162,8 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
                 ay = 0.0
                 az = 0.0
                 du = 0.0
+                phi_pairs = 0.0
+                zo_i = zeta_omega[i] if grad_h else 0.0
                 vsig_i = c_i
                 for n in range(n_pairs):
                     k = pairs[n]
@@ -173,12 +196,20 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
                         j = cand_idx[k]
                         vsig_u = np.sqrt(abs(p_i - pressure[j]) / rho_bar)
                         du += m_j * conductivity_alpha * vsig_u * (u_i - u[j]) / rho_bar * f_bar
+                    if gravity:
+                        dg, dp = pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, cand[k, _INV_H])
+                        if grad_h:
+                            dg += 0.5 * (zo_i * f_i + cand_zeta[k] * f_j) * inv_r
+                        fp -= grav_G * m_j * dg * r
+                        phi_pairs += m_j * dp
                     ax += fp * ex
                     ay += fp * ey
                     az += fp * ez
                 acc[i, 0] += ax
                 acc[i, 1] += ay
                 acc[i, 2] += az
+                if gravity:
+                    grav_pot[i] = grav_G * phi_pairs
                 if energy_on:
                     du_dt[i] = du
                 vsig_max[i] = vsig_i

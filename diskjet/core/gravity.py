@@ -173,6 +173,28 @@ def _cubic_softening(q, inv_q):
 
 
 @njit(inline="always", cache=True)
+def pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, inv_h_j):
+    """``(g - 1/r^3, phi + 1/r)`` of a kernel-softened pair (mean over both smoothing lengths).
+
+    What kernel softening changes of a Newtonian pair at separation ``r > 0``
+    (1/length^3, 1/length; 0 beyond both supports).  The hydro force pass
+    adds it for the pairs it visits, when the tree walk sums every pair as
+    Newtonian (:func:`tree_gravity` with ``pairs_elsewhere``).
+    """
+    if kernel == CUBIC:
+        g_i, p_i = _cubic_softening(r * inv_h_i, inv_r / inv_h_i)
+        g_j, p_j = _cubic_softening(r * inv_h_j, inv_r / inv_h_j)
+        g = 0.5 * (g_i * inv_h_i * inv_h_i * inv_h_i + g_j * inv_h_j * inv_h_j * inv_h_j)
+        p = 0.5 * (p_i * inv_h_i + p_j * inv_h_j)
+    else:
+        g_i, p_i = softened(kernel, r, 1.0 / inv_h_i)
+        g_j, p_j = softened(kernel, r, 1.0 / inv_h_j)
+        g = 0.5 * (g_i + g_j)
+        p = 0.5 * (p_i + p_j)
+    return g - inv_r * inv_r * inv_r, p + inv_r
+
+
+@njit(inline="always", cache=True)
 def dphi_dh_shape(mode, q):
     """``D(q) = h^2 dphi/dh`` of kernel softening at any ``q >= 0`` (0 beyond the support).
 
@@ -648,7 +670,8 @@ def _far_particles(pf, n_far, xs, ys, zs):
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True)
 def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                  node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot):
+                  node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot, pairs_elsewhere,
+                  pot_pairs):
     # forces on the particles of one group from its interaction lists
     correct = zeta_omega.size == pos.shape[0]
     eps2 = eps * eps if mode == PLUMMER else 0.0
@@ -718,6 +741,23 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
             fy += gy
             fz += gz
             fphi += gphi
+        if mode >= 0 and pairs_elsewhere:
+            # every near particle Newtonian (double precision, without branches): the hydro force pass
+            # has added what softening changes of the pairs inside a support, and their grad-h term
+            for k in range(n_near):
+                dx = xi - pn[0, k]
+                dy = yi - pn[1, k]
+                dz = zi - pn[2, k]
+                r2 = dx * dx + dy * dy + dz * dz
+                present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
+                inv = 1.0 / math.sqrt(r2 if present else 1.0)
+                m = pn[3, k] if present else 0.0
+                mg = m * inv * inv * inv
+                ax -= mg * dx
+                ay -= mg * dy
+                az -= mg * dz
+                phi -= m * inv
+        elif mode >= 0:
             # the near ones: which pairs lie inside a kernel support (double precision, in a loop that
             # vectorises), ...
             zo_i = zeta_omega[i] if correct else 0.0
@@ -784,12 +824,12 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
         acc[i, 0] += G * ax + far_acc * fx
         acc[i, 1] += G * ay + far_acc * fy
         acc[i, 2] += G * az + far_acc * fz
-        pot[i] = G * phi + far_pot * fphi
+        pot[i] = G * phi + far_pot * fphi + (pot_pairs[i] if pairs_elsewhere else 0.0)
 
 
 @njit(parallel=True, cache=True)
 def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, start, count, nxt, rmax,
-                 node_box, node_data, acc, pot):
+                 node_box, node_data, acc, pot, pot_pairs):
     """Barnes-Hut self-gravity of all particles (monopole + quadrupole), walked per group.
 
     Parameters
@@ -815,6 +855,13 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
         ``a`` is *added* [length/time^2].
     pot : (N,) array
         Overwritten with the specific potential [length^2/time^2].
+    pot_pairs : array
+        Size N (kernel modes): the hydro force pass has already added what
+        softening changes of every pair inside a kernel support (force and
+        grad-h term, :func:`pair_softening_minus_newton`) and left that part
+        of the potential here [length^2/time^2]; the walk then sums every
+        pair as Newtonian and adds ``pot_pairs`` to ``pot``.  Size 0: the
+        walk evaluates the softened pairs itself.
 
     Returns
     -------
@@ -828,6 +875,7 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
     if scale_length <= 0.0:
         scale_length = 1.0
     scale_mass = node_data[0, 3]
+    pairs_elsewhere = mode >= 0 and pot_pairs.size == pos.shape[0]
     n_chunks = (groups.size + _GROUP_CHUNK - 1) // _GROUP_CHUNK
     for chunk in prange(n_chunks):
         # one set of list buffers per chunk of groups (allocating per group costs page faults)
@@ -852,7 +900,8 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
                 n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count,
                                              nxt, rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
             _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                          node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot)
+                          node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot,
+                          pairs_elsewhere, pot_pairs)
             total += count[grp] * (n_list + p_list)
     return total
 

@@ -574,6 +574,12 @@ class SelfGravity(PhysicsPiece):
             # (block steps use an inactive neighbour's value from its last update, like its h and rho)
             sim._state.setdefault("zeta_omega", np.zeros(sim.n))
             sim._wants_zeta = True
+        # softened by h on the tree: the hydro force pass, which visits every pair inside a kernel
+        # support anyway, adds what softening changes of them, and the walk sums every pair as Newtonian
+        self._pairs_in_hydro = self._adaptive and self.method == "tree"
+        self._pot_pairs = np.zeros(0)
+        if self._pairs_in_hydro:
+            sim._gravity_pairs = self
         self._no_array = np.zeros(0)
         self._pot = np.zeros(0)
         self._soft = np.zeros(0)
@@ -593,6 +599,17 @@ class SelfGravity(PhysicsPiece):
                 self._soft = np.zeros(n)
                 self._radius = np.zeros(n)
             self._length = np.full(n, self._eps if self._mode == core_gravity.PLUMMER else self._h_fixed)
+
+    def hydro_pair_terms(self, sim):
+        """``(G, zeta/Omega or an empty array, the pairs' potential array)`` for the hydro force pass.
+
+        Only with adaptive softening on the tree (else the walk or the direct
+        sum evaluates every softened pair itself).
+        """
+        if self._pot_pairs.size != sim.n:
+            self._pot_pairs = np.zeros(sim.n)
+        zeta = sim._state["zeta_omega"] if self._correct else self._no_array
+        return self._G, zeta, self._pot_pairs
 
     def accelerate(self, sim, velocity):
         """Add the self-gravity acceleration of every particle; keep the potential energy."""
@@ -635,9 +652,12 @@ class SelfGravity(PhysicsPiece):
                 # the groups with an active particle, into a scratch array whose active rows are kept
                 groups = active_leaves(groups, tree.start, tree.count, mask)
                 acc = np.zeros((n, 3))
+            # the hydro pass has added the softened part of the pairs inside a support when it ran for
+            # these particles (the hydro tree is the one walked)
+            pairs = self._pot_pairs if self._pairs_in_hydro and self._pot_pairs.size == n else self._no_array
             self.interactions = core_gravity.tree_gravity(
                 groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
-                tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot)
+                tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot, pairs)
             if mask is not None:
                 s["acceleration"][sim._active] += acc[sim._active]
         self._energy = core_gravity.potential_energy(s["mass"], self._pot)
