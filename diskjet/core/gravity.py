@@ -204,12 +204,12 @@ def dphi_dh_shape(mode, q):
     """
     if mode == CUBIC:
         qa = min(q, 1.0)
-        qb = min(max(q, 1.0), 2.0)  # D(2) = 0: the clamp gives 0 beyond the support
+        qb = min(max(q, 1.0), 2.0)
         qa2 = qa * qa
         qb2 = qb * qb
         d_in = 1.4 + qa2 * (-2.0 + qa2 * (1.5 - 0.6 * qa))
         d_out = 1.6 + qb2 * (-4.0 + qb * (4.0 + qb * (-1.5 + 0.2 * qb)))
-        return d_in if q < 1.0 else d_out
+        return d_in if q < 1.0 else (d_out if q < 2.0 else 0.0)
     if mode < 0 or q >= kernel_support(mode):
         return 0.0
     g, p, d = _kernel_softening(mode, q)
@@ -250,11 +250,7 @@ def softened(mode, r, h):
 @njit(inline="always", cache=True)
 def softened_dphi_dh(mode, r, h):
     """``d phi / dh`` of kernel softening at separation ``r >= 0`` (1/length^2; 0 outside the support)."""
-    q = r / h
-    if mode < 0 or q >= kernel_support(mode):
-        return 0.0
-    g, p, d = _kernel_softening(mode, q)
-    return d / (h * h)
+    return dphi_dh_shape(mode, r / h) / (h * h)
 
 
 @njit(inline="always", cache=True)
@@ -668,6 +664,30 @@ def _far_particles(pf, n_far, xs, ys, zs):
     return fx, fy, fz, fphi
 
 
+@njit(inline="always", fastmath=_FAST, error_model="numpy", cache=True)
+def _point_masses(xi, yi, zi, pts, n, eps2):
+    # -sum m r/(r^2 + eps2)^(3/2) and -sum m/(r^2 + eps2)^(1/2) over the first n rows of pts (x y z m
+    # in rows 0-3), double precision, without branches; a point at r = 0 (i itself) is masked out
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    phi = 0.0
+    for k in range(n):
+        dx = xi - pts[0, k]
+        dy = yi - pts[1, k]
+        dz = zi - pts[2, k]
+        r2 = dx * dx + dy * dy + dz * dz
+        present = r2 > 0.0
+        inv = 1.0 / math.sqrt(r2 + eps2 if present else 1.0)
+        m = pts[3, k] if present else 0.0
+        mg = m * inv * inv * inv
+        ax -= mg * dx
+        ay -= mg * dy
+        az -= mg * dz
+        phi -= m * inv
+    return ax, ay, az, phi
+
+
 @njit(fastmath=_FAST, error_model="numpy", cache=True)
 def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
                   node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot, pairs_elsewhere,
@@ -720,20 +740,8 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
         az = 0.0
         phi = 0.0
         if mode < 0:
-            # gravity-only modes: every opened leaf, Newtonian or Plummer, without branches
-            for k in range(p_list):
-                dx = xi - pd[0, k]
-                dy = yi - pd[1, k]
-                dz = zi - pd[2, k]
-                r2 = dx * dx + dy * dy + dz * dz
-                present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
-                inv = 1.0 / math.sqrt(r2 + eps2 if present else 1.0)
-                m = pd[3, k] if present else 0.0
-                mg = m * inv * inv * inv
-                ax -= mg * dx
-                ay -= mg * dy
-                az -= mg * dz
-                phi -= m * inv
+            # gravity-only modes: every opened leaf, Newtonian or Plummer
+            ax, ay, az, phi = _point_masses(xi, yi, zi, pd, p_list, eps2)
         h_i = soft[i] if mode >= 0 else 0.0
         if mode >= 0:
             gx, gy, gz, gphi = _far_particles(pf, n_far, xs, ys, zs)
@@ -742,21 +750,9 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
             fz += gz
             fphi += gphi
         if mode >= 0 and pairs_elsewhere:
-            # every near particle Newtonian (double precision, without branches): the hydro force pass
-            # has added what softening changes of the pairs inside a support, and their grad-h term
-            for k in range(n_near):
-                dx = xi - pn[0, k]
-                dy = yi - pn[1, k]
-                dz = zi - pn[2, k]
-                r2 = dx * dx + dy * dy + dz * dz
-                present = r2 > 0.0  # the particle itself (or a duplicate position) is masked out
-                inv = 1.0 / math.sqrt(r2 if present else 1.0)
-                m = pn[3, k] if present else 0.0
-                mg = m * inv * inv * inv
-                ax -= mg * dx
-                ay -= mg * dy
-                az -= mg * dz
-                phi -= m * inv
+            # every near particle Newtonian (double precision): the hydro force pass has added what
+            # softening changes of the pairs inside a support, and their grad-h term
+            ax, ay, az, phi = _point_masses(xi, yi, zi, pn, n_near, 0.0)
         elif mode >= 0:
             # the near ones: which pairs lie inside a kernel support (double precision, in a loop that
             # vectorises), ...
