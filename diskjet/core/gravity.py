@@ -77,7 +77,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import CUBIC, QUINTIC, WENDLAND_C2, WENDLAND_C4, kernel_dwdr, shape
+from .kernels import CUBIC, QUINTIC, WENDLAND_C2, WENDLAND_C4, kernel_dwdr
 
 #: softening mode of a Plummer sphere ``(r^2 + eps^2)^(-1/2)``
 PLUMMER = -1
@@ -173,13 +173,11 @@ def _cubic_softening(q, inv_q):
 
 
 @njit(inline="always", cache=True)
-def pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, inv_h_j):
-    """``(g - 1/r^3, phi + 1/r)`` of a kernel-softened pair (mean over both smoothing lengths).
+def pair_softening(kernel, r, inv_r, inv_h_i, inv_h_j):
+    """``(g, phi)`` of a kernel-softened pair at separation ``r > 0``, the mean over both smoothing lengths.
 
-    What kernel softening changes of a Newtonian pair at separation ``r > 0``
-    (1/length^3, 1/length; 0 beyond both supports).  The hydro force pass
-    adds it for the pairs it visits, when the tree walk sums every pair as
-    Newtonian (:func:`tree_gravity` with ``pairs_elsewhere``).
+    (1/length^3, 1/length; Newtonian beyond both supports.)  The cubic spline
+    is evaluated without branches (:func:`_cubic_softening`).
     """
     if kernel == CUBIC:
         g_i, p_i = _cubic_softening(r * inv_h_i, inv_r / inv_h_i)
@@ -191,6 +189,19 @@ def pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, inv_h_j):
         g_j, p_j = softened(kernel, r, 1.0 / inv_h_j)
         g = 0.5 * (g_i + g_j)
         p = 0.5 * (p_i + p_j)
+    return g, p
+
+
+@njit(inline="always", cache=True)
+def pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, inv_h_j):
+    """``(g - 1/r^3, phi + 1/r)`` of a kernel-softened pair (:func:`pair_softening`).
+
+    What kernel softening changes of a Newtonian pair at separation ``r > 0``
+    (1/length^3, 1/length; 0 beyond both supports).  The hydro force pass
+    adds it for the pairs it visits, when the tree walk sums every pair as
+    Newtonian (:func:`tree_gravity` with ``pairs_elsewhere``).
+    """
+    g, p = pair_softening(kernel, r, inv_r, inv_h_i, inv_h_j)
     return g - inv_r * inv_r * inv_r, p + inv_r
 
 
@@ -790,26 +801,11 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
                 dx = xi - pn[0, k]
                 dy = yi - pn[1, k]
                 dz = zi - pn[2, k]
-                r2 = near_r2[k]
-                if mode == CUBIC:  # the default kernel: no branch and no division but one
-                    inv = 1.0 / math.sqrt(r2)
-                    r = r2 * inv
-                    inv_hj = pn[6, k]
-                    q_i = r * inv_hi
-                    q_j = r * inv_hj
-                    g_i, p_i = _cubic_softening(q_i, h_i * inv)
-                    g_j, p_j = _cubic_softening(q_j, pn[4, k] * inv)
-                    g = 0.5 * (g_i * inv_hi * inv_hi * inv_hi + g_j * inv_hj * inv_hj * inv_hj)
-                    p = 0.5 * (p_i * inv_hi + p_j * inv_hj)
-                    if correct:
-                        _, df_i = shape(CUBIC, q_i)
-                        _, df_j = shape(CUBIC, q_j)
-                        g += 0.5 * inv * (zo_i * df_i * (inv_hi * inv_hi) * (inv_hi * inv_hi)
-                                          + pn[5, k] * df_j * (inv_hj * inv_hj) * (inv_hj * inv_hj))
-                else:
-                    g, p = _pair(mode, r2, h_i, pn[4, k], eps)
-                    if correct:
-                        g += _grad_h_term(mode, math.sqrt(r2), h_i, pn[4, k], zo_i, pn[5, k])
+                inv = 1.0 / math.sqrt(near_r2[k])
+                r = near_r2[k] * inv
+                g, p = pair_softening(mode, r, inv, inv_hi, pn[6, k])
+                if correct:
+                    g += _grad_h_term(mode, r, h_i, pn[4, k], zo_i, pn[5, k])
                 m = pn[3, k]
                 ax -= m * g * dx
                 ay -= m * g * dy
