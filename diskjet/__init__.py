@@ -24,12 +24,12 @@ __all__ = [
     "ArtificialConductivity", "PeriodicBox", "OpenBoundary", "__version__",
 ]
 
-from .physics.fields import (CustomField, DipoleField, FieldSum, HelicalField, Lorentz,  # noqa: E402
-                             MagneticField, SplitMonopoleField, ToroidalField, UniformField, VerticalField,
+from .physics.fields import (CustomField, DipoleField, FieldSum, HelicalField, HourglassField,  # noqa: E402
+                             Lorentz, MagneticField, RotatingField, SplitMonopoleField, ToroidalField, UniformField, VerticalField,
                              charge_to_mass_by_region, charge_to_mass_for_magnetisation)
 
 __all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField",
-            "SplitMonopoleField", "HelicalField", "FieldSum", "CustomField", "Lorentz",
+            "SplitMonopoleField", "HelicalField", "HourglassField", "RotatingField", "FieldSum", "CustomField", "Lorentz",
             "charge_to_mass_for_magnetisation", "charge_to_mass_by_region"]
 
 from .physics.gravity import CentralMass, SelfGravity, Sink  # noqa: E402

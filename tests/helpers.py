@@ -1,8 +1,11 @@
 """Small builders shared by the tests (code units are cgs-like: cm, g, s)."""
 import astropy.units as u
+import numba
 import numpy as np
+import pytest
 
 import diskjet
+from diskjet.physics.base import PhysicsPiece
 
 CGS = diskjet.UnitSystem(length=u.cm, mass=u.g, time=u.s)
 
@@ -21,3 +24,36 @@ def gas(position, velocity=None, mass=1.0, internal_energy=None, units=CGS):
 def periodic_box(size=1.0, units=CGS):
     return diskjet.PeriodicBox(lower=[0.0, 0.0, 0.0] * units.unit("length"),
                                upper=[size, size, size] * units.unit("length"))
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Runs of a few particles on one thread: more threads only wait for each other (badly on a busy machine).
+
+    Imported by a test module, it applies to every test there.
+    """
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(threads)
+
+
+class Pull(PhysicsPiece):
+    """Test-only forces: a point mass ``-G M x / |x|^3`` at the origin and/or a constant acceleration (code units).
+
+    A fixed potential (no sink that moves), so orbital invariants are exact.
+    """
+
+    def __init__(self, gm=0.0, force=(0.0, 0.0, 0.0)):
+        super().__init__()
+        self.gm = gm
+        self.force = np.asarray(force, float)
+
+    def accelerate(self, sim, velocity):
+        x = sim._state["position"]
+        a = sim._state["acceleration"]
+        if self.gm:
+            r = np.sqrt(np.sum(x * x, axis=1))
+            a -= self.gm * x / r[:, None] ** 3
+        if np.any(self.force):
+            a += self.force

@@ -14,45 +14,18 @@ constant forces come from a test-only piece through the ``accelerate`` hook.
 All runs: Simulation(hydro=None), AU / solar-mass code units (G = 1).
 """
 import astropy.units as u
-import numba
 import numpy as np
 import pytest
 
 import diskjet
-from diskjet.physics.base import PhysicsPiece
 from diskjet.physics.fields import DEFAULT_GYRATION_FACTOR
+from helpers import Pull, one_thread  # noqa: F401 (one_thread applies to every test here)
 
 UNITS = diskjet.UnitSystem(u.AU, u.M_sun)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Runs of a few particles on one thread: more threads only wait for each other (badly on a busy machine)."""
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(threads)
-
-
 def code(kind):
     return UNITS.unit(kind)
-
-
-class Pull(PhysicsPiece):
-    """Test-only forces: a point mass ``-G M x / |x|^3`` at the origin and/or a constant acceleration."""
-
-    def __init__(self, gm=0.0, force=(0.0, 0.0, 0.0)):
-        super().__init__()
-        self.gm = gm
-        self.force = np.asarray(force, float)
-
-    def accelerate(self, sim, velocity):
-        x = sim._state["position"]
-        a = sim._state["acceleration"]
-        if self.gm:
-            r = np.sqrt(np.sum(x * x, axis=1))
-            a -= self.gm * x / r[:, None] ** 3
-        a += self.force
 
 
 def make(pos, vel, qm, field, pull=None, gyration_factor=DEFAULT_GYRATION_FACTOR, rotation="exact", fixed=None):

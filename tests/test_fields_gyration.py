@@ -5,42 +5,19 @@ system; a field of ``w`` code units on a particle of q/m = 1 code unit gyrates
 at ``|omega_c| = w`` per code time.
 """
 import astropy.units as u
-import numba
 import numpy as np
 import pytest
 
 import diskjet
-from diskjet.physics.base import PhysicsPiece
 from diskjet.physics.fields import DEFAULT_GYRATION_FACTOR
+from helpers import Pull, one_thread  # noqa: F401 (one_thread applies to every test here)
 
 UNITS = diskjet.UnitSystem(u.AU, u.M_sun)
 EPS = np.finfo(float).eps
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Runs of a few particles on one thread: more threads only wait for each other (badly on a busy machine)."""
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(threads)
-
-
 def code(kind):
     return UNITS.unit(kind)
-
-
-class PointMass(PhysicsPiece):
-    """Test-only gravity: ``a = -G M x / |x|^3`` about the origin (G M in code units)."""
-
-    def __init__(self, gm=1.0):
-        super().__init__()
-        self.gm = gm
-
-    def accelerate(self, sim, velocity):
-        x = sim._state["position"]
-        r = np.sqrt(np.sum(x * x, axis=1))
-        sim._state["acceleration"] -= self.gm * x / r[:, None] ** 3
 
 
 def make(pos, vel, qm, field, gyration_factor=DEFAULT_GYRATION_FACTOR, rotation="exact", fixed=None, pull=None):
@@ -232,7 +209,7 @@ def test_stable_without_the_gyration_step(rotation):
     phase = np.arange(n) * 2 * np.pi / n
     pos = np.c_[np.cos(phase), np.sin(phase), 0.1 * np.ones(n)]
     vel = 0.9 * np.c_[-np.sin(phase), np.cos(phase), np.zeros(n)] + [0.1, 0, 0.05]
-    sim = make(pos, vel, qm, uniform(b), gyration_factor=None, rotation=rotation, fixed=dt, pull=PointMass())
+    sim = make(pos, vel, qm, uniform(b), gyration_factor=None, rotation=rotation, fixed=dt, pull=Pull(gm=1.0))
 
     def energy():
         x, v = sim._state["position"], sim._state["velocity"]

@@ -14,19 +14,11 @@ import diskjet
 from diskjet.core import lorentz as core_lorentz
 from diskjet.physics import fields as fields_module
 from diskjet.units import UnitError, gyro_frequency
+from helpers import one_thread  # noqa: F401 (applies to every test here)
 
 UNITS = diskjet.UnitSystem(u.AU, u.M_sun)
 CGS = diskjet.UnitSystem(u.cm, u.g, u.s)
 RNG = np.random.default_rng(42)
-
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Runs of a few particles on one thread: more threads only wait for each other (badly on a busy machine)."""
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(threads)
 
 
 def code(kind, units=UNITS):

@@ -37,6 +37,13 @@ TOROIDAL = 1
 VERTICAL = 2
 DIPOLE = 3
 SPLIT_MONOPOLE = 4
+HOURGLASS = 5
+
+#: rotation of a field component (rows of ``rotation``: mode, value, inner radius; see :func:`field_and_drift`)
+ROTATION_NONE = 0
+ROTATION_RIGID = 1
+ROTATION_KEPLER = 2
+N_ROTATION = 3
 
 #: vertical profiles of the toroidal component
 PROFILE_TANH = 0
@@ -105,6 +112,11 @@ def preset_field(x, y, z, kinds, params):
         - SPLIT_MONOPOLE: ``B0, R0, r_in, z0`` with
           ``B = B0 (R0/r)^2 g(z) r_hat``, ``g = sign(z)`` (``z0 = 0``) or
           ``tanh(z/z0)``; inside ``r_in`` the amplitude falls linearly to 0.
+        - HOURGLASS: ``B0, z0, k, smooth``: the poloidal field of the flux function
+          ``psi = B0 R^2 / (2 g(z)^2)``, ``g = 1 + k tanh(|z|/z0)`` (``smooth = 0``)
+          or ``1 + k tanh(z/z0)^2`` (``smooth = 1``), i.e.
+          ``B_z = B0 / g^2`` and ``B_R = B0 R g' / g^3``; its field lines are
+          ``R = R_f g(z)`` (see :func:`footpoint_radius`).
 
     Returns
     -------
@@ -175,7 +187,97 @@ def preset_field(x, y, z, kinds, params):
             bx += amp * x
             by += amp * y
             bz += amp * z
+        elif k == HOURGLASS:
+            b0, z0, flare, smooth = params[c, 0], params[c, 1], params[c, 2], params[c, 3]
+            t = math.tanh(abs(z) / z0)
+            if smooth == 0.0:
+                g = 1.0 + flare * t
+                slope = flare * (1.0 - t * t) / z0              # g'(|z|)
+            else:
+                g = 1.0 + flare * t * t
+                slope = 2.0 * flare * t * (1.0 - t * t) / z0
+            inv_g2 = 1.0 / (g * g)
+            # B_R / R = B0 g'(z) / g^3
+            radial = b0 * _sign(z) * slope * inv_g2 / g
+            bx += radial * x
+            by += radial * y
+            bz += b0 * inv_g2
     return bx, by, bz
+
+
+@njit(cache=True)
+def footpoint_radius(x, y, z, kind, row):
+    """Cylindrical radius where the field line of one component through ``(x, y, z)`` crosses the midplane.
+
+    Defined for VERTICAL (``R``), HOURGLASS (``R / g(z)``) and DIPOLE
+    (``r^3 / R^2``, inf on the axis) components; -1 for the others.
+    """
+    R2 = x * x + y * y
+    if kind == VERTICAL:
+        return math.sqrt(R2)
+    if kind == HOURGLASS:
+        t = math.tanh(abs(z) / row[1])
+        return math.sqrt(R2) / (1.0 + row[2] * (t * t if row[3] != 0.0 else t))
+    if kind == DIPOLE:
+        if R2 == 0.0:
+            return math.inf
+        r2 = R2 + z * z
+        return r2 * math.sqrt(r2) / R2
+    return -1.0
+
+
+@njit(cache=True)
+def field_and_drift(x, y, z, kinds, params, rotation):
+    """The field and the drift velocity of its rotating field lines at one point (code units).
+
+    A component that rotates about the z axis at ``Omega_F`` carries the
+    electric field of ideal MHD, ``E_c = -(Omega_F z_hat x r) x B_c``; for an
+    axisymmetric poloidal component it is static, ``E_c = -Omega_F grad psi``.
+    The push then sees ``(q/m)(E + v x B) = (v - u) x omega_c`` with the
+    drift ``u = E x B / |B|^2`` (``E`` is perpendicular to ``B``), the same
+    for every charge: in the frame moving with ``u`` the force does no work.
+
+    Parameters
+    ----------
+    kinds, params : arrays
+        Preset components (see :func:`preset_field`).
+    rotation : float64 array (n_components, N_ROTATION)
+        Per component ``mode, value, r_in``: ROTATION_NONE; ROTATION_RIGID
+        with ``value = Omega_F`` [code frequency]; ROTATION_KEPLER with
+        ``value = G M`` [code length^3 / time^2], the Keplerian rotation
+        ``sqrt(G M / R_f^3)`` of the footpoint ``R_f`` of the field line
+        (:func:`footpoint_radius`), with ``R_f`` held at ``r_in`` or more.
+
+    Returns
+    -------
+    (float, float, float, float, float, float)
+        ``Bx, By, Bz`` [code magnetic field] and ``ux, uy, uz`` [code velocity].
+    """
+    bx, by, bz = preset_field(x, y, z, kinds, params)
+    ex = 0.0
+    ey = 0.0
+    ez = 0.0
+    for c in range(kinds.size):
+        mode = rotation[c, 0]
+        if mode == ROTATION_NONE:
+            continue
+        if mode == ROTATION_RIGID:
+            spin = rotation[c, 1]
+        else:
+            foot = max(footpoint_radius(x, y, z, kinds[c], params[c]), rotation[c, 2])
+            spin = math.sqrt(rotation[c, 1] / (foot * foot * foot))
+        cx, cy, cz = preset_field(x, y, z, kinds[c:c + 1], params[c:c + 1])
+        # u_c = spin (-y, x, 0); E_c = -u_c x B_c
+        ux = -spin * y
+        uy = spin * x
+        ex -= uy * cz
+        ey += ux * cz
+        ez -= ux * cy - uy * cx
+    b2 = bx * bx + by * by + bz * bz
+    if b2 == 0.0:
+        return bx, by, bz, 0.0, 0.0, 0.0
+    # u = E x B / B^2
+    return (bx, by, bz, (ey * bz - ez * by) / b2, (ez * bx - ex * bz) / b2, (ex * by - ey * bx) / b2)
 
 
 @njit(cache=True)
@@ -363,6 +465,67 @@ def gyration_vectors(active, pos, qm, kinds, params, omega):
         omega[i, 2] = q * bz
         largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
     return largest
+
+
+@njit(parallel=True, cache=True)
+def drift_gyration_vectors(active, pos, qm, kinds, params, rotation, omega, drift):
+    """:func:`gyration_vectors` of a rotating field, with the drift ``u`` of its field lines in ``drift``.
+
+    ``drift[i]`` (N, 3) [code velocity] is set for the active charged
+    particles (see :func:`field_and_drift`); returns the largest ``|omega_c|``.
+    """
+    largest = 0.0
+    for a in prange(active.size):
+        i = active[a]
+        q = qm[i]
+        if q == 0.0:
+            continue
+        bx, by, bz, ux, uy, uz = field_and_drift(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, rotation)
+        omega[i, 0] = q * bx
+        omega[i, 1] = q * by
+        omega[i, 2] = q * bz
+        drift[i, 0] = ux
+        drift[i, 1] = uy
+        drift[i, 2] = uz
+        largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
+    return largest
+
+
+@njit(parallel=True, cache=True)
+def drift_half_kick(active, vel, acc, qm, omega, drift, dt_half, scheme):
+    """:func:`rotation_half_kick` in a rotating field: the velocity relative to the field lines is rotated.
+
+    ``(q/m)(E + v x B) = (v - u) x omega_c`` with ``u`` fixed during the kick
+    (the position is), so ``v - u`` turns exactly as ``v`` does in a static
+    field: the speed in the frame of the field lines is kept, and the work
+    the field does is ``(q/m) E . v``.  The round-off bookkeeping of
+    :func:`rotate` is not used, since ``u`` changes from step to step.
+    """
+    h = 0.5 * dt_half
+    for a in prange(active.size):
+        i = active[a]
+        if qm[i] == 0.0:
+            for k in range(3):
+                vel[i, k] += acc[i, k] * dt_half
+            continue
+        ux, uy, uz = drift[i, 0], drift[i, 1], drift[i, 2]
+        wx = vel[i, 0] + acc[i, 0] * h - ux
+        wy = vel[i, 1] + acc[i, 1] * h - uy
+        wz = vel[i, 2] + acc[i, 2] * h - uz
+        wx, wy, wz, _ = rotate(wx, wy, wz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half, scheme, 0.0)
+        vel[i, 0] = wx + ux + acc[i, 0] * h
+        vel[i, 1] = wy + uy + acc[i, 1] * h
+        vel[i, 2] = wz + uz + acc[i, 2] * h
+
+
+@njit(parallel=True, cache=True)
+def drift_values(pos, kinds, params, rotation, out):
+    """``out[i]`` = drift velocity ``E x B / |B|^2`` of the field lines at ``pos[i]`` [code velocity]."""
+    for i in prange(pos.shape[0]):
+        _, _, _, ux, uy, uz = field_and_drift(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, rotation)
+        out[i, 0] = ux
+        out[i, 1] = uy
+        out[i, 2] = uz
 
 
 @njit(parallel=True, cache=True)

@@ -31,8 +31,8 @@ from .base import PhysicsPiece
 
 __all__ = [
     "MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField", "SplitMonopoleField",
-    "HelicalField", "FieldSum", "CustomField", "Lorentz", "charge_to_mass_for_magnetisation",
-    "charge_to_mass_by_region", "DEFAULT_GYRATION_FACTOR",
+    "HelicalField", "HourglassField", "RotatingField", "FieldSum", "CustomField", "Lorentz",
+    "charge_to_mass_for_magnetisation", "charge_to_mass_by_region", "DEFAULT_GYRATION_FACTOR",
 ]
 
 #: state array of the charged runs: the round-off deficit of ``|v|^2`` that the last rotation of each
@@ -40,6 +40,8 @@ __all__ = [
 RESIDUAL = "lorentz_residual"
 #: state array of the gyration vectors (q/m) B with block time steps (each particle's own, reordered with it)
 OMEGA = "lorentz_omega"
+#: state array of the drift velocity E x B / B^2 of rotating field lines with block time steps
+DRIFT = "lorentz_drift"
 
 #: default C_g of the gyration step ``dt <= C_g / |omega_c|`` (radians of gyration per step)
 DEFAULT_GYRATION_FACTOR = 0.1
@@ -77,8 +79,43 @@ class MagneticField(PhysicsPiece):
     def _components(self, units):
         return []
 
+    def _rotations(self, units):
+        # one row (mode, value, r_in) per preset component: none rotates unless a subclass says so
+        return [np.zeros(core_lorentz.N_ROTATION) for _ in self._components(units)]
+
     def _customs(self, units):
         return []
+
+    def rotation_code(self, units):
+        """The rotation of the field lines in code units, or None if the field is static.
+
+        Returns
+        -------
+        float64 array (n_components, 3) or None
+            One row per preset component (see
+            :func:`diskjet.core.lorentz.field_and_drift`).
+
+        Raises
+        ------
+        ValueError
+            If poloidal components rotate differently (or one rotates and
+            another does not): their electric field would then have a part
+            along ``B``, which no rotation of field lines makes.
+        """
+        kinds, _, customs = self.code(units)
+        rows = np.array(self._rotations(units), dtype=np.float64).reshape(len(kinds), core_lorentz.N_ROTATION)
+        if not np.any(rows[:, 0] != core_lorentz.ROTATION_NONE):
+            return None
+        if customs:
+            raise ValueError(f"{self!r}: a rotating field cannot include a CustomField (its field lines' rotation "
+                             f"is not known)")
+        poloidal = rows[kinds != core_lorentz.TOROIDAL]
+        if poloidal.shape[0] > 1 and (np.any(poloidal != poloidal[0])
+                                      or poloidal[0, 0] == core_lorentz.ROTATION_KEPLER):
+            raise ValueError(f"{self!r}: the poloidal parts of a rotating field must rotate together as one "
+                             f"(one RotatingField around them all, or a single rotating HourglassField); field "
+                             f"lines that rotate at different rates would have an electric field along B")
+        return rows
 
     def code(self, units):
         """The field in code units, as the compiled push reads it.
@@ -149,6 +186,37 @@ class MagneticField(PhysicsPiece):
 
     def _needs_code_units(self):
         return False
+
+    def drift_velocity(self, position, unit=u.km / u.s):
+        """Velocity ``E x B / |B|^2`` of the field lines at given points (zero for a static field).
+
+        A rotating field carries the electric field ``E = -(Omega_F z_hat x
+        r) x B``; a charged particle gyrates about a guiding centre that moves
+        with this velocity, whatever its charge.
+
+        Parameters
+        ----------
+        position : Quantity [length], shape (3,) or (N, 3)
+        unit : astropy unit of velocity
+            Unit of the result (default km/s).
+
+        Returns
+        -------
+        Quantity [velocity], shape (3,) or (N, 3)
+        """
+        position = require_quantity(position, "length", "position")
+        if position.shape[-1:] != (3,) or position.ndim > 2:
+            raise ValueError(f"position must have shape (3,) or (N, 3), got {position.shape}")
+        units = _EVALUATION_UNITS
+        pos = np.ascontiguousarray(np.atleast_2d(units.to_code(position, "length", "position")), dtype=np.float64)
+        out = np.zeros_like(pos)
+        rotation = self.rotation_code(units)
+        if rotation is not None:
+            kinds, params, _ = self.code(units)
+            core_lorentz.drift_values(pos, kinds, params, rotation, out)
+        if position.ndim == 1:
+            out = out[0]
+        return units.to_physical(out, "velocity", unit)
 
     # ------------------------------------------------ Simulation piece hooks
     def _pusher(self):
@@ -522,6 +590,176 @@ class HelicalField(MagneticField):
         return np.sqrt(self.B_phi ** 2 + self.B_z ** 2)
 
 
+class HourglassField(MagneticField):
+    """Poloidal hourglass field whose lines flare out of the disk and turn vertical: ``R = R_f g(z)``.
+
+    The field of the flux function ``psi = B0 R^2 / (2 g(z)^2)``:
+    ``B_z = B0 / g^2``, ``B_R = B0 R g'(z) / g^3``, divergence-free, with
+    ``B_z = B0`` in the midplane.  Its field lines become vertical at
+    ``R = (1 + k) R_f`` for ``|z| >> z0``: a nozzle that collimates flow along
+    it.  Two profiles:
+
+    - ``"sheet"``: ``g = 1 + k tanh(|z| / z0)``.  ``B_R`` flips sign in the
+      midplane (the current sheet of a disk that has dragged an open field
+      outward) and the lines leave the disk at ``atan(k R_f / z0)`` from the
+      vertical.
+    - ``"smooth"``: ``g = 1 + k tanh(z / z0)^2``.  The lines cross the disk
+      vertically and lean out most, by ``atan(0.77 k R_f / z0)``, at
+      ``|z| = 0.66 z0``.
+
+    The field lines can rotate about the z axis, which gives the electric
+    field of ideal MHD, ``E = -(Omega_F z_hat x r) x B``; charged particles
+    tied to rotating lines are flung out along them when the lines lean out
+    more than 30 degrees from the vertical (Blandford & Payne 1982), and the
+    field does work on them.
+
+    Parameters
+    ----------
+    B0 : Quantity [magnetic field]
+        ``B_z`` in the midplane.
+    scale_height : Quantity [length]
+        ``z0``: the height over which the lines turn vertical.
+    flare : float
+        ``k`` (default 1): lines end at ``(1 + k)`` times their footpoint radius.
+    angular_velocity : Quantity [frequency], optional
+        Rigid rotation ``Omega_F`` of all the field lines.
+    keplerian_mass : Quantity [mass], optional
+        Each field line rotates at the Keplerian angular velocity
+        ``sqrt(G M / R_f^3)`` of its footpoint (isorotation, constant along
+        the line: a field anchored in a Keplerian disk around ``M``).
+    inner_radius : Quantity [length], optional
+        With ``keplerian_mass``, footpoints inside this radius rotate at its
+        angular velocity (required then: the Keplerian rate diverges on the axis).
+
+    Examples
+    --------
+    >>> import astropy.units as u, diskjet
+    >>> field = diskjet.HourglassField(B0=1 * u.mG, scale_height=1 * u.AU)
+    >>> field.evaluate([[1, 0, 0], [0, 0, 100]] * u.AU).to(u.mG).round(6)
+    <Quantity [[0.  , 0.  , 1.  ],
+               [0.  , 0.  , 0.25]] mG>
+    """
+
+    parameters = (
+        Parameter("B0", "magnetic_field", required=True, doc="B_z in the midplane"),
+        Parameter("scale_height", "length", required=True, minimum=0, strict=True,
+                  doc="z0 of g(z) = 1 + k tanh(|z|/z0)"),
+        Parameter("flare", "number", 1.0, minimum=0.0, doc="k: field lines end at (1 + k) R_f"),
+        Parameter("profile", "choice", "sheet", choices=("sheet", "smooth"),
+                  doc="g(z) = 1 + k tanh(|z|/z0) (sheet) or 1 + k tanh(z/z0)^2 (smooth)"),
+        Parameter("angular_velocity", "frequency", None, doc="rigid rotation Omega_F of the field lines"),
+        Parameter("keplerian_mass", "mass", None, minimum=0, strict=True,
+                  doc="field lines rotate at the Keplerian rate of their footpoints around this mass"),
+        Parameter("inner_radius", "length", None, minimum=0, strict=True,
+                  doc="footpoint radius inside which the Keplerian rotation is held at its value there"),
+    )
+
+    def __init__(self, **given):
+        super().__init__(**given)
+        if self.angular_velocity is not None and self.keplerian_mass is not None:
+            raise ValueError("HourglassField: give angular_velocity (rigid rotation) or keplerian_mass "
+                             "(Keplerian footpoints), not both")
+        if self.keplerian_mass is not None and self.inner_radius is None:
+            raise ValueError("HourglassField.inner_radius is required with keplerian_mass (the Keplerian rate "
+                             "of footpoints diverges on the axis)")
+
+    def _components(self, units):
+        o = "HourglassField"
+        return [(core_lorentz.HOURGLASS, _row(_to(units, self.B0, "magnetic_field", f"{o}.B0"),
+                                              _to(units, self.scale_height, "length", f"{o}.scale_height"),
+                                              float(self.flare), float(self.profile == "smooth")))]
+
+    def _rotations(self, units):
+        o = "HourglassField"
+        row = np.zeros(core_lorentz.N_ROTATION)
+        if self.angular_velocity is not None:
+            row[:2] = core_lorentz.ROTATION_RIGID, _to(units, self.angular_velocity, "frequency",
+                                                       f"{o}.angular_velocity")
+        elif self.keplerian_mass is not None:
+            row[:] = (core_lorentz.ROTATION_KEPLER,
+                      units.G * _to(units, self.keplerian_mass, "mass", f"{o}.keplerian_mass"),
+                      _to(units, self.inner_radius, "length", f"{o}.inner_radius"))
+        return [row]
+
+    @property
+    def reference_strength(self):
+        """``|B0|``, Quantity [magnetic field]."""
+        return abs(self.B0)
+
+
+class RotatingField(MagneticField):
+    """A preset field whose field lines rotate rigidly about the z axis at ``Omega_F``.
+
+    The rotation adds the electric field of ideal MHD,
+    ``E = -(Omega_F z_hat x r) x B``, static for an axisymmetric field; a
+    charged particle then feels ``q (v - Omega_F z_hat x r) x B`` (for its
+    motion across the field) and gains or loses energy, while ``E - Omega_F
+    L_z`` (the Jacobi constant, per unit mass) is conserved.  A toroidal
+    part carries no electric field.  A stellar magnetosphere is
+    ``RotatingField(DipoleField(...), angular_velocity=...)``.
+
+    Parameters
+    ----------
+    field : MagneticField
+        An axisymmetric preset field (a UniformField only along z; no CustomField).
+    angular_velocity : Quantity [frequency]
+        ``Omega_F`` (positive: counter-clockwise seen from +z).
+
+    Examples
+    --------
+    >>> import astropy.units as u, diskjet
+    >>> field = diskjet.RotatingField(diskjet.VerticalField(B0=1 * u.mG), angular_velocity=1 / u.yr)
+    >>> field.drift_velocity([1, 0, 0] * u.AU, unit=u.AU / u.yr)[1]    # the field line at 1 au moves at 1 au/yr
+    <Quantity 1. AU / yr>
+    """
+
+    parameters = (Parameter("angular_velocity", "frequency", required=True, doc="Omega_F of the field lines"),)
+
+    def __init__(self, field, **given):
+        if not isinstance(field, MagneticField):
+            raise TypeError(f"RotatingField.field must be a magnetic field, got {field!r}")
+        super().__init__(**given)
+        terms = field.terms if isinstance(field, FieldSum) else (field,)
+        for term in terms:
+            if isinstance(term, CustomField):
+                raise TypeError("RotatingField.field cannot include a CustomField (its axisymmetry is not known)")
+            if isinstance(term, UniformField) and np.any(term.B[:2].value != 0):
+                raise ValueError(f"RotatingField.field: a UniformField rotates only if it lies along z, got "
+                                 f"B = {term.B}")
+            if isinstance(term, RotatingField) or (isinstance(term, HourglassField)
+                                                   and (term.angular_velocity is not None
+                                                        or term.keplerian_mass is not None)):
+                raise ValueError(f"RotatingField.field rotates already: {term!r}")
+        self.field = field
+
+    def _components(self, units):
+        return self.field._components(units)
+
+    def _rotations(self, units):
+        spin = _to(units, self.angular_velocity, "frequency", "RotatingField.angular_velocity")
+        rows = []
+        for kind, _ in self._components(units):
+            row = np.zeros(core_lorentz.N_ROTATION)
+            if kind != core_lorentz.TOROIDAL:
+                row[:2] = core_lorentz.ROTATION_RIGID, spin
+            rows.append(row)
+        return rows
+
+    @property
+    def reference_strength(self):
+        """The wrapped field's reference strength, Quantity [magnetic field]."""
+        return self.field.reference_strength
+
+    def __repr__(self):
+        return f"RotatingField({self.field!r}, angular_velocity={self.angular_velocity!r})"
+
+    def to_dict(self):
+        """The rotation and the wrapped field (``{"type": ..., parameters ...}``)."""
+        out = super().to_dict()
+        out["field"] = dict(type=type(self.field).__name__, **self.field.to_dict())
+        return out
+
+
 class FieldSum(MagneticField):
     """The sum of several fields (what ``field_a + field_b`` makes).
 
@@ -544,6 +782,9 @@ class FieldSum(MagneticField):
 
     def _components(self, units):
         return [row for f in self.terms for row in f._components(units)]
+
+    def _rotations(self, units):
+        return [row for f in self.terms for row in f._rotations(units)]
 
     def _customs(self, units):
         return [c for f in self.terms for c in f._customs(units)]
@@ -646,7 +887,8 @@ class _Binding:
     the first half kick of the next step as well.
     """
 
-    __slots__ = ("kinds", "params", "scales", "kernels", "qm", "charged", "omega", "largest", "fresh", "position")
+    __slots__ = ("kinds", "params", "scales", "kernels", "rotation", "drift", "qm", "charged", "omega", "largest",
+                 "fresh", "position")
 
 
 class Lorentz(PhysicsPiece):
@@ -661,6 +903,14 @@ class Lorentz(PhysicsPiece):
     magnetic pass runs and nothing is allocated; with charged particles the
     state holds one extra array, ``"lorentz_residual"`` (the round-off that
     each particle's last rotation left in ``|v|^2``, made up at the next).
+
+    A field whose lines rotate (:class:`RotatingField`, a rotating
+    :class:`HourglassField`) carries the electric field
+    ``E = -(Omega_F z_hat x r) x B``; each half kick then rotates the velocity
+    relative to the field lines, ``v - u`` with ``u = E x B / |B|^2``, so the
+    speed in the frame of the lines is kept and the field does work on the
+    gas.  ``u`` is kept per particle (N, 3) next to ``omega_c``, and the
+    residual bookkeeping is not used.
 
     Parameters
     ----------
@@ -726,6 +976,8 @@ class Lorentz(PhysicsPiece):
         kinds, params, customs = self.field.code(sim.units)
         b.kinds, b.params = kinds, params
         b.kernels, b.scales = _kernels(customs)
+        b.rotation = self.field.rotation_code(sim.units)
+        b.drift = None
         b.qm = None
         b.charged = False
         b.omega = None
@@ -758,21 +1010,33 @@ class Lorentz(PhysicsPiece):
         s = sim._state
         position = s["position"]
         targets = sim._active
+        rotating = b.rotation is not None
         if sim._block is not None:
-            # block steps: an inactive particle keeps the omega of its step's start (its opening kick used
-            # it), so omega is a state array that is reordered, removed and checkpointed with the particle
+            # block steps: an inactive particle keeps the omega (and drift) of its step's start (its opening
+            # kick used it), so they are state arrays, reordered, removed and checkpointed with the particle
             omega = s.get(OMEGA)
-            if omega is None or omega.shape[0] != position.shape[0]:
+            drift = s.get(DRIFT) if rotating else None
+            if omega is None or omega.shape[0] != position.shape[0] or (
+                    rotating and (drift is None or drift.shape[0] != position.shape[0])):
                 omega = s[OMEGA] = np.zeros((position.shape[0], 3))
+                if rotating:
+                    drift = s[DRIFT] = np.zeros((position.shape[0], 3))
                 b.fresh = False
                 targets = np.arange(position.shape[0])
             b.omega = omega
+            b.drift = drift
         if b.fresh and position is b.position and b.omega.shape[0] == position.shape[0]:
             return
         if b.omega is None or b.omega.shape[0] != position.shape[0]:
             b.omega = np.zeros((position.shape[0], 3))
-        b.largest = float(b.kernels.gyration_vectors(targets, position, b.qm, b.kinds, b.params, b.scales,
-                                                     b.omega))
+        if rotating:
+            if b.drift is None or b.drift.shape[0] != position.shape[0]:
+                b.drift = np.zeros((position.shape[0], 3))
+            b.largest = float(core_lorentz.drift_gyration_vectors(targets, position, b.qm, b.kinds, b.params,
+                                                                  b.rotation, b.omega, b.drift))
+        else:
+            b.largest = float(b.kernels.gyration_vectors(targets, position, b.qm, b.kinds, b.params, b.scales,
+                                                         b.omega))
         b.position = position
         b.fresh = True
 
@@ -793,6 +1057,11 @@ class Lorentz(PhysicsPiece):
         if not self._charged(sim, b):
             return False
         s = sim._state
+        if b.rotation is not None:
+            self._gyration_vectors(sim, b)
+            core_lorentz.drift_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, b.drift,
+                                         dt_half, self._scheme)
+            return True
         residual = s.get(RESIDUAL)
         if residual is None or residual.shape != b.qm.shape:
             residual = s[RESIDUAL] = np.zeros(b.qm.shape)
