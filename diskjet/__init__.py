@@ -25,12 +25,12 @@ __all__ = [
 ]
 
 from .physics.fields import (CustomField, DipoleField, FieldSum, HelicalField, HourglassField,  # noqa: E402
-                             Lorentz, MagneticField, RotatingField, SplitMonopoleField, ToroidalField, UniformField, VerticalField,
-                             charge_to_mass_by_region, charge_to_mass_for_magnetisation)
+                             Lorentz, MagneticField, RotatingField, SplitMonopoleField, ToroidalField, UniformField,
+                             VerticalField, charge_to_mass_by_region, charge_to_mass_for_magnetisation)
 
 __all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField",
-            "SplitMonopoleField", "HelicalField", "HourglassField", "RotatingField", "FieldSum", "CustomField", "Lorentz",
-            "charge_to_mass_for_magnetisation", "charge_to_mass_by_region"]
+            "SplitMonopoleField", "HelicalField", "HourglassField", "RotatingField", "FieldSum", "CustomField",
+            "Lorentz", "charge_to_mass_for_magnetisation", "charge_to_mass_by_region"]
 
 from .physics.gravity import CentralMass, SelfGravity, Sink  # noqa: E402
 

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import astropy.units as u
 import numpy as np
@@ -17,9 +18,9 @@ from diskjet.cli import main
 SMALL = ["n_particles=3000", "run.n_snapshots=2", 'run.t_end="2 yr"']
 
 
-def run_disk(tmp_path, name, extra=()):
+def run_disk(tmp_path, name, extra=(), scene="accretion_disk"):
     out = tmp_path / name
-    args = ["run", "accretion_disk", "-o", str(out), "-q"]
+    args = ["run", str(scene), "-o", str(out), "-q"]
     for o in SMALL + list(extra):
         args += ["--set", o]
     assert main(args) == 0
@@ -36,7 +37,15 @@ def runs(tmp_path_factory):
         "flipped": run_disk(tmp, "flipped", ['field_strength="1 mG"']),
         "off": run_disk(tmp, "off", ['field_strength="0 G"']),
         "negative_charge": run_disk(tmp, "negative_charge", ["magnetisation=-2.0"]),
+        "collimated": run_disk(tmp, "collimated", COLLIMATED, scene=COLLIMATED_SCENE),
+        "uncollimated": run_disk(tmp, "uncollimated", COLLIMATED + ['field_strength="-1 mG"'], scene=COLLIMATED_SCENE),
     }
+
+
+#: the scene file of the examples: the rotating hourglass field added, and the toroidal field of the sign that
+#: pushes rising gas to the axis
+COLLIMATED_SCENE = Path(__file__).resolve().parents[1] / "examples" / "collimated_jet.toml"
+COLLIMATED = ["n_particles=2000", 'run.t_end="4 yr"']
 
 
 def test_bipolar_jet_forms(runs):
@@ -51,6 +60,28 @@ def test_bipolar_jet_forms(runs):
     # collimation: the jet material's mean angle from the axis is stated and below 90 degrees
     assert 0 < ds.jet_opening_angle.values[-1] < 85
     assert ds.jet_opening_angle.attrs["units"] == "deg"
+
+
+def test_rotating_poloidal_field_launches_a_fast_collimated_bipolar_jet(runs):
+    ds = runs["collimated"]
+    north, south = ds.mass_jet_north.values, ds.mass_jet_south.values
+    half = len(north) // 2
+    # both jets grow, and stay balanced (measured north / south = 0.99 at 4 yr)
+    assert north[-1] > north[half] > 0 and south[-1] > south[half] > 0
+    assert 0.5 < north[-1] / south[-1] < 2.0
+    angle = ds.jet_opening_angle.values
+    # collimated: the mass-weighted angle of the jet material from the axis falls as the jet rises along the
+    # field lines that turn vertical; measured 65.5, 53.0, 43.1, 33.6 deg at 1-4 yr (N = 2000; 33.4 at N = 3000,
+    # 19-24 deg at 6 yr), against 74 deg for the toroidal field alone
+    assert angle[-1] < 40.0
+    assert angle[-1] < angle[half] - 10.0
+    # the field did work: the jet moves faster than the orbit at the inner edge (29.8 km/s); measured 42.9 km/s
+    # against 7 km/s for the toroidal field alone, which does no work
+    speed = ds.jet_speed_mean.diskjet.quantity()[-1]
+    assert speed > 35 * u.km / u.s
+    assert runs["default"].jet_speed_mean.diskjet.quantity()[-1] < 15 * u.km / u.s
+    # with the toroidal field's sign flipped (q B0 < 0) it turns the rising gas away from the axis: measured 52.7
+    assert runs["uncollimated"].jet_opening_angle.values[-1] > angle[-1] + 10.0
 
 
 def test_flipping_the_field_switches_outflow_to_inflow(runs):

@@ -1,4 +1,4 @@
-"""Rotating field lines: the electric field E = -(Omega_F z_hat x r) x B, checked against invariants and analytic motion.
+"""Rotating field lines: the electric field E = -(Omega_F z_hat x r) x B, against invariants and analytic motion.
 
 A charged particle in an axisymmetric, static (in the lab) field with a
 potential Phi has two exact invariants (per unit mass), whatever the field

@@ -15,12 +15,23 @@ The scene (and the default of ``diskjet run``):
   midplane, and charges set by the magnetisation ``omega_c / Omega_K`` at the
   reference radius (``magnetisation``; its sign times the sign of ``B0``
   decides whether sub-Keplerian gas is pushed out of the plane or onto it);
+- optionally (``poloidal_field_strength``), an hourglass poloidal field
+  anchored in the disk (:class:`~diskjet.HourglassField`, each line turning
+  at the Keplerian rate of its footpoint), which launches and collimates a
+  magnetocentrifugal jet;
 - an open boundary at ``escape_radius``.
 
-The launching mechanism is the guiding-centre drift ``v_d = F x omega_c / omega_c^2``:
-sub-Keplerian gas (the infall ring) feels a net inward force F, and with
-``q B0 < 0`` it drifts away from the midplane on both sides. With the field
-and the infall off the scene is a quiet viscous disk.
+The launching mechanism of the toroidal field alone is the guiding-centre
+drift ``v_d = F x omega_c / omega_c^2``: sub-Keplerian gas (the infall ring)
+feels a net inward force F, and with ``q B0 < 0`` it drifts away from the
+midplane on both sides. The magnetic force does no work, so this outflow is
+a bound, wide-angle fountain. The rotating poloidal field carries the
+electric field ``E = -(Omega_F z_hat x r) x B``, which does work: gas tied
+to its lines is flung out along them where they lean out (more than 30
+degrees from the vertical), leaves the star's potential, and follows them
+where they turn vertical. With ``q B0 > 0`` the toroidal field then pushes
+the rising gas towards the axis and the inflow onto the disk. With the
+fields and the infall off the scene is a quiet viscous disk.
 """
 import math
 
@@ -31,7 +42,7 @@ from ..diagnostics import disk_row
 from ..parameters import Parameter
 from ..particles import Particles
 from ..physics.boundary import OpenBoundary
-from ..physics.fields import Lorentz, ToroidalField, charge_to_mass_for_magnetisation
+from ..physics.fields import HourglassField, Lorentz, ToroidalField, charge_to_mass_for_magnetisation
 from ..physics.gravity import CentralMass, SelfGravity
 from ..physics.hydro import ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
@@ -62,6 +73,14 @@ PARAMETERS = (
     Parameter("field_strength", "magnetic_field", "-1 mG",
               doc="B0 of the toroidal field at R0 above the plane (0 G: no field)"),
     Parameter("field_scale_height", "length", "0.1 AU", minimum=0, strict=True, doc="z0 of tanh(z/z0)"),
+    Parameter("poloidal_field_strength", "magnetic_field", "0 G",
+              doc="B_z in the midplane of a rotating hourglass field that launches and collimates (0 G: none)"),
+    Parameter("poloidal_scale_height", "length", "2 AU", minimum=0, strict=True,
+              doc="z0 of the hourglass field: its lines lean out most at 0.66 z0 and are vertical far above"),
+    Parameter("poloidal_flare", "number", 2.0, minimum=0.0,
+              doc="k: hourglass field lines end at (1 + k) times their footpoint radius"),
+    Parameter("poloidal_profile", "choice", "smooth", choices=("sheet", "smooth"),
+              doc="hourglass lines cross the disk vertically (smooth) or leave it inclined (sheet)"),
     Parameter("magnetisation", "number", 2.0, doc="omega_c / Omega_K at R0 (its sign is the sign of q; 0: neutral)"),
     Parameter("gyration_factor", "number", 0.1, minimum=0, strict=True,
               doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (drift error ~ C_g^2 / 48)"),
@@ -124,12 +143,22 @@ def build_accretion_disk(values, units, timestepping=None):
     L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
     field = None
     charge = None
-    if values["field_strength"].value != 0 and values["magnetisation"] != 0:
-        field = ToroidalField(B0=values["field_strength"], reference_radius=values["reference_radius"],
-                              scale_height=values["field_scale_height"], power_law_index=1.0,
-                              inner_radius=values["accretion_radius"])
+    toroidal = poloidal = None
+    if values["field_strength"].value != 0:
+        toroidal = ToroidalField(B0=values["field_strength"], reference_radius=values["reference_radius"],
+                                 scale_height=values["field_scale_height"], power_law_index=1.0,
+                                 inner_radius=values["accretion_radius"])
+    if values["poloidal_field_strength"].value != 0:
+        # anchored in the disk: each field line turns with the Keplerian rate of its footpoint
+        poloidal = HourglassField(B0=values["poloidal_field_strength"], scale_height=values["poloidal_scale_height"],
+                                  flare=values["poloidal_flare"], profile=values["poloidal_profile"],
+                                  keplerian_mass=values["star_mass"],
+                                  inner_radius=values["accretion_radius"])
+    if (toroidal or poloidal) is not None and values["magnetisation"] != 0:
+        field = toroidal + poloidal if toroidal is not None and poloidal is not None else (toroidal or poloidal)
+        # the magnetisation is given for the toroidal field when there is one
         qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"],
-                                              values["reference_radius"], field)
+                                              values["reference_radius"], toroidal or poloidal)
         charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
     particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
     viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
