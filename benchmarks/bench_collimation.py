@@ -1,6 +1,8 @@
-"""Does a vertical field component collimate the disk's outflow?  The jet with a uniform B_z added.
+"""Does a vertical field component collimate the disk's outflow?  The jet with a uniform B_z added, or a rotating field.
 
-Run with ``python -m benchmarks.bench_collimation [--n 3000] [--t-end "2 yr"] [--bz 0 0.3 1]``.
+Run with ``python -m benchmarks.bench_collimation [--n 3000] [--t-end "2 yr"] [--bz 0 0.3 1]``, or
+``python -m benchmarks.bench_collimation --rotating [--n 10000] [--t-end "6 yr"]`` for the scene of
+``examples/collimated_jet.toml`` (a rotating hourglass field), one row per year.
 
 Each case is the ``accretion_disk`` scene with its defaults and a uniform
 vertical field ``B_z = bz |B0|`` added to the toroidal one (``FieldSum``).
@@ -69,13 +71,48 @@ def run_case(bz_factor, n, t_end):
     return disk_row(sim, values, history), float(sim.units.unit("velocity").to("km/s"))
 
 
+def rotating_rows(n, t_end):
+    """Yearly diagnostics rows of ``examples/collimated_jet.toml`` at ``n`` particles up to ``t_end`` (a string)."""
+    from pathlib import Path
+
+    import astropy.units as u
+
+    from diskjet.diagnostics import disk_row
+    from diskjet.scenes import load_scene
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "collimated_jet.toml"
+    scene = load_scene(str(path), overrides=[f"n_particles={n}", f'run.t_end="{t_end}"'])
+    values = scene.parameters
+    sim = scene.build()
+    sim._ensure_initialised()
+    history = {}
+    disk_row(sim, values, history)
+    km_s = float(sim.units.unit("velocity").to("km/s"))
+    end = u.Quantity(t_end).to_value(u.yr)
+    for t in np.arange(1.0, end + 1e-9, 1.0):
+        sim.evolve(t * u.yr)
+        yield t, disk_row(sim, values, history), km_s
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=3000)
     parser.add_argument("--t-end", default="2 yr")
     parser.add_argument("--bz", type=float, nargs="*", default=[0.0, 0.3, 1.0],
                         help="B_z in units of |B0| (default 0 0.3 1)")
+    parser.add_argument("--rotating", action="store_true",
+                        help="the scene of examples/collimated_jet.toml instead, one row per year")
     args = parser.parse_args(argv)
+    if args.rotating:
+        print(f"examples/collimated_jet.toml, N = {args.n}\n")
+        print("| t [yr] | jet north [solMass] | jet south [solMass] | disk [solMass] | escaped [solMass] | "
+              "opening angle [deg] | mean jet speed [km/s] |")
+        print("|---|---|---|---|---|---|---|")
+        for t, row, km_s in rotating_rows(args.n, args.t_end):
+            print(f"| {t:.0f} | {row['mass_jet_north']:.3e} | {row['mass_jet_south']:.3e} | {row['mass_disk']:.3e} | "
+                  f"{row['mass_escaped']:.2e} | {np.degrees(row['jet_opening_angle']):.1f} | "
+                  f"{row['jet_speed_mean'] * km_s:.3g} |", flush=True)
+        return
     print(f"accretion_disk, N = {args.n}, t = {args.t_end}, uniform B_z added\n")
     print("| B_z / abs(B0) | jet north [solMass] | jet south [solMass] | disk [solMass] | opening angle [deg] | "
           "mean jet speed [km/s] |")

@@ -19,7 +19,7 @@ def figures_of_the_script():
 def test_every_figure_is_made_shown_and_small():
     made = figures_of_the_script()
     shown = set(re.findall(r"\]\(([\w]+\.png)\)", (GALLERY / "index.md").read_text(encoding="utf-8")))
-    assert len(made) == 7 and made == shown, (made, shown)
+    assert len(made) == 8 and made == shown, (made, shown)
     for name in made:
         path = GALLERY / name
         assert path.is_file(), f"{name}: run python docs/gallery/make_gallery.py"

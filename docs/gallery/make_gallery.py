@@ -3,8 +3,9 @@
     python docs/gallery/make_gallery.py [OUTDIR] [--quick] [--only NAME ...]
 
 Writes ``shock_tube.png``, ``sedov.png``, ``gyration_drift.png``,
-``rebound_kepler.png``, ``disk_equilibrium.png``, ``viscous_ring.png`` and
-``jet_formation.png`` (default: next to this script), each a few tens of kB.
+``rebound_kepler.png``, ``disk_equilibrium.png``, ``viscous_ring.png``,
+``jet_formation.png`` and ``collimated_jet.png`` (default: next to this
+script), each a few tens of kB.
 Every number in a figure comes from a run made here, compared with an exact or
 independent solution of :mod:`diskjet.validation`.  ``--quick`` runs every
 figure at a much lower resolution (a check that the script works, as in
@@ -321,6 +322,47 @@ def jet_formation(outdir, quick, workdir):
     return _save(fig, outdir / "jet_formation.png")
 
 
+def collimated_jet(outdir, quick, workdir):
+    """The collimated jet of a rotating hourglass field: edge-on column density, opening angle and speed."""
+    n = 1000 if quick else 4000
+    t_end = 1.5 if quick else 6.0
+    rotating = dict(field_strength=1 * u.mG, poloidal_field_strength=0.5 * u.mG)
+    cases = (("toroidal field alone (default)", dict(), "0.4"),
+             ("rotating hourglass + toroidal, $q B_0 > 0$", rotating, "tab:red"),
+             ("rotating hourglass + toroidal, $q B_0 < 0$", dict(rotating, field_strength=-1 * u.mG), "tab:blue"))
+    fig, (left, middle, right) = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True,
+                                              gridspec_kw={"width_ratios": [0.9, 1, 1]})
+    for k, (label, parameters, color) in enumerate(cases):
+        scene = diskjet.make_scene("accretion_disk", n_particles=n, t_end=t_end * u.yr,
+                                   run={"n_snapshots": 2, "diagnostics_per_snapshot": 12}, **parameters)
+        outrun = workdir / f"collimated_{k}"
+        diskjet.run_scene(scene, outrun, overwrite=True, progress=False)
+        ds = diskjet.open_run(outrun)
+        middle.plot(ds.time, ds.jet_opening_angle, "-", color=color, label=label)
+        right.plot(ds.time, ds.jet_speed_mean, "-", color=color)
+        if k == 1:
+            snap = read_snapshot(outrun / "snapshots.nc", -1)
+            pos = snap["position"].to_value(u.AU)
+            h = snap["smoothing_length"].to_value(u.AU)
+            image, extent = column_density(pos, snap["mass"].to_value(u.g), h, axes=(0, 2),
+                                           extent=(-12, 12, -19, 19), n_pixels=200)   # g / au^2
+            sigma = image / u.AU.to(u.cm) ** 2
+            top = sigma.max()
+            shown = left.imshow(np.log10(np.maximum(sigma, top * 1e-4)), origin="lower", extent=extent,
+                                cmap="magma", aspect="equal", interpolation="nearest")
+            fig.colorbar(shown, ax=left, label=r"log$_{10}$ column density [g cm$^{-2}$]", shrink=0.9)
+            left.set(xlabel="x [au]", ylabel="z [au]",
+                     title=f"edge-on at t = {snap['time'].to_value(u.yr):.1f} yr, rotating field")
+    v_inner = np.sqrt(const.G * const.M_sun / u.AU).to_value(u.km / u.s)
+    right.axhline(v_inner, color="k", lw=0.6, ls=":")
+    right.text(0.1, v_inner + 1, "orbital speed at the inner edge", fontsize=6.5)
+    middle.set(xlabel="t [yr]", ylabel="jet opening angle [deg]",
+               title=f"{n} particles: mass-weighted angle from the axis")
+    middle.legend(fontsize=6.5, loc="lower left")
+    right.set(xlabel="t [yr]", ylabel="mean jet speed [km/s]", title="the rotating field does work")
+    return _save(fig, outdir / "collimated_jet.png")
+
+
 FIGURES = {
     "shock_tube": shock_tube,
     "sedov": sedov_blast,
@@ -329,8 +371,9 @@ FIGURES = {
     "disk_equilibrium": disk_equilibrium,
     "viscous_ring": viscous_ring_figure,
     "jet_formation": jet_formation,
+    "collimated_jet": collimated_jet,
 }
-NEEDS_WORKDIR = {"disk_equilibrium", "viscous_ring", "jet_formation"}
+NEEDS_WORKDIR = {"disk_equilibrium", "viscous_ring", "jet_formation", "collimated_jet"}
 
 
 def main(argv=None):
