@@ -405,7 +405,7 @@ class Simulation:
                                   f"below round-off.", ids=s["ids"][bad], cause="smoothing-length")
         clock = self.profile.lap("density", clock)
         core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-        tree.refit(s["position"], s["support_radius"])
+        tree.update_radii(s["support_radius"])  # the positions have not moved since the tree was fit
         self.tree = tree
         if np.any(self._period > 0):
             self._check_minimum_image(tree)

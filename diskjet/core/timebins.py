@@ -166,30 +166,69 @@ def active_leaves(leaves, start, count, mask):
 
 
 @njit(cache=True)
-def _node_max_bins(bins, start, count, nxt):
-    # largest bin in every node, bottom-up (children follow their parent in pre-order)
+def _node_bin_range(bins, mask, start, count, nxt):
+    # per node: the largest bin of the particles with mask set (-1: none) and the smallest bin of all,
+    # bottom-up (children follow their parent in pre-order)
     n_nodes = start.size
     node_max = np.empty(n_nodes, dtype=np.int64)
+    node_min = np.empty(n_nodes, dtype=np.int64)
     for node in range(n_nodes - 1, -1, -1):
         if nxt[node] == node + 1:
-            b = bins[start[node]]
-            for j in range(start[node] + 1, start[node] + count[node]):
-                b = max(b, bins[j])
-            node_max[node] = b
+            b = -1
+            low = bins[start[node]]
+            for j in range(start[node], start[node] + count[node]):
+                low = min(low, bins[j])
+                if mask[j]:
+                    b = max(b, bins[j])
         else:
             c = node + 1
             b = node_max[c]
+            low = node_min[c]
             while c < nxt[node]:
                 b = max(b, node_max[c])
+                low = min(low, node_min[c])
                 c = nxt[c]
-            node_max[node] = b
-    return node_max
+        node_max[node] = b
+        node_min[node] = low
+    return node_max, node_min
+
+
+@njit(cache=True)
+def _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period):
+    # the leaves that may hold a particle to raise: within reach of a leaf with sources, and holding a bin
+    # more than levels_apart below the sources' largest (a walk from each leaf with sources)
+    reached = np.zeros(nxt.size, dtype=np.bool_)
+    n_nodes = nxt.size
+    for li in range(leaves.size):
+        source = leaves[li]
+        required = node_max[source] - levels_apart
+        if node_max[source] < 0:
+            continue
+        node = 0
+        while node < n_nodes:
+            reach = max(rmax[source], rmax[node])
+            if node_min[node] < required and box_box_distance2(lower, upper, source, node, period) < reach * reach:
+                if nxt[node] == node + 1:
+                    reached[node] = True
+                    node = nxt[node]
+                else:
+                    node += 1
+            else:
+                node = nxt[node]
+    return reached
 
 
 @njit(parallel=True, cache=True)
 def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count, nxt, lower, upper, rmax, period,
             bins, tick_start, tick_end, woken_end):
     """Saitoh & Makino (2009) limiter: no particle more than ``levels_apart`` bins above a neighbour's.
+
+    The particles that start a step now are the sources: a neighbour of one of
+    them whose bin is more than ``levels_apart`` below its new bin is raised
+    (woken if it is inside a step).  Only they change bins, so between two of
+    a particle's steps the condition can break only by motion, and the
+    particle's next step start (at least as soon as its neighbours' in lower
+    bins) restores it.
 
     Parameters
     ----------
@@ -215,7 +254,9 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         Number of particles woken.
     """
     top = np.int64(1) << np.int64(n_levels - 1)
-    node_max = _node_max_bins(bins, start, count, nxt)
+    node_max, node_min = _node_bin_range(bins, mask, start, count, nxt)
+    # most leaves are far from every source, or hold no bin low enough: found first, and skipped below
+    reached = _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period)
     # the pass reads the bins as they were and writes the raised ones: no cascade within a pass, and no
     # dependence on the order in which the threads take the leaves
     given = bins.copy()
@@ -230,7 +271,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
             low = min(low, given[j])
         for j in range(s, s + c):
             woken_end[j] = -1
-        if node_max[0] - levels_apart <= low:
+        if not reached[leaf] or node_max[0] - levels_apart <= low:
             continue
         need = np.empty(c, dtype=np.int64)
         for k in range(c):
@@ -251,7 +292,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
                         # the particles of this leaf whose bin asks for more, within reach of j
                         for i in range(start[node], start[node] + count[node]):
                             b = given[i] - levels_apart
-                            if b <= need[k]:
+                            if b <= need[k] or not mask[i]:
                                 continue
                             dx = min_image(pos[i, 0] - pos[j, 0], period[0])
                             dy = min_image(pos[i, 1] - pos[j, 1], period[1])

@@ -143,6 +143,28 @@ def build_nodes(keys, leaf_size):
 
 
 @njit(cache=True)
+def node_radii(support_radius, start, count, nxt, rmax):
+    """The largest support radius of every node, bottom-up, into ``rmax`` (as :func:`node_bounds` gives it)."""
+    for node in range(start.size - 1, -1, -1):
+        if nxt[node] == node + 1:  # leaf
+            s = start[node]
+            r = support_radius[s]
+            for j in range(s + 1, s + count[node]):
+                if support_radius[j] > r:
+                    r = support_radius[j]
+            rmax[node] = r
+        else:
+            c = node + 1
+            r = rmax[c]
+            c = nxt[c]
+            while c < nxt[node]:
+                if rmax[c] > r:
+                    r = rmax[c]
+                c = nxt[c]
+            rmax[node] = r
+
+
+@njit(cache=True)
 def node_bounds(pos, support_radius, start, count, nxt):
     """Tight bounding boxes and the largest support radius of every node (bottom-up)."""
     n_nodes = start.size
@@ -379,6 +401,10 @@ class Tree:
     def refit(self, pos, support_radius):
         """Recompute node boxes after particles moved, keeping the topology (code units)."""
         self.lower, self.upper, self.rmax = node_bounds(pos, support_radius, self.start, self.count, self.next)
+
+    def update_radii(self, support_radius):
+        """Recompute the nodes' largest support radii in place after ``h`` changed and no particle moved."""
+        node_radii(support_radius, self.start, self.count, self.next, self.rmax)
 
     @property
     def arrays(self):

@@ -1,6 +1,7 @@
 """Boundaries: periodic boxes for test problems and an open escape sphere for disks."""
 import numpy as np
 
+from ..core import integrate as core_integrate
 from ..parameters import Parameter, Piece
 from .base import PhysicsPiece
 
@@ -85,10 +86,11 @@ class OpenBoundary(PhysicsPiece):
     def after_drift(self, sim):
         """Remove the particles outside the escape sphere, keeping what they carried."""
         s = sim._state
+        # a scan without temporaries first: it runs after every drift, and almost always finds no one
+        if core_integrate.count_outside(s["position"], self._centre, self._radius) == 0:
+            return
         offset = s["position"] - self._centre
         outside = np.einsum("ij,ij->i", offset, offset) > self._radius ** 2
-        if not outside.any():
-            return
         m = s["mass"][outside]
         v = s["velocity"][outside]
         self.escaped_mass_code += float(m.sum())
