@@ -32,11 +32,11 @@ WIDER = ['outer_radius="100 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="1
 
 #: name -> (description, overrides, simulated time)
 CASES = {
-    "wide": ("R_out/R_in = 30, toroidal field (the scene's default field and charges)", WIDE, "2 yr"),
+    "wide": ("R_out/R_in = 30, toroidal field (the scene's default field, charges and C_g = 0.3)", WIDE, "2 yr"),
     "wide-neutral": ("R_out/R_in = 30, no field (orbit and Courant criteria only)", WIDE + ['field_strength="0 G"'],
                      "2 yr"),
-    "wide-cg03": ("R_out/R_in = 30, toroidal field, gyration step C_g = 0.3 (drift error 0.2%)",
-                  WIDE + ["gyration_factor=0.3"], "2 yr"),
+    "wide-cg01": ("R_out/R_in = 30, toroidal field, gyration step C_g = 0.1 (drift error 0.02%)",
+                  WIDE + ["gyration_factor=0.1"], "2 yr"),
     "wider": ("R_out/R_in = 100, toroidal field", WIDER, "4 yr"),
 }
 

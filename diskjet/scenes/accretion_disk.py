@@ -82,8 +82,9 @@ PARAMETERS = (
     Parameter("poloidal_profile", "choice", "smooth", choices=("sheet", "smooth"),
               doc="hourglass lines cross the disk vertically (smooth) or leave it inclined (sheet)"),
     Parameter("magnetisation", "number", 2.0, doc="omega_c / Omega_K at R0 (its sign is the sign of q; 0: neutral)"),
-    Parameter("gyration_factor", "number", 0.1, minimum=0, strict=True,
-              doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (drift error ~ C_g^2 / 48)"),
+    Parameter("gyration_factor", "number", 0.3, minimum=0, strict=True,
+              doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (drift error ~ C_g^2 / 48, "
+                  "0.2% at 0.3)"),
     Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
     Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
