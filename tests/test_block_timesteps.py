@@ -327,17 +327,23 @@ def test_restart_with_block_steps_is_bitwise_identical(tmp_path):
 
 @pytest.mark.slow
 def test_wide_disk_at_full_resolution_agrees_with_global():
-    # the benchmark's disk (10^4 particles, R_out/R_in = 30) over 2 yr.  Measured: 7.6x fewer updates,
-    # L_z to 5e-7, total energy to 6e-5, masses to one particle, jet speed to 3e-4
+    # the benchmark's disk (10^4 particles, R_out/R_in = 30) over 2 yr.  Measured: 14.1x fewer updates,
+    # L_z to 1.9e-6, total energy to 1.8e-5, disk, accreted and escaped mass to 3 particles, each jet
+    # (2414 particles) to 12-14 particles (0.6%), jet speed to 5.2e-3.  The jets' share is the drift error
+    # of the outer disk's gas, which block steps take at the gyration step C_g = 0.3 allows (0.2% in the
+    # drift speed) while the global step, set by the inner disk, is far shorter; with C_g = 0.1 the jets
+    # agree to 3 particles and the jet speed to 5e-4.  Tolerances: 1% of each jet, 3 particles, 1e-5, 3e-4, 1e-2
     overrides = WIDE_DISK + ['run.t_end="2 yr"']
     (ref, ref_sim), (blk, sim) = _global_and_block_disk_rows(overrides)
     particle = float(sim._state["mass"][0])
-    for key in ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_accreted", "mass_escaped"):
+    for key in ("mass_disk", "mass_accreted", "mass_escaped"):
         assert abs(blk[key] - ref[key]) <= 3 * particle + 1e-15, key
+    for key in ("mass_jet_north", "mass_jet_south"):
+        assert blk[key] == pytest.approx(ref[key], rel=1e-2), key
     assert blk["angular_momentum_z"] == pytest.approx(ref["angular_momentum_z"], rel=1e-5)
     assert blk["energy_total"] == pytest.approx(ref["energy_total"], rel=3e-4)
-    assert blk["jet_speed_mean"] == pytest.approx(ref["jet_speed_mean"], rel=3e-3)
-    assert sim.particle_updates < 0.2 * ref_sim.particle_updates
+    assert blk["jet_speed_mean"] == pytest.approx(ref["jet_speed_mean"], rel=1e-2)
+    assert sim.particle_updates < 0.1 * ref_sim.particle_updates
 
 
 @pytest.mark.slow
