@@ -165,41 +165,47 @@ def active_leaves(leaves, start, count, mask):
     return out[:found].copy()
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def _node_bin_range(bins, mask, start, count, nxt):
-    # per node: the largest bin of the particles with mask set (-1: none) and the smallest bin of all,
-    # bottom-up (children follow their parent in pre-order)
+    # per node: the largest bin of the particles with mask set (-1: none) and the smallest bin of all;
+    # the leaves (every particle) in parallel, then the other nodes bottom-up (children follow their parent)
     n_nodes = start.size
     node_max = np.empty(n_nodes, dtype=np.int64)
     node_min = np.empty(n_nodes, dtype=np.int64)
+    for node in prange(n_nodes):
+        if nxt[node] != node + 1:
+            continue
+        b = -1
+        low = bins[start[node]]
+        for j in range(start[node], start[node] + count[node]):
+            low = min(low, bins[j])
+            if mask[j]:
+                b = max(b, bins[j])
+        node_max[node] = b
+        node_min[node] = low
     for node in range(n_nodes - 1, -1, -1):
         if nxt[node] == node + 1:
-            b = -1
-            low = bins[start[node]]
-            for j in range(start[node], start[node] + count[node]):
-                low = min(low, bins[j])
-                if mask[j]:
-                    b = max(b, bins[j])
-        else:
-            c = node + 1
-            b = node_max[c]
-            low = node_min[c]
-            while c < nxt[node]:
-                b = max(b, node_max[c])
-                low = min(low, node_min[c])
-                c = nxt[c]
+            continue
+        c = node + 1
+        b = node_max[c]
+        low = node_min[c]
+        while c < nxt[node]:
+            b = max(b, node_max[c])
+            low = min(low, node_min[c])
+            c = nxt[c]
         node_max[node] = b
         node_min[node] = low
     return node_max, node_min
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period):
     # the leaves that may hold a particle to raise: within reach of a leaf with sources, and holding a bin
-    # more than levels_apart below the sources' largest (a walk from each leaf with sources)
+    # more than levels_apart below the sources' largest (a walk from each leaf with sources; the walks
+    # only ever set flags, so they may run in any order)
     reached = np.zeros(nxt.size, dtype=np.bool_)
     n_nodes = nxt.size
-    for li in range(leaves.size):
+    for li in prange(leaves.size):
         source = leaves[li]
         required = node_max[source] - levels_apart
         if node_max[source] < 0:

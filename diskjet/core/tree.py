@@ -164,47 +164,51 @@ def node_radii(support_radius, start, count, nxt, rmax):
             rmax[node] = r
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def node_bounds(pos, support_radius, start, count, nxt):
-    """Tight bounding boxes and the largest support radius of every node (bottom-up)."""
+    """Tight bounding boxes and the largest support radius of every node (leaves in parallel, then bottom-up)."""
     n_nodes = start.size
     lower = np.empty((n_nodes, 3))
     upper = np.empty((n_nodes, 3))
     rmax = np.empty(n_nodes)
+    # the leaves hold every particle: their scans are the O(N) part, and independent
+    for node in prange(n_nodes):
+        if nxt[node] != node + 1:
+            continue
+        s = start[node]
+        for k in range(3):
+            lower[node, k] = pos[s, k]
+            upper[node, k] = pos[s, k]
+        r = support_radius[s]
+        for j in range(s + 1, s + count[node]):
+            for k in range(3):
+                x = pos[j, k]
+                if x < lower[node, k]:
+                    lower[node, k] = x
+                if x > upper[node, k]:
+                    upper[node, k] = x
+            if support_radius[j] > r:
+                r = support_radius[j]
+        rmax[node] = r
     for node in range(n_nodes - 1, -1, -1):
-        if nxt[node] == node + 1:  # leaf
-            s = start[node]
+        if nxt[node] == node + 1:
+            continue
+        c = node + 1
+        for k in range(3):
+            lower[node, k] = lower[c, k]
+            upper[node, k] = upper[c, k]
+        r = rmax[c]
+        c = nxt[c]
+        while c < nxt[node]:
             for k in range(3):
-                lower[node, k] = pos[s, k]
-                upper[node, k] = pos[s, k]
-            r = support_radius[s]
-            for j in range(s + 1, s + count[node]):
-                for k in range(3):
-                    x = pos[j, k]
-                    if x < lower[node, k]:
-                        lower[node, k] = x
-                    if x > upper[node, k]:
-                        upper[node, k] = x
-                if support_radius[j] > r:
-                    r = support_radius[j]
-            rmax[node] = r
-        else:
-            c = node + 1
-            for k in range(3):
-                lower[node, k] = lower[c, k]
-                upper[node, k] = upper[c, k]
-            r = rmax[c]
+                if lower[c, k] < lower[node, k]:
+                    lower[node, k] = lower[c, k]
+                if upper[c, k] > upper[node, k]:
+                    upper[node, k] = upper[c, k]
+            if rmax[c] > r:
+                r = rmax[c]
             c = nxt[c]
-            while c < nxt[node]:
-                for k in range(3):
-                    if lower[c, k] < lower[node, k]:
-                        lower[node, k] = lower[c, k]
-                    if upper[c, k] > upper[node, k]:
-                        upper[node, k] = upper[c, k]
-                if rmax[c] > r:
-                    r = rmax[c]
-                c = nxt[c]
-            rmax[node] = r
+        rmax[node] = r
     return lower, upper, rmax
 
 
