@@ -209,20 +209,12 @@ def preset_field(x, y, z, kinds, params):
 def footpoint_radius(x, y, z, kind, row):
     """Cylindrical radius where the field line of one component through ``(x, y, z)`` crosses the midplane.
 
-    Defined for VERTICAL (``R``), HOURGLASS (``R / g(z)``) and DIPOLE
-    (``r^3 / R^2``, inf on the axis) components; -1 for the others.
+    Defined for HOURGLASS components (``R / g(z)``, the only ones that
+    rotate with Keplerian footpoints); -1 for the others.
     """
-    R2 = x * x + y * y
-    if kind == VERTICAL:
-        return math.sqrt(R2)
     if kind == HOURGLASS:
         t = math.tanh(abs(z) / row[1])
-        return math.sqrt(R2) / (1.0 + row[2] * (t * t if row[3] != 0.0 else t))
-    if kind == DIPOLE:
-        if R2 == 0.0:
-            return math.inf
-        r2 = R2 + z * z
-        return r2 * math.sqrt(r2) / R2
+        return math.sqrt(x * x + y * y) / (1.0 + row[2] * (t * t if row[3] != 0.0 else t))
     return -1.0
 
 
