@@ -245,11 +245,14 @@ def field_and_drift(x, y, z, kinds, params, rotation):
     (float, float, float, float, float, float)
         ``Bx, By, Bz`` [code magnetic field] and ``ux, uy, uz`` [code velocity].
     """
-    bx, by, bz = preset_field(x, y, z, kinds, params)
-    ex = 0.0
-    ey = 0.0
-    ez = 0.0
+    bx = by = bz = 0.0
+    ex = ey = ez = 0.0
     for c in range(kinds.size):
+        # component by component, summed in the order preset_field sums them
+        cx, cy, cz = preset_field(x, y, z, kinds[c:c + 1], params[c:c + 1])
+        bx += cx
+        by += cy
+        bz += cz
         mode = rotation[c, 0]
         if mode == ROTATION_NONE:
             continue
@@ -258,7 +261,6 @@ def field_and_drift(x, y, z, kinds, params, rotation):
         else:
             foot = max(footpoint_radius(x, y, z, kinds[c], params[c]), rotation[c, 2])
             spin = math.sqrt(rotation[c, 1] / (foot * foot * foot))
-        cx, cy, cz = preset_field(x, y, z, kinds[c:c + 1], params[c:c + 1])
         # u_c = spin (-y, x, 0); E_c = -u_c x B_c
         ux = -spin * y
         uy = spin * x
