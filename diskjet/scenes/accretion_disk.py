@@ -155,11 +155,12 @@ def build_accretion_disk(values, units, timestepping=None):
                                   flare=values["poloidal_flare"], profile=values["poloidal_profile"],
                                   keplerian_mass=values["star_mass"],
                                   inner_radius=values["accretion_radius"])
-    if (toroidal or poloidal) is not None and values["magnetisation"] != 0:
-        field = toroidal + poloidal if toroidal is not None and poloidal is not None else (toroidal or poloidal)
+    parts = [part for part in (toroidal, poloidal) if part is not None]
+    if parts and values["magnetisation"] != 0:
+        field = sum(parts)
         # the magnetisation is given for the toroidal field when there is one
         qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"],
-                                              values["reference_radius"], toroidal or poloidal)
+                                              values["reference_radius"], parts[0])
         charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
     particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
     viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
