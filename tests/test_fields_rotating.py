@@ -136,7 +136,7 @@ def test_bead_on_a_rotating_straight_field_line_slides_out_as_cosh():
     assert strong[3] > 6.0
 
 
-@pytest.mark.parametrize("lean, flung", [(20.0, False), (40.0, True)])
+@pytest.mark.parametrize("lean, flung", [(25.0, False), (35.0, True)])
 def test_keplerian_field_lines_fling_gas_out_only_when_they_lean_more_than_30_degrees(lean, flung):
     # footpoint R_f = 1 on a line leaving the midplane at `lean` degrees (tan = k R_f / z0), starting just above
     # the plane in corotation; omega_c = 100 Omega_K ties it to the line
@@ -151,10 +151,12 @@ def test_keplerian_field_lines_fling_gas_out_only_when_they_lean_more_than_30_de
         sim.evolve(t_end=t * code("time"))
         heights.append(abs(sim._state["position"][0, 2]))
     if flung:
-        # growth rate sqrt(3 sin^2 - cos^2) Omega_K = 0.48 at 40 deg: 0.01 -> beyond 1 au within the 3 orbits
+        # growth rate sqrt(3 sin^2 - cos^2) Omega_K = 0.56 at 35 deg: 0.01 -> beyond 1 au within the 3 orbits
+        # (measured 6.5 au; 11 au at 40 deg)
         assert max(heights) > 1.0
     else:
-        # a stable oscillation along the line about the footpoint (amplitude ~ the start, 0.01)
+        # a stable oscillation along the line about the footpoint, of the starting amplitude (measured 0.0094;
+        # 0.0098 at 20 deg)
         assert max(heights) < 0.03
 
 
