@@ -382,12 +382,19 @@ def rotate(vx, vy, vz, wx, wy, wz, dt, scheme, residual):
 
 
 @njit(parallel=True, cache=True)
-def rotation_half_kick(active, vel, acc, qm, omega, residual, dt_half, scheme):
+def rotation_half_kick(active, vel, acc, qm, omega, residual, drift, dt_half, scheme):
     """Half kick of the active particles with the magnetic rotation in its middle.
 
     Charged particles (``qm != 0``) get ``v += a dt_half/2; rotate about
     omega_c by dt_half; v += a dt_half/2``; neutral ones get the plain kick
     ``v += a dt_half`` (bit for bit the Simulation's own kick).
+
+    In a rotating field (``drift`` of shape (N, 3)) the push is
+    ``(q/m)(E + v x B) = (v - u) x omega_c`` with ``u`` fixed during the kick
+    (the position is), so ``v - u`` is rotated instead: the speed in the frame
+    of the field lines is kept, and the field does the work ``(q/m) E . v``.
+    The round-off bookkeeping of :func:`rotate` is then not used, since ``u``
+    changes from step to step.
 
     Parameters
     ----------
@@ -403,13 +410,17 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, dt_half, scheme):
         (from :func:`gyration_vectors`; read only where ``qm != 0``).
     residual : float64 array (N,)
         Round-off deficit of ``|v|^2`` left by each particle's last rotation
-        [code velocity^2] (see :func:`rotate`); updated.
+        [code velocity^2] (see :func:`rotate`); updated (static fields only).
+    drift : float64 array (N, 3) or (0, 3)
+        Drift ``u = E x B / |B|^2`` of rotating field lines [code velocity]
+        (from :func:`drift_gyration_vectors`), or empty for a static field.
     dt_half : float
         Half step [code time].
     scheme : int
         EXACT or BORIS rotation angle.
     """
     h = 0.5 * dt_half
+    rotating = drift.shape[0] > 0
     for a in prange(active.size):
         i = active[a]
         if qm[i] == 0.0:
@@ -419,8 +430,16 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, dt_half, scheme):
         vx = vel[i, 0] + acc[i, 0] * h
         vy = vel[i, 1] + acc[i, 1] * h
         vz = vel[i, 2] + acc[i, 2] * h
-        vx, vy, vz, residual[i] = rotate(vx, vy, vz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half, scheme,
-                                         residual[i])
+        if rotating:
+            ux, uy, uz = drift[i, 0], drift[i, 1], drift[i, 2]
+            vx, vy, vz, _ = rotate(vx - ux, vy - uy, vz - uz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half,
+                                   scheme, 0.0)
+            vx += ux
+            vy += uy
+            vz += uz
+        else:
+            vx, vy, vz, residual[i] = rotate(vx, vy, vz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half, scheme,
+                                             residual[i])
         vel[i, 0] = vx + acc[i, 0] * h
         vel[i, 1] = vy + acc[i, 1] * h
         vel[i, 2] = vz + acc[i, 2] * h
@@ -483,33 +502,6 @@ def drift_gyration_vectors(active, pos, qm, kinds, params, rotation, omega, drif
         drift[i, 2] = uz
         largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
     return largest
-
-
-@njit(parallel=True, cache=True)
-def drift_half_kick(active, vel, acc, qm, omega, drift, dt_half, scheme):
-    """:func:`rotation_half_kick` in a rotating field: the velocity relative to the field lines is rotated.
-
-    ``(q/m)(E + v x B) = (v - u) x omega_c`` with ``u`` fixed during the kick
-    (the position is), so ``v - u`` turns exactly as ``v`` does in a static
-    field: the speed in the frame of the field lines is kept, and the work
-    the field does is ``(q/m) E . v``.  The round-off bookkeeping of
-    :func:`rotate` is not used, since ``u`` changes from step to step.
-    """
-    h = 0.5 * dt_half
-    for a in prange(active.size):
-        i = active[a]
-        if qm[i] == 0.0:
-            for k in range(3):
-                vel[i, k] += acc[i, k] * dt_half
-            continue
-        ux, uy, uz = drift[i, 0], drift[i, 1], drift[i, 2]
-        wx = vel[i, 0] + acc[i, 0] * h - ux
-        wy = vel[i, 1] + acc[i, 1] * h - uy
-        wz = vel[i, 2] + acc[i, 2] * h - uz
-        wx, wy, wz, _ = rotate(wx, wy, wz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half, scheme, 0.0)
-        vel[i, 0] = wx + ux + acc[i, 0] * h
-        vel[i, 1] = wy + uy + acc[i, 1] * h
-        vel[i, 2] = wz + uz + acc[i, 2] * h
 
 
 @njit(parallel=True, cache=True)

@@ -48,6 +48,10 @@ DEFAULT_GYRATION_FACTOR = 0.1
 
 _EVALUATION_UNITS = UnitSystem(u.AU, u.solMass)
 
+#: what the half kick passes for the arrays a push does not use
+_NO_DRIFT = np.zeros((0, 3))
+_NO_RESIDUAL = np.zeros(0)
+
 
 def _row(*values):
     row = np.zeros(core_lorentz.N_PARAMS)
@@ -1057,17 +1061,16 @@ class Lorentz(PhysicsPiece):
         if not self._charged(sim, b):
             return False
         s = sim._state
-        if b.rotation is not None:
-            self._gyration_vectors(sim, b)
-            core_lorentz.drift_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, b.drift,
-                                         dt_half, self._scheme)
-            return True
-        residual = s.get(RESIDUAL)
-        if residual is None or residual.shape != b.qm.shape:
-            residual = s[RESIDUAL] = np.zeros(b.qm.shape)
+        if b.rotation is None:
+            residual = s.get(RESIDUAL)
+            if residual is None or residual.shape != b.qm.shape:
+                residual = s[RESIDUAL] = np.zeros(b.qm.shape)
+        else:
+            residual = _NO_RESIDUAL  # a rotating push keeps no round-off residual (u changes every step)
         self._gyration_vectors(sim, b)
+        drift = _NO_DRIFT if b.rotation is None else b.drift
         core_lorentz.rotation_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
-                                        dt_half, self._scheme)
+                                        drift, dt_half, self._scheme)
         return True
 
     def drift(self, sim, dt):
