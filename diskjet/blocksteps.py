@@ -57,8 +57,15 @@ REBUILD_FRACTION = 1.0
 #: do not fall to half their step at the first small decrease of their criterion
 ALIGN_MARGIN = 0.8
 
-#: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time]
-BLOCK_ARRAYS = {"time_bin": np.int64, "tick_start": np.int64, "tick_end": np.int64, "dt_desired": np.float64}
+#: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time],
+#: tick to which h, rho and the predicted velocity and energy were last brought
+BLOCK_ARRAYS = {"time_bin": np.int64, "tick_start": np.int64, "tick_end": np.int64, "dt_desired": np.float64,
+                "tick_predicted": np.int64}
+
+#: the particles that active ones read are those within this factor of the force pass's reach of an active leaf;
+#: above the density pass's cache margin (1.05), and room for the growth of a predicted ``h`` since the tree's
+#: radii were last set from it
+READ_MARGIN = 1.1
 
 
 class BlockSteps:
@@ -90,6 +97,8 @@ class BlockSteps:
         self._rebuild = True
         self._periodic = bool(np.any(sim._period > 0))
         self._woken_end = np.empty(0, dtype=np.int64)
+        self._no_flags = np.zeros(0, dtype=np.bool_)
+        self._read_flags = None  # the leaves the current substep read, while they cover the limiter's reach
         self._everyone = np.empty(0, dtype=np.int64)
         s = sim._state
         for name, dtype in BLOCK_ARRAYS.items():
@@ -203,21 +212,29 @@ class BlockSteps:
                               f"Likely cause: a particle pair that came very close, a density spike or an "
                               f"unresolved shock.", ids=s["ids"][[i]], cause="timestep-collapse")
 
-    def _limit(self, mask, now):
-        """Run the limiter on the current tree; return the woken particles (their old ``tick_end`` kept)."""
+    def _limit(self, mask, now, within_reach=None):
+        """Run the limiter on the current tree; return the woken particles and the ``tick_end`` they had.
+
+        ``within_reach``: node flags of a superset of the leaves within reach of the particles ``mask``
+        (the leaves the substep read), or None.
+        """
         sim = self.sim
         s = sim._state
         tree = sim.tree
         if self._woken_end.size != sim.n:
-            self._woken_end = np.empty(sim.n, dtype=np.int64)
+            self._woken_end = np.full(sim.n, -1, dtype=np.int64)  # kept at -1 between calls
+        flags = self._no_flags if within_reach is None else within_reach
         n_woken = core_timebins.limiter(tree.leaves, mask, now, self.levels, self.apart, s["position"],
                                         s["support_radius"], tree.start, tree.count, tree.next, tree.lower,
                                         tree.upper, tree.rmax, tree.period, s["time_bin"], s["tick_start"],
-                                        s["tick_end"], self._woken_end)
+                                        s["tick_end"], self._woken_end, flags)
         if n_woken == 0:
-            return np.empty(0, dtype=np.int64)
+            return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
         self.woken += int(n_woken)
-        return np.flatnonzero(self._woken_end >= 0)
+        woken = np.flatnonzero(self._woken_end >= 0)
+        ends = self._woken_end[woken]
+        self._woken_end[woken] = -1
+        return woken, ends
 
     def _plan_next(self, previous):
         """Length of the next cycle from the desired steps of every particle (all synchronised now)."""
@@ -308,6 +325,7 @@ class BlockSteps:
         clock = wallclock.perf_counter()
         core_timebins.start_cycle(s["dt_desired"], dt_top, self.levels, s["time_bin"], s["tick_start"],
                                   s["tick_end"])
+        s["tick_predicted"][...] = 0  # the last cycle ended with every particle predicted (all were active)
         self.now = 0
         self._rebuild = True
         everyone = self._all(sim.n)
@@ -349,9 +367,6 @@ class BlockSteps:
         s = sim._state  # pieces may have removed particles
         n = sim.n
         hydro = sim.hydro
-        if hydro is not None and n:
-            core_timebins.predict_density(s["smoothing_length"], s["density"], s["div_v"], dt_sub)
-            sim.profile.lap("drift", clock)
         self._tree()  # may reorder: the active set is found after it
         clock = wallclock.perf_counter()
         mask = s["tick_end"] == now
@@ -360,25 +375,35 @@ class BlockSteps:
         sim._active = active
         sim._active_mask = None if everyone else mask
         velocity = s["velocity"]
+        self._read_flags = flags = None
         if hydro is not None and n:
-            core_timebins.predict_vector(s["velocity"], s["acceleration"], s["tick_start"], s["tick_end"], now,
-                                         tick, s["velocity_predicted"])
-            if sim._energy_on:
-                core_timebins.predict_scalar(s["internal_energy"], s["du_dt"], s["tick_start"], s["tick_end"], now,
-                                             tick, s["internal_energy_predicted"])
-                u_eval = s["internal_energy_predicted"]
-            else:
-                u_eval = s.get("internal_energy", sim._no_energy)
-            velocity = s["velocity_predicted"]
-            sim.profile.lap("drift", clock)
-            s["acceleration"][active] = 0.0  # after the predictions, which use the old accelerations
             tree = sim.tree
             if everyone:
-                leaves, passes_mask = tree.leaves, sim._all_particles
+                leaves, passes_mask, read = tree.leaves, sim._all_particles, self._all(n)
             else:
                 leaves = core_timebins.active_leaves(tree.leaves, tree.start, tree.count, mask)
                 passes_mask = mask
-            sim._hydro_passes(tree, leaves, passes_mask, active, self._all(n), velocity, u_eval, 0.0)
+                flags = core_timebins.read_leaves(leaves, READ_MARGIN, tree.next, tree.lower, tree.upper, tree.rmax,
+                                                  tree.period)
+                read = core_timebins.flagged_particles(tree.leaves, flags, tree.start, tree.count)
+            # only the particles that the active ones read are brought to the current tick (the others when
+            # they are read, or at the end of the cycle, when every particle is active)
+            if sim._energy_on:
+                u_base, du_dt, u_eval = s["internal_energy"], s["du_dt"], s["internal_energy_predicted"]
+            else:
+                u_base, du_dt, u_eval = sim._no_energy, sim._no_energy, s.get("internal_energy", sim._no_energy)
+            core_timebins.predict_particles(read, now, tick, hydro.support, s["smoothing_length"], s["density"],
+                                            s["div_v"], s["tick_predicted"], s["support_radius"], s["velocity"],
+                                            s["acceleration"], s["tick_start"], s["tick_end"],
+                                            s["velocity_predicted"], sim._energy_on, u_base, du_dt, u_eval)
+            tree.update_radii(s["support_radius"])
+            velocity = s["velocity_predicted"]
+            sim.profile.lap("drift", clock)
+            s["acceleration"][active] = 0.0  # after the predictions, which use the old accelerations
+            rmax_read = tree.rmax.copy() if flags is not None else None
+            sim._hydro_passes(tree, leaves, passes_mask, active, read, velocity, u_eval, 0.0)
+            if flags is not None and np.all(tree.rmax <= READ_MARGIN * rmax_read):
+                self._read_flags = flags  # they cover the limiter's reach with the new smoothing lengths
         else:
             s["acceleration"][active] = 0.0
         sim._piece_forces(velocity)
@@ -408,7 +433,10 @@ class BlockSteps:
         if active.size and float(s["dt_desired"][active].min()) < finest:
             self.clipped += int(np.count_nonzero(s["dt_desired"][active] < finest))
         core_timebins.next_bins(active, s["dt_desired"], dt_top, self.levels, now, s["time_bin"])
-        woken = self._limit(mask, now) if self._limiter_on() else np.empty(0, dtype=np.int64)
+        if self._limiter_on():
+            woken, woken_end = self._limit(mask, now, self._read_flags)
+        else:
+            woken = np.empty(0, dtype=np.int64)
         core_timebins.start_steps(active, now, self.levels, s["time_bin"], s["tick_start"], s["tick_end"])
         sim.profile.lap("timesteps", clock)
         self._kick(active, +1)  # opening half kicks of the next steps
@@ -416,7 +444,7 @@ class BlockSteps:
             # a woken particle's step was cut short: take back its opening kick, give the shorter one, and
             # move it to where that kick's drift would have taken it
             before = s["velocity"][woken]
-            self._kick(woken, -1, self._woken_end[woken] - s["tick_start"][woken])
+            self._kick(woken, -1, woken_end - s["tick_start"][woken])
             self._kick(woken, +1)
             clock = wallclock.perf_counter()
             core_timebins.shift_woken(woken, s["position"], s["velocity"], before, s["tick_start"], now, tick,

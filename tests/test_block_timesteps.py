@@ -76,16 +76,23 @@ def test_limiter_wakes_the_neighbours_of_a_short_step():
     active = np.zeros(n, dtype=np.bool_)
     active[centre] = True
     now = 6
-    woken_end = np.empty(n, dtype=np.int64)
-    woken = timebins.limiter(tree.leaves, active, now, levels, 2, pos, radius, tree.start, tree.count, tree.next,
-                             tree.lower, tree.upper, tree.rmax, tree.period, bins, start, end, woken_end)
     near = np.linalg.norm(pos - pos[centre], axis=1) < 0.25
     near[centre] = False
-    assert woken == near.sum() > 0
-    assert np.all(bins[near] == 4) and np.all(bins[~near & (np.arange(n) != centre)] == 0)
-    # a woken step ends at the next step of bin 6 (2 ticks): tick 8; the others keep theirs
-    assert np.all(end[near] == 8) and np.all(woken_end[near] == 1 << (levels - 1))
-    assert np.all(end[~near] == 1 << (levels - 1)) and np.all(woken_end[~near] == -1)
+    # the leaves within reach found by the limiter itself, or given as the leaves that the substep read
+    active_leaves = timebins.active_leaves(tree.leaves, tree.start, tree.count, active)
+    read = timebins.read_leaves(active_leaves, 1.1, tree.next, tree.lower, tree.upper, tree.rmax, tree.period)
+    assert 0 < read[tree.leaves].sum() < tree.leaves.size
+    for within_reach in (np.zeros(0, dtype=np.bool_), read):
+        b, s, e = bins.copy(), start.copy(), end.copy()
+        woken_end = np.full(n, -1, dtype=np.int64)
+        woken = timebins.limiter(tree.leaves, active, now, levels, 2, pos, radius, tree.start, tree.count,
+                                 tree.next, tree.lower, tree.upper, tree.rmax, tree.period, b, s, e, woken_end,
+                                 within_reach)
+        assert woken == near.sum() > 0
+        assert np.all(b[near] == 4) and np.all(b[~near & (np.arange(n) != centre)] == 0)
+        # a woken step ends at the next step of bin 6 (2 ticks): tick 8; the others keep theirs
+        assert np.all(e[near] == 8) and np.all(woken_end[near] == 1 << (levels - 1))
+        assert np.all(e[~near] == 1 << (levels - 1)) and np.all(woken_end[~near] == -1)
 
 
 def test_one_bin_is_the_global_leapfrog_bit_for_bit():

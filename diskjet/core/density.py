@@ -112,6 +112,19 @@ def _sums_and_divergence_leaf(kernel, h, support, kidx, r2, nfound, xi, yi, zi, 
 
 
 @njit(inline="always", cache=True)
+def _within(n_cand, cand_idx, d2, c2, idx, kidx, r2):
+    # the candidates with d2 < c2 into idx (particle), kidx (row of the leaf's table) and r2; without a
+    # branch: most candidates of a leaf are outside one particle's reach
+    nfound = 0
+    for k in range(n_cand):
+        idx[nfound] = cand_idx[k]
+        kidx[nfound] = k
+        r2[nfound] = d2[k]
+        nfound += d2[k] < c2
+    return nfound
+
+
+@njit(inline="always", cache=True)
 def _zeta_omega(soft_mode, h, rho, omega, r2, nfound, masses, rows):
     # zeta_i / Omega_i of adaptive kernel softening (Price & Monaghan 2007), zeta_i =
     # -h_i/(3 rho_i) sum_j m_j dphi(r_ij, h_i)/dh_i over the neighbours (i itself included);
@@ -260,20 +273,30 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
                     dy = yi - cand_dx[1, k]
                     dz = zi - cand_dx[2, k]
                     d2[k] = dx * dx + dy * dy + dz * dz
-                nfound = 0
-                for k in range(n_cand):
-                    # without a branch: most candidates of a leaf are outside one particle's reach
-                    idx[nfound] = cand_idx[k]
-                    kidx[nfound] = k
-                    r2[nfound] = d2[k]
-                    nfound += d2[k] < c2
-                # the predicted h is usually already converged: test it with one fused loop
-                rho_sum, drho_dh, dv, nn = _sums_and_divergence_leaf(kernel, hi, support, kidx, r2, nfound, xi, yi, zi,
-                                                                     vel[i, 0], vel[i, 1], vel[i, 2], cand_dx, cand)
-                rho_h = mass[i] * (h_fact / hi) ** 3
-                df = drho_dh + 3.0 * rho_h / hi
-                converged = df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df
+                nfound = _within(n_cand, cand_idx, d2, c2, idx, kidx, r2)
+                # Newton-Raphson on the leaf's rows, which hold every neighbour while support * h stays inside
+                # the cache radius (the predicted h usually converges at once, or after one step); one fused
+                # loop per iterate gives the sums, the divergence and the neighbour count together
+                converged = False
                 leaf_rows = True  # the neighbours are rows kidx of the leaf's table
+                for it in range(max_iterations):
+                    rho_sum, drho_dh, dv, nn = _sums_and_divergence_leaf(kernel, hi, support, kidx, r2, nfound,
+                                                                         xi, yi, zi, vel[i, 0], vel[i, 1], vel[i, 2],
+                                                                         cand_dx, cand)
+                    rho_h = mass[i] * (h_fact / hi) ** 3
+                    df = drho_dh + 3.0 * rho_h / hi
+                    if df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df:
+                        converged = True
+                        break
+                    h_new = hi - (rho_sum - rho_h) / df if df > 0.0 else (2.0 * hi if rho_sum < rho_h else 0.5 * hi)
+                    h_new = min(max(h_new, 0.5 * hi), 2.0 * hi)
+                    if support * h_new > cache_radius:
+                        if support * h_new > reach:
+                            break  # beyond the leaf's candidates: the per-particle search below
+                        cache_radius = min(_CACHE_MARGIN * support * h_new, reach)
+                        c2 = cache_radius * cache_radius
+                        nfound = _within(n_cand, cand_idx, d2, c2, idx, kidx, r2)
+                    hi = h_new
                 if not converged:
                     hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(
                         i, hi, mass[i], kernel, support, h_fact, tolerance, max_iterations, pos, mass, start, count,

@@ -140,6 +140,81 @@ def predict_density(h, rho, div_v, dt):
 
 
 @njit(parallel=True, cache=True)
+def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, radius, vel, acc, tick_start,
+                      tick_end, vel_out, energy, u, du_dt, u_out):
+    """Bring the particles ``idx`` to tick ``now``: what an active particle reads of its neighbours.
+
+    - ``h *= exp(div_v dt / 3)`` and ``rho`` with it (continuity, ``rho h^3``
+      kept), ``dt`` the time since ``tick_predicted``, which is set to ``now``;
+      ``div_v`` is constant between a particle's density updates, so a particle
+      brought forward once over several substeps is where it would be after
+      one prediction per substep;
+    - ``radius = support * h``;
+    - the velocity as :func:`predict_vector` gives it, the internal energy as
+      :func:`predict_scalar` (only with ``energy``: an energy equation).
+    """
+    for a in prange(idx.size):
+        i = idx[a]
+        d = div_v[i] * ((now - tick_predicted[i]) * tick)
+        if d != 0.0:
+            e = math.exp(d / 3.0)
+            h[i] *= e
+            rho[i] /= e * e * e
+        tick_predicted[i] = now
+        radius[i] = support * h[i]
+        f = ((now - tick_start[i]) - 0.5 * (tick_end[i] - tick_start[i])) * tick
+        for k in range(3):
+            vel_out[i, k] = vel[i, k] + acc[i, k] * f
+        if energy:
+            u_out[i] = u[i] + du_dt[i] * f
+
+
+@njit(parallel=True, cache=True)
+def read_leaves(sources, margin, nxt, lower, upper, rmax, period):
+    """Flags (one per node) of the leaves that a pass over the leaves ``sources`` may read.
+
+    A leaf is flagged when its box is within ``margin * max(rmax[source],
+    rmax[leaf])`` of a source's: the symmetric reach of the force pass, and,
+    with ``margin`` above the density pass's cache margin, the density pass's
+    too.  Walks from each source only ever set flags, so they run in any order.
+    """
+    flags = np.zeros(nxt.size, dtype=np.bool_)
+    n_nodes = nxt.size
+    for a in prange(sources.size):
+        source = sources[a]
+        node = 0
+        while node < n_nodes:
+            reach = margin * max(rmax[source], rmax[node])
+            if box_box_distance2(lower, upper, source, node, period) < reach * reach:
+                if nxt[node] == node + 1:
+                    flags[node] = True
+                    node = nxt[node]
+                else:
+                    node += 1
+            else:
+                node = nxt[node]
+    return flags
+
+
+@njit(cache=True)
+def flagged_particles(leaves, flags, start, count):
+    """The particles (int64, ascending) of the leaves with ``flags`` set."""
+    total = 0
+    for li in range(leaves.size):
+        if flags[leaves[li]]:
+            total += count[leaves[li]]
+    out = np.empty(total, dtype=np.int64)
+    k = 0
+    for li in range(leaves.size):
+        leaf = leaves[li]
+        if flags[leaf]:
+            for i in range(start[leaf], start[leaf] + count[leaf]):
+                out[k] = i
+                k += 1
+    return out
+
+
+@njit(parallel=True, cache=True)
 def viscosity_switch(active, alpha, div_v, h, sound_speed, alpha_min, alpha_max, decay, tick_start, tick_end, tick):
     """Morris & Monaghan switch (as :func:`diskjet.core.integrate.viscosity_switch`) over each particle's own step."""
     for a in prange(active.size):
@@ -226,7 +301,7 @@ def _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper,
 
 @njit(parallel=True, cache=True)
 def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count, nxt, lower, upper, rmax, period,
-            bins, tick_start, tick_end, woken_end):
+            bins, tick_start, tick_end, woken_end, within_reach):
     """Saitoh & Makino (2009) limiter: no particle more than ``levels_apart`` bins above a neighbour's.
 
     The particles that start a step now are the sources: a neighbour of one of
@@ -252,7 +327,11 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         Updated: an inactive particle that must wake gets the required bin
         and a step that ends at the next step of the bin that woke it.
     woken_end : int64 array (N,)
-        Set to the previous ``tick_end`` of each woken particle (``-1`` for the others).
+        ``-1`` on entry; set to the previous ``tick_end`` of each woken particle (the others are left at ``-1``).
+    within_reach : bool array (nodes,) or (0,)
+        Flags of a superset of the leaves within reach of the sources (the
+        leaves that the substep's passes read, :func:`read_leaves`), or empty:
+        the limiter then finds them itself.
 
     Returns
     -------
@@ -262,7 +341,10 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
     top = np.int64(1) << np.int64(n_levels - 1)
     node_max, node_min = _node_bin_range(bins, mask, start, count, nxt)
     # most leaves are far from every source, or hold no bin low enough: found first, and skipped below
-    reached = _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period)
+    if within_reach.size == nxt.size:
+        reached = within_reach
+    else:
+        reached = _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period)
     # the pass reads the bins as they were and writes the raised ones: no cascade within a pass, and no
     # dependence on the order in which the threads take the leaves
     given = bins.copy()
@@ -270,15 +352,11 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
     total = 0
     for li in prange(leaves.size):
         leaf = leaves[li]
+        if not reached[leaf] or node_max[0] - levels_apart <= node_min[leaf]:
+            continue
         s = start[leaf]
         c = count[leaf]
-        low = given[s]
-        for j in range(s + 1, s + c):
-            low = min(low, given[j])
-        for j in range(s, s + c):
-            woken_end[j] = -1
-        if not reached[leaf] or node_max[0] - levels_apart <= low:
-            continue
+        low = node_min[leaf]
         need = np.empty(c, dtype=np.int64)
         for k in range(c):
             need[k] = given[s + k]

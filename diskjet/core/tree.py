@@ -176,19 +176,18 @@ def node_bounds(pos, support_radius, start, count, nxt):
         if nxt[node] != node + 1:
             continue
         s = start[node]
-        for k in range(3):
-            lower[node, k] = pos[s, k]
-            upper[node, k] = pos[s, k]
+        # the running extremes in locals (registers), not in the output rows
+        lx, ly, lz = pos[s, 0], pos[s, 1], pos[s, 2]
+        ux, uy, uz = lx, ly, lz
         r = support_radius[s]
         for j in range(s + 1, s + count[node]):
-            for k in range(3):
-                x = pos[j, k]
-                if x < lower[node, k]:
-                    lower[node, k] = x
-                if x > upper[node, k]:
-                    upper[node, k] = x
-            if support_radius[j] > r:
-                r = support_radius[j]
+            x, y, z = pos[j, 0], pos[j, 1], pos[j, 2]
+            lx, ux = min(lx, x), max(ux, x)
+            ly, uy = min(ly, y), max(uy, y)
+            lz, uz = min(lz, z), max(uz, z)
+            r = max(r, support_radius[j])
+        lower[node, 0], lower[node, 1], lower[node, 2] = lx, ly, lz
+        upper[node, 0], upper[node, 1], upper[node, 2] = ux, uy, uz
         rmax[node] = r
     for node in range(n_nodes - 1, -1, -1):
         if nxt[node] == node + 1:
