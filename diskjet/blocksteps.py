@@ -43,6 +43,7 @@ leapfrog.
 import math
 import time as wallclock
 
+import numba
 import numpy as np
 
 from .core import integrate as core_integrate
@@ -56,6 +57,12 @@ REBUILD_FRACTION = 1.0
 #: the bins are aligned on this fraction of the shortest desired step, so that the shortest-stepping particles
 #: do not fall to half their step at the first small decrease of their criterion
 ALIGN_MARGIN = 0.8
+
+#: below this many particles the light passes of a substep (drift, refit, kicks, steps) run on one thread, the
+#: neighbour passes (density, forces, the limiter) on every thread: starting a parallel region costs ~3 us with
+#: spinning OpenMP threads and ~15 us with ``OMP_WAIT_POLICY=PASSIVE``, more than a light pass over a few
+#: thousand particles
+PARALLEL_MIN = 8192
 
 #: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time],
 #: tick to which h, rho and the predicted velocity and energy were last brought
@@ -99,12 +106,20 @@ class BlockSteps:
         self._woken_end = np.empty(0, dtype=np.int64)
         self._no_flags = np.zeros(0, dtype=np.bool_)
         self._read_flags = None  # the leaves the current substep read, while they cover the limiter's reach
+        self._threads = self._threads_now = 1  # the caller's Numba threads, and those in use
         self._everyone = np.empty(0, dtype=np.int64)
         s = sim._state
         for name, dtype in BLOCK_ARRAYS.items():
             s[name] = np.zeros(sim.n, dtype=dtype)
 
     # ------------------------------------------------------------ helpers
+    def _use_threads(self, items=None):
+        """Every thread for a neighbour pass (``items`` None) or ``items`` >= PARALLEL_MIN light ones, else one."""
+        k = self._threads if items is None or items >= PARALLEL_MIN else 1
+        if k != self._threads_now:
+            numba.set_num_threads(k)
+            self._threads_now = k
+
     def _all(self, n):
         if self._everyone.size != n:
             self._everyone = np.arange(n, dtype=np.int64)
@@ -334,9 +349,14 @@ class BlockSteps:
         for piece in sim._pieces:
             piece.after_forces(sim)  # the magnetic push's vectors after a restart (no-op otherwise)
         sim.profile.lap("timesteps", clock)
-        self._kick(everyone, +1)  # opening half kicks of every particle
-        while self.now < self.top:
-            self._substep(t0, dt_top)
+        self._threads = self._threads_now = numba.get_num_threads()
+        try:
+            self._use_threads(sim.n)
+            self._kick(everyone, +1)  # opening half kicks of every particle
+            while self.now < self.top:
+                self._substep(t0, dt_top)
+        finally:
+            self._use_threads()  # the caller's threads again
         sim._time = t0 + dt_top
         sim._active = self._all(sim.n)
         sim._active_mask = None
@@ -356,6 +376,7 @@ class BlockSteps:
             end = min(end, (now // step + 1) * step)
         dt_sub = (end - now) * tick
         sim.profile.lap("timesteps", clock)
+        self._use_threads(sim.n)
         self._body_kick(0.5 * dt_sub)
         clock = wallclock.perf_counter()
         core_integrate.drift(s["position"], s["velocity"], dt_sub, sim._box_lower, sim._period)
@@ -377,6 +398,7 @@ class BlockSteps:
         velocity = s["velocity"]
         self._read_flags = flags = None
         if hydro is not None and n:
+            self._use_threads()
             tree = sim.tree
             if everyone:
                 leaves, passes_mask, read = tree.leaves, sim._all_particles, self._all(n)
@@ -406,6 +428,7 @@ class BlockSteps:
                 self._read_flags = flags  # they cover the limiter's reach with the new smoothing lengths
         else:
             s["acceleration"][active] = 0.0
+        self._use_threads(active.size)
         sim._piece_forces(velocity)
         clock = wallclock.perf_counter()
         for piece in sim._pieces:
@@ -421,11 +444,12 @@ class BlockSteps:
             sim.step_range[0] = min(sim.step_range[0], float(lengths.min()) * tick)
             sim.step_range[1] = max(sim.step_range[1], float(lengths.max()) * tick)
         clock = wallclock.perf_counter()
-        sim._check_finite()
+        sim._check_finite(None if everyone else active)
         clock = sim.profile.lap("guards", clock)
         self._desired(active, True)
         self._check_collapse(active)
         if now >= top:
+            self._use_threads()
             sim._dt_next = self._plan_next(dt_top)
             sim.profile.lap("timesteps", clock)
             return
@@ -434,7 +458,9 @@ class BlockSteps:
             self.clipped += int(np.count_nonzero(s["dt_desired"][active] < finest))
         core_timebins.next_bins(active, s["dt_desired"], dt_top, self.levels, now, s["time_bin"])
         if self._limiter_on():
+            self._use_threads()
             woken, woken_end = self._limit(mask, now, self._read_flags)
+            self._use_threads(active.size)
         else:
             woken = np.empty(0, dtype=np.int64)
         core_timebins.start_steps(active, now, self.levels, s["time_bin"], s["tick_start"], s["tick_end"])

@@ -613,16 +613,22 @@ class Simulation:
         self.step_range = [np.inf, 0.0]
         return (low, high) if high > 0.0 else (np.nan, np.nan)
 
-    def _check_finite(self):
-        # a few vectorised reductions per step: cheap next to the passes
+    def _check_finite(self, rows=None):
+        # a few vectorised reductions per step: cheap next to the passes; block steps check the particles
+        # ``rows`` whose values a substep has just computed (the others only drifted with finite velocities)
         s = self._state
         for name in ("position", "velocity", "acceleration", "internal_energy", "density"):
             values = s.get(name)
-            if values is None or np.isfinite(values).all():
+            if values is None:
+                continue
+            if rows is not None:
+                values = values[rows]
+            if np.isfinite(values).all():
                 continue
             bad = ~np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1)
-            ids = s["ids"][bad]
-            k = np.nonzero(bad)[0][0]
+            where = np.nonzero(bad)[0] if rows is None else rows[bad]
+            ids = s["ids"][where]
+            k = where[0]
             detail = ", ".join(f"{key}={s[key][k]}" for key in ("position", "velocity", "density", "smoothing_length",
                                                               "internal_energy") if key in s)
             cause = ("a negative or zero internal energy or density (too large a step for a strong shock or "

@@ -342,14 +342,19 @@ class CentralMass(PhysicsPiece):
             pull = s[PULL] = np.zeros((sim.n, 3 * n_sinks))
         core_gravity.sink_pulls(sim._active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
                                 self._mode, self._G, pull)
+        self._acc_bodies = np.zeros((n_sinks, 3))
+        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                                 self._G, self._acc_bodies)
+        if sim._active_mask is not None and not np.any(self._moving & (self._soft > 0.0)):
+            # in the middle of a cycle only a moving softened sink's step reads the particles' reflex (a
+            # pass over every particle); the diagnostics read it, and the energy, at the cycle's end, when
+            # every particle is active
+            return
         if self._nobody.size != sim.n:
             self._nobody = np.zeros(sim.n, dtype=np.bool_)
         self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
                                                          self._mass, self._h, self._moving, self._mode, self._G,
                                                          update=self._nobody)
-        self._acc_bodies = np.zeros((n_sinks, 3))
-        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
-                                                 self._G, self._acc_bodies)
         self._acc += self._acc_bodies
         self._energy = e_gas + e_sinks
 
