@@ -58,11 +58,19 @@ REBUILD_FRACTION = 1.0
 #: do not fall to half their step at the first small decrease of their criterion
 ALIGN_MARGIN = 0.8
 
-#: below this many particles the light passes of a substep (drift, refit, kicks, steps) run on one thread, the
-#: neighbour passes (density, forces, the limiter) on every thread: starting a parallel region costs ~3 us with
-#: spinning OpenMP threads and ~15 us with ``OMP_WAIT_POLICY=PASSIVE``, more than a light pass over a few
-#: thousand particles
-PARALLEL_MIN = 8192
+#: below this many particles the light passes of a substep (drift, refit, predictions, EOS, kicks, steps) run on
+#: one thread, the neighbour passes (density, forces) on every thread: starting a parallel region costs ~3 us with
+#: spinning OpenMP threads and 15-70 us with ``OMP_WAIT_POLICY=PASSIVE`` (a sleeping thread is woken), more than a
+#: light pass over 1e4 particles (a drift of 1e4 takes ~20 us on one thread)
+PARALLEL_MIN = 32768
+
+#: the walks of the read set and of the limiter run on every thread from more leaves with active particles than
+#: this (at 31 leaves two threads are no faster than one, at 77 they are 1.4x faster: N = 1e4, wide disk)
+WALKS_PARALLEL_MIN = 48
+
+#: up to this many leaves with sources the limiter tests each against every leaf to raise, instead of walking the
+#: tree from each leaf to raise (a walk visits some hundred nodes)
+LIMITER_LIST_MAX = 64
 
 #: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time],
 #: tick to which h, rho and the predicted velocity and energy were last brought
@@ -105,6 +113,8 @@ class BlockSteps:
         self._periodic = bool(np.any(sim._period > 0))
         self._woken_end = np.empty(0, dtype=np.int64)
         self._no_flags = np.zeros(0, dtype=np.bool_)
+        self._no_leaves = np.zeros(0, dtype=np.int64)
+        self._active_leaves = None  # the leaves that hold the current substep's active particles
         self._read_flags = None  # the leaves the current substep read, while they cover the limiter's reach
         self._threads = self._threads_now = 1  # the caller's Numba threads, and those in use
         self._everyone = np.empty(0, dtype=np.int64)
@@ -113,12 +123,25 @@ class BlockSteps:
             s[name] = np.zeros(sim.n, dtype=dtype)
 
     # ------------------------------------------------------------ helpers
-    def _use_threads(self, items=None):
-        """Every thread for a neighbour pass (``items`` None) or ``items`` >= PARALLEL_MIN light ones, else one."""
-        k = self._threads if items is None or items >= PARALLEL_MIN else 1
+    def _set_threads(self, k):
         if k != self._threads_now:
             numba.set_num_threads(k)
             self._threads_now = k
+
+    def heavy(self):
+        """Every thread: for the neighbour passes (density, forces) of a substep."""
+        self._set_threads(self._threads)
+
+    def light(self):
+        """One thread below :data:`PARALLEL_MIN` particles: for the drift, refit, predictions, EOS, kicks and steps."""
+        self._set_threads(self._threads if self.sim.n >= PARALLEL_MIN else 1)
+
+    def _walks(self, sources):
+        """Every thread for the walks from more than :data:`WALKS_PARALLEL_MIN` leaves (read set, limiter)."""
+        if sources is None or sources.size > WALKS_PARALLEL_MIN:
+            self.heavy()
+        else:
+            self.light()
 
     def _all(self, n):
         if self._everyone.size != n:
@@ -227,11 +250,11 @@ class BlockSteps:
                               f"Likely cause: a particle pair that came very close, a density spike or an "
                               f"unresolved shock.", ids=s["ids"][[i]], cause="timestep-collapse")
 
-    def _limit(self, mask, now, within_reach=None):
+    def _limit(self, mask, now, within_reach=None, sources=None):
         """Run the limiter on the current tree; return the woken particles and the ``tick_end`` they had.
 
         ``within_reach``: node flags of a superset of the leaves within reach of the particles ``mask``
-        (the leaves the substep read), or None.
+        (the leaves the substep read), or None; ``sources``: the leaves that hold them, or None.
         """
         sim = self.sim
         s = sim._state
@@ -242,7 +265,9 @@ class BlockSteps:
         n_woken = core_timebins.limiter(tree.leaves, mask, now, self.levels, self.apart, s["position"],
                                         s["support_radius"], tree.start, tree.count, tree.next, tree.lower,
                                         tree.upper, tree.rmax, tree.period, s["time_bin"], s["tick_start"],
-                                        s["tick_end"], self._woken_end, flags)
+                                        s["tick_end"], self._woken_end, flags,
+                                        sources if sources is not None and sources.size <= LIMITER_LIST_MAX
+                                        else self._no_leaves)
         if n_woken == 0:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
         self.woken += int(n_woken)
@@ -351,12 +376,12 @@ class BlockSteps:
         sim.profile.lap("timesteps", clock)
         self._threads = self._threads_now = numba.get_num_threads()
         try:
-            self._use_threads(sim.n)
+            self.light()
             self._kick(everyone, +1)  # opening half kicks of every particle
             while self.now < self.top:
                 self._substep(t0, dt_top)
         finally:
-            self._use_threads()  # the caller's threads again
+            self.heavy()  # the caller's threads again
         sim._time = t0 + dt_top
         sim._active = self._all(sim.n)
         sim._active_mask = None
@@ -376,7 +401,7 @@ class BlockSteps:
             end = min(end, (now // step + 1) * step)
         dt_sub = (end - now) * tick
         sim.profile.lap("timesteps", clock)
-        self._use_threads(sim.n)
+        self.light()
         self._body_kick(0.5 * dt_sub)
         clock = wallclock.perf_counter()
         core_integrate.drift(s["position"], s["velocity"], dt_sub, sim._box_lower, sim._period)
@@ -396,17 +421,18 @@ class BlockSteps:
         sim._active = active
         sim._active_mask = None if everyone else mask
         velocity = s["velocity"]
-        self._read_flags = flags = None
+        self._read_flags = flags = self._active_leaves = None
         if hydro is not None and n:
-            self._use_threads()
             tree = sim.tree
             if everyone:
                 leaves, passes_mask, read = tree.leaves, sim._all_particles, self._all(n)
             else:
-                leaves = core_timebins.active_leaves(tree.leaves, tree.start, tree.count, mask)
+                leaves = self._active_leaves = core_timebins.active_leaves(tree.leaves, tree.start, tree.count, mask)
                 passes_mask = mask
+                self._walks(leaves)
                 flags = core_timebins.read_leaves(leaves, READ_MARGIN, tree.next, tree.lower, tree.upper, tree.rmax,
                                                   tree.period)
+                self.light()
                 read = core_timebins.flagged_particles(tree.leaves, flags, tree.start, tree.count)
             # only the particles that the active ones read are brought to the current tick (the others when
             # they are read, or at the end of the cycle, when every particle is active)
@@ -423,13 +449,15 @@ class BlockSteps:
             sim.profile.lap("drift", clock)
             s["acceleration"][active] = 0.0  # after the predictions, which use the old accelerations
             rmax_read = tree.rmax.copy() if flags is not None else None
-            sim._hydro_passes(tree, leaves, passes_mask, active, read, velocity, u_eval, 0.0)
+            sim._hydro_passes(tree, leaves, passes_mask, active, read, velocity, u_eval, 0.0, threads=self)
             if flags is not None and np.all(tree.rmax <= READ_MARGIN * rmax_read):
                 self._read_flags = flags  # they cover the limiter's reach with the new smoothing lengths
         else:
             s["acceleration"][active] = 0.0
-        self._use_threads(active.size)
+        if sim.self_gravity is not None:
+            self.heavy()  # its tree walk is a neighbour pass too
         sim._piece_forces(velocity)
+        self.light()
         clock = wallclock.perf_counter()
         for piece in sim._pieces:
             piece.after_forces(sim)
@@ -449,7 +477,7 @@ class BlockSteps:
         self._desired(active, True)
         self._check_collapse(active)
         if now >= top:
-            self._use_threads()
+            self.heavy()
             sim._dt_next = self._plan_next(dt_top)
             sim.profile.lap("timesteps", clock)
             return
@@ -458,9 +486,9 @@ class BlockSteps:
             self.clipped += int(np.count_nonzero(s["dt_desired"][active] < finest))
         core_timebins.next_bins(active, s["dt_desired"], dt_top, self.levels, now, s["time_bin"])
         if self._limiter_on():
-            self._use_threads()
-            woken, woken_end = self._limit(mask, now, self._read_flags)
-            self._use_threads(active.size)
+            self._walks(self._active_leaves)
+            woken, woken_end = self._limit(mask, now, self._read_flags, self._active_leaves)
+            self.light()
         else:
             woken = np.empty(0, dtype=np.int64)
         core_timebins.start_steps(active, now, self.levels, s["time_bin"], s["tick_start"], s["tick_end"])

@@ -375,12 +375,14 @@ class Simulation:
         active = self._active
         self._hydro_passes(tree, tree.leaves, self._all_particles, active, active, velocity, internal_energy, dt)
 
-    def _hydro_passes(self, tree, leaves, mask, active, eos_targets, velocity, internal_energy, dt):
+    def _hydro_passes(self, tree, leaves, mask, active, eos_targets, velocity, internal_energy, dt, threads=None):
         """Density, EOS, viscosity switch and hydro forces of the particles ``active`` (in ``leaves``).
 
         ``mask`` is the boolean (N,) form of ``active`` or an empty array for
-        every particle; the EOS runs on ``eos_targets`` (block steps: all
-        particles, so that inactive neighbours carry their predicted pressure).
+        every particle; the EOS runs on ``eos_targets`` (block steps: the
+        particles that active ones read, with their predicted density).
+        ``threads`` (block steps) has ``heavy()`` and ``light()``: the thread
+        counts of the neighbour passes and of the light ones between them.
         """
         s = self._state
         hydro = self.hydro
@@ -388,11 +390,15 @@ class Simulation:
         clock = wallclock.perf_counter()
         if self._wants_zeta and "zeta_omega" not in s:  # restored from a checkpoint written without it
             s["zeta_omega"] = np.zeros(self.n)
+        if threads is not None:
+            threads.heavy()
         core_density.density_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
                                   hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, 50,
                                   tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
                                   s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
                                   s.get("zeta_omega", self._no_zeta))
+        if threads is not None:
+            threads.light()
         if np.any(s["status"][active] != 0):
             bad = active[s["status"][active] != 0]
             k = bad[0]
@@ -430,6 +436,8 @@ class Simulation:
         grav_G, zeta, grav_pot = 0.0, self._no_zeta, self._no_zeta
         if self._gravity_pairs is not None:
             grav_G, zeta, grav_pot = self._gravity_pairs.hydro_pair_terms(self)
+        if threads is not None:
+            threads.heavy()
         core_forces.hydro_force_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
                                      s["support_radius"], s["density"], s["omega"], s["pressure"],
                                      s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
@@ -437,6 +445,8 @@ class Simulation:
                                      self._conductivity_alpha, self._energy_on, self._all_pairs,
                                      tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
                                      tree.period, s["acceleration"], du_dt, s["vsig_max"], grav_G, zeta, grav_pot)
+        if threads is not None:
+            threads.light()
         self.profile.lap("forces", clock)
 
     def _check_minimum_image(self, tree):

@@ -78,16 +78,19 @@ def test_limiter_wakes_the_neighbours_of_a_short_step():
     now = 6
     near = np.linalg.norm(pos - pos[centre], axis=1) < 0.25
     near[centre] = False
-    # the leaves within reach found by the limiter itself, or given as the leaves that the substep read
+    # the leaves within reach found by the limiter itself, or given as the leaves that the substep read; the
+    # sources found by walks, or given as a list of leaves
     active_leaves = timebins.active_leaves(tree.leaves, tree.start, tree.count, active)
     read = timebins.read_leaves(active_leaves, 1.1, tree.next, tree.lower, tree.upper, tree.rmax, tree.period)
     assert 0 < read[tree.leaves].sum() < tree.leaves.size
-    for within_reach in (np.zeros(0, dtype=np.bool_), read):
+    no_flags, no_leaves = np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64)
+    for within_reach, sources in ((no_flags, no_leaves), (read, no_leaves), (read, active_leaves),
+                                  (no_flags, active_leaves)):
         b, s, e = bins.copy(), start.copy(), end.copy()
         woken_end = np.full(n, -1, dtype=np.int64)
         woken = timebins.limiter(tree.leaves, active, now, levels, 2, pos, radius, tree.start, tree.count,
                                  tree.next, tree.lower, tree.upper, tree.rmax, tree.period, b, s, e, woken_end,
-                                 within_reach)
+                                 within_reach, sources)
         assert woken == near.sum() > 0
         assert np.all(b[near] == 4) and np.all(b[~near & (np.arange(n) != centre)] == 0)
         # a woken step ends at the next step of bin 6 (2 ticks): tick 8; the others keep theirs

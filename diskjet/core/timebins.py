@@ -299,9 +299,32 @@ def _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper,
     return reached
 
 
+@njit(inline="always", cache=True)
+def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start, count, lower, upper, rmax,
+                 period):
+    # the bins that the sources (mask) of leaf ``node`` ask of the particles s .. s + c - 1 within reach
+    for k in range(c):
+        j = s + k
+        if required <= need[k]:
+            continue
+        r = max(radius[j], rmax[node])
+        if box_distance2(pos[j, 0], pos[j, 1], pos[j, 2], lower, upper, node, period) >= r * r:
+            continue
+        for i in range(start[node], start[node] + count[node]):
+            b = given[i] - levels_apart
+            if b <= need[k] or not mask[i]:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+            reach_ij = max(radius[j], radius[i])
+            if dx * dx + dy * dy + dz * dz < reach_ij * reach_ij:
+                need[k] = b
+
+
 @njit(parallel=True, cache=True)
 def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count, nxt, lower, upper, rmax, period,
-            bins, tick_start, tick_end, woken_end, within_reach):
+            bins, tick_start, tick_end, woken_end, within_reach, sources):
     """Saitoh & Makino (2009) limiter: no particle more than ``levels_apart`` bins above a neighbour's.
 
     The particles that start a step now are the sources: a neighbour of one of
@@ -332,6 +355,10 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         Flags of a superset of the leaves within reach of the sources (the
         leaves that the substep's passes read, :func:`read_leaves`), or empty:
         the limiter then finds them itself.
+    sources : int64 array
+        The leaves that hold a particle with ``mask`` set, each tested
+        directly against every leaf to raise (a few of them), or empty: the
+        tree is walked from each such leaf instead.
 
     Returns
     -------
@@ -360,35 +387,29 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         need = np.empty(c, dtype=np.int64)
         for k in range(c):
             need[k] = given[s + k]
-        node = 0
-        while node < n_nodes:
-            required = node_max[node] - levels_apart
-            reach = max(rmax[leaf], rmax[node])
-            if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
-                if nxt[node] == node + 1:
-                    for k in range(c):
-                        j = s + k
-                        if required <= need[k]:
-                            continue
-                        r = max(radius[j], rmax[node])
-                        if box_distance2(pos[j, 0], pos[j, 1], pos[j, 2], lower, upper, node, period) >= r * r:
-                            continue
-                        # the particles of this leaf whose bin asks for more, within reach of j
-                        for i in range(start[node], start[node] + count[node]):
-                            b = given[i] - levels_apart
-                            if b <= need[k] or not mask[i]:
-                                continue
-                            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-                            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-                            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
-                            reach_ij = max(radius[j], radius[i])
-                            if dx * dx + dy * dy + dz * dz < reach_ij * reach_ij:
-                                need[k] = b
-                    node = nxt[node]
+        if sources.size:
+            # few source leaves: each is tested directly (cheaper than a walk from the root)
+            for a in range(sources.size):
+                node = sources[a]
+                required = node_max[node] - levels_apart
+                reach = max(rmax[leaf], rmax[node])
+                if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
+                    _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start, count,
+                                 lower, upper, rmax, period)
+        else:
+            node = 0
+            while node < n_nodes:
+                required = node_max[node] - levels_apart
+                reach = max(rmax[leaf], rmax[node])
+                if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
+                    if nxt[node] == node + 1:
+                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start,
+                                     count, lower, upper, rmax, period)
+                        node = nxt[node]
+                    else:
+                        node += 1
                 else:
-                    node += 1
-            else:
-                node = nxt[node]
+                    node = nxt[node]
         for k in range(c):
             j = s + k
             if need[k] <= given[j]:
