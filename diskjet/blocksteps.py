@@ -20,14 +20,18 @@ fixed bin, symplectic.  At every tick where some step ends (a *substep*):
    scheme stays symplectic for gravity;
 2. every particle is drifted (the inactive ones too: they are their active
    neighbours' neighbours), the sinks as well; accretion and escape;
-3. inactive particles are *predicted*: ``h`` and ``rho`` by the continuity
-   equation, ``v`` and ``u`` to first order in their own step, and their
-   pressure from the EOS, so that active particles see them where and as they are;
-4. the tree is refit to the drifted positions, and rebuilt (Morton sort, new
+3. the tree is refit to the drifted positions, and rebuilt (Morton sort, new
    topology) at the start of every cycle and whenever the particle updates
    since the last rebuild reach :data:`REBUILD_FRACTION` of N (at every
    substep in a periodic box, where a particle that wraps round would stretch
    a refit leaf across the box);
+4. the particles that the active ones read (those in the leaves within
+   :data:`READ_MARGIN` times the force pass's reach of a leaf with an active
+   particle) are *predicted*: ``h`` and ``rho`` by the continuity equation
+   from the tick they were last brought to, ``v`` and ``u`` to first order in
+   their own step, and their pressure from the EOS, so that active particles
+   see them where and as they are; the others wait until they are read, or
+   until the end of the cycle, when every particle is active;
 5. density and forces of the particles whose step ends now (the *active*
    ones), then their closing half kick, new steps with the growth limit and
    the Saitoh & Makino limiter (an inactive particle within reach of a much
@@ -365,6 +369,8 @@ class BlockSteps:
         clock = wallclock.perf_counter()
         core_timebins.start_cycle(s["dt_desired"], dt_top, self.levels, s["time_bin"], s["tick_start"],
                                   s["tick_end"])
+        if "tick_predicted" not in s:  # restored from a checkpoint written before the array existed
+            s["tick_predicted"] = np.zeros(sim.n, dtype=np.int64)
         s["tick_predicted"][...] = 0  # the last cycle ended with every particle predicted (all were active)
         self.now = 0
         self._rebuild = True

@@ -329,10 +329,36 @@ def test_restart_with_block_steps_is_bitwise_identical(tmp_path):
         assert np.array_equal(sim._state[name], restored._state[name]), name
     for key, value in sim.central_mass.checkpoint_state(sim).items():
         assert np.array_equal(value, restored.central_mass.checkpoint_state(restored)[key]), key
+    # a checkpoint written before the prediction ticks were kept (they restart at 0 with every cycle)
+    older = diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
+    del older._state["tick_predicted"]
+    older.evolve(scene.t_end)
+    for name in sim._state:
+        assert np.array_equal(sim._state[name], older._state[name]), name
     # a global-step simulation does not take a block-step checkpoint
     other = load_scene("accretion_disk", overrides=overrides[:-2] + ["run.n_snapshots=3"]).build()
     with pytest.raises(ValueError, match="block time steps"):
         other.load_checkpoint(tmp_path / "c.npz")
+
+
+def test_particles_that_no_active_one_reads_are_not_needed(monkeypatch):
+    # each substep brings forward only the particles within READ_MARGIN of the passes' reach; bringing every
+    # particle forward changes the result only by round-off (exp(a) exp(b) against exp(a + b) in the
+    # predicted h; measured 2e-14 relative over 56 substeps).  Particles read but not brought forward change
+    # it by far more: with half the reach (READ_MARGIN = 0.5) by 3e-8 in h and in the velocities.
+    from diskjet import blocksteps
+
+    overrides = WIDE_DISK + ["n_particles=800", 'run.t_end="0.5 yr"', "run.block_steps=true"]
+    scene = load_scene("accretion_disk", overrides=overrides)
+    some = scene.build()
+    some.evolve(scene.t_end)
+    monkeypatch.setattr(blocksteps, "READ_MARGIN", 1e30)  # every leaf is within reach
+    every = load_scene("accretion_disk", overrides=overrides).build()
+    every.evolve(scene.t_end)
+    assert every.particle_updates == some.particle_updates
+    for name in ("position", "velocity", "density", "smoothing_length"):
+        a, b = sorted_state(some, name), sorted_state(every, name)
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), name
 
 
 @pytest.mark.slow

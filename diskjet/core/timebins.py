@@ -105,41 +105,6 @@ def cap_desired(dt, bins, dt_top):
 
 
 @njit(parallel=True, cache=True)
-def predict_vector(base, rate, tick_start, tick_end, now, tick, out):
-    """``out = base + rate (now - start - (end - start)/2) tick``: each particle's value at tick ``now``.
-
-    ``base`` is the half-kicked velocity of the particle's current step, so for
-    a particle whose step ends at ``now`` this is the KDK prediction
-    ``v_1/2 + a dt/2``; for the others it is the velocity at ``now`` to first order.
-    """
-    for i in prange(base.shape[0]):
-        f = ((now - tick_start[i]) - 0.5 * (tick_end[i] - tick_start[i])) * tick
-        for k in range(3):
-            out[i, k] = base[i, k] + rate[i, k] * f
-
-
-@njit(parallel=True, cache=True)
-def predict_scalar(base, rate, tick_start, tick_end, now, tick, out):
-    """As :func:`predict_vector` for an (N,) array (the internal energy)."""
-    for i in prange(base.size):
-        f = ((now - tick_start[i]) - 0.5 * (tick_end[i] - tick_start[i])) * tick
-        out[i] = base[i] + rate[i] * f
-
-
-@njit(parallel=True, cache=True)
-def predict_density(h, rho, div_v, dt):
-    """``h *= exp(div_v dt / 3)``, ``rho *= exp(-div_v dt)`` for every particle (continuity equation).
-
-    Keeps ``rho = m (h_fact / h)^3`` of the inactive particles, whose
-    densities their active neighbours use; the active ones are solved afresh.
-    """
-    for i in prange(h.size):
-        d = div_v[i] * dt
-        h[i] *= math.exp(d / 3.0)
-        rho[i] *= math.exp(-d)
-
-
-@njit(parallel=True, cache=True)
 def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, radius, vel, acc, tick_start,
                       tick_end, vel_out, energy, u, du_dt, u_out):
     """Bring the particles ``idx`` to tick ``now``: what an active particle reads of its neighbours.
@@ -150,8 +115,12 @@ def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, ra
       brought forward once over several substeps is where it would be after
       one prediction per substep;
     - ``radius = support * h``;
-    - the velocity as :func:`predict_vector` gives it, the internal energy as
-      :func:`predict_scalar` (only with ``energy``: an energy equation).
+    - ``vel_out = vel + acc (now - start - (end - start)/2) tick``: ``vel`` is
+      the half-kicked velocity of the particle's current step, so for a
+      particle whose step ends at ``now`` this is the KDK prediction
+      ``v_1/2 + a dt/2``, for the others the velocity at ``now`` to first
+      order; ``u_out`` from ``u`` and ``du_dt`` alike (only with ``energy``,
+      an energy equation).
     """
     for a in prange(idx.size):
         i = idx[a]
