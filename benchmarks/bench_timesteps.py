@@ -167,9 +167,10 @@ def main(argv=None):
     lines += ["", f"## Where a block run spends its time ({first_case}, first run)\n", "```",
               block_sim.profile.table(), "```", "",
               "Notes:", "",
-              "- The saving is the ratio of particle updates less the work every substep does for all particles "
-              "(drift, predictions, EOS of the inactive gas, tree refit and the limiter's walk) and the extra "
-              "cost per particle of small active sets.",
+              "- The saving is the ratio of particle updates less what every substep costs whatever its "
+              "number of active particles (the drift and tree refit of all particles, the walks that find the "
+              "particles the active ones read and the limiter's leaves, the Python of a substep) and the extra "
+              "cost per particle of small active sets (a tree walk and a candidate table per leaf).",
               "- The ideal update ratio is set by the spread of the particles' own steps. With the scene's "
               "field the gyration criterion (C_g / |omega_c|, omega_c ~ 1/R) gives steps ~ R, without it the "
               "orbit and Courant criteria give steps ~ R^1 to R^1.5, so the neutral disk and the wider disk "
