@@ -81,7 +81,9 @@ def test_limiter_wakes_the_neighbours_of_a_short_step():
     # the leaves within reach found by the limiter itself, or given as the leaves that the substep read; the
     # sources found by walks, or given as a list of leaves
     active_leaves = timebins.active_leaves(tree.leaves, tree.start, tree.count, active)
-    read = timebins.read_leaves(active_leaves, 1.1, tree.next, tree.lower, tree.upper, tree.rmax, tree.period)
+    no_bins = np.zeros(0, dtype=np.int64)
+    read = timebins.reached_leaves(active_leaves, 1.1, 0, no_bins, no_bins, tree.next, tree.lower, tree.upper,
+                                   tree.rmax, tree.period)
     assert 0 < read[tree.leaves].sum() < tree.leaves.size
     no_flags, no_leaves = np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64)
     for within_reach, sources in ((no_flags, no_leaves), (read, no_leaves), (read, active_leaves),

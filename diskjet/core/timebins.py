@@ -138,33 +138,6 @@ def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, ra
             u_out[i] = u[i] + du_dt[i] * f
 
 
-@njit(parallel=True, cache=True)
-def read_leaves(sources, margin, nxt, lower, upper, rmax, period):
-    """Flags (one per node) of the leaves that a pass over the leaves ``sources`` may read.
-
-    A leaf is flagged when its box is within ``margin * max(rmax[source],
-    rmax[leaf])`` of a source's: the symmetric reach of the force pass, and,
-    with ``margin`` above the density pass's cache margin, the density pass's
-    too.  Walks from each source only ever set flags, so they run in any order.
-    """
-    flags = np.zeros(nxt.size, dtype=np.bool_)
-    n_nodes = nxt.size
-    for a in prange(sources.size):
-        source = sources[a]
-        node = 0
-        while node < n_nodes:
-            reach = margin * max(rmax[source], rmax[node])
-            if box_box_distance2(lower, upper, source, node, period) < reach * reach:
-                if nxt[node] == node + 1:
-                    flags[node] = True
-                    node = nxt[node]
-                else:
-                    node += 1
-            else:
-                node = nxt[node]
-    return flags
-
-
 @njit(cache=True)
 def flagged_particles(leaves, flags, start, count):
     """The particles (int64, ascending) of the leaves with ``flags`` set."""
@@ -243,29 +216,39 @@ def _node_bin_range(bins, mask, start, count, nxt):
 
 
 @njit(parallel=True, cache=True)
-def _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period):
-    # the leaves that may hold a particle to raise: within reach of a leaf with sources, and holding a bin
-    # more than levels_apart below the sources' largest (a walk from each leaf with sources; the walks
-    # only ever set flags, so they may run in any order)
-    reached = np.zeros(nxt.size, dtype=np.bool_)
+def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period):
+    """Flags (one per node) of the leaves within ``margin * max(rmax[source], rmax[leaf])`` of a leaf in ``sources``.
+
+    Without bin ranges (``node_max``, ``node_min`` empty) these are the leaves
+    that a pass over ``sources`` may read: the force pass's symmetric reach
+    and, with ``margin`` above the density pass's cache margin, the density
+    pass's too.  With the bin ranges of :func:`_node_bin_range` a leaf is
+    flagged only where it also holds a bin more than ``levels_apart`` below
+    the largest bin of the source's particles with the mask set (sources with
+    none are skipped): the leaves in which the limiter may raise a bin.  The
+    walks from each source only ever set flags, so they run in any order.
+    """
+    flags = np.zeros(nxt.size, dtype=np.bool_)
     n_nodes = nxt.size
-    for li in prange(leaves.size):
-        source = leaves[li]
-        required = node_max[source] - levels_apart
-        if node_max[source] < 0:
+    bins = node_max.size == n_nodes
+    for a in prange(sources.size):
+        source = sources[a]
+        required = node_max[source] - levels_apart if bins else 0
+        if bins and node_max[source] < 0:
             continue
         node = 0
         while node < n_nodes:
-            reach = max(rmax[source], rmax[node])
-            if node_min[node] < required and box_box_distance2(lower, upper, source, node, period) < reach * reach:
+            reach = margin * max(rmax[source], rmax[node])
+            if ((not bins or node_min[node] < required)
+                    and box_box_distance2(lower, upper, source, node, period) < reach * reach):
                 if nxt[node] == node + 1:
-                    reached[node] = True
+                    flags[node] = True
                     node = nxt[node]
                 else:
                     node += 1
             else:
                 node = nxt[node]
-    return reached
+    return flags
 
 
 @njit(inline="always", cache=True)
@@ -322,7 +305,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         ``-1`` on entry; set to the previous ``tick_end`` of each woken particle (the others are left at ``-1``).
     within_reach : bool array (nodes,) or (0,)
         Flags of a superset of the leaves within reach of the sources (the
-        leaves that the substep's passes read, :func:`read_leaves`), or empty:
+        leaves that the substep's passes read, :func:`reached_leaves`), or empty:
         the limiter then finds them itself.
     sources : int64 array
         The leaves that hold a particle with ``mask`` set, each tested
@@ -340,7 +323,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
     if within_reach.size == nxt.size:
         reached = within_reach
     else:
-        reached = _reached_leaves(leaves, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period)
+        reached = reached_leaves(leaves, 1.0, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period)
     # the pass reads the bins as they were and writes the raised ones: no cascade within a pass, and no
     # dependence on the order in which the threads take the leaves
     given = bins.copy()
