@@ -50,6 +50,7 @@ import time as wallclock
 import numba
 import numpy as np
 
+from .core import guards as core_guards
 from .core import integrate as core_integrate
 from .core import timebins as core_timebins
 from .core.tree import Tree
@@ -180,9 +181,11 @@ class BlockSteps:
         s = self.sim._state
         if lengths is None:
             lengths = s["tick_end"][idx] - s["tick_start"][idx]
-        values = np.unique(lengths)
+        shortest, longest = core_timebins.extremes(lengths)
+        # one step length (the usual case in a small substep) needs no sort
+        values = (shortest,) if shortest == longest else np.unique(lengths)
         for length in values:
-            group = idx if values.size == 1 else idx[lengths == length]
+            group = idx if shortest == longest else idx[lengths == length]
             self._gas_half_kick(group, sign * 0.5 * float(length) * self.tick)
 
     def _gas_half_kick(self, group, dt_half):
@@ -234,15 +237,14 @@ class BlockSteps:
             return
         s = sim._state
         ts = sim.timestep_code
-        dt = s["dt_desired"][active]
-        last = (s["tick_end"][active] - s["tick_start"][active]) * self.tick
-        k = int(np.argmin(dt))
-        collapsed = (dt < ts["min"]) | (dt * ts["collapse"] < last)
-        if not (collapsed.any() or sim._time + dt[k] == sim._time):
+        k = core_guards.collapsed_step(active, s["dt_desired"], s["tick_start"], s["tick_end"], self.tick,
+                                       ts["min"], ts["collapse"], sim._time)
+        if k < 0:
             return
         from .simulation import SimulationError
 
-        k = int(np.argmax(collapsed)) if collapsed.any() else k
+        dt = s["dt_desired"][active]
+        last = (s["tick_end"][active] - s["tick_start"][active]) * self.tick
         i = active[k]
         where = ""
         if sim.hydro is not None:
@@ -270,7 +272,8 @@ class BlockSteps:
                                         s["support_radius"], tree.start, tree.count, tree.next, tree.lower,
                                         tree.upper, tree.rmax, tree.period, s["time_bin"], s["tick_start"],
                                         s["tick_end"], self._woken_end, flags,
-                                        sources if sources is not None and sources.size <= LIMITER_LIST_MAX
+                                        sources if sources is not None and (within_reach is not None or
+                                                                            sources.size <= LIMITER_LIST_MAX)
                                         else self._no_leaves)
         if n_woken == 0:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
@@ -433,7 +436,7 @@ class BlockSteps:
             if everyone:
                 leaves, passes_mask, read = tree.leaves, sim._all_particles, self._all(n)
             else:
-                leaves = self._active_leaves = core_timebins.active_leaves(tree.leaves, tree.start, tree.count, mask)
+                leaves = self._active_leaves = core_timebins.leaves_holding(tree.leaves, tree.start, tree.count, active)
                 passes_mask = mask
                 self._walks(leaves)
                 flags = core_timebins.reached_leaves(leaves, READ_MARGIN, 0, self._no_leaves, self._no_leaves,

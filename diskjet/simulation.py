@@ -26,6 +26,7 @@ import numpy as np
 from .core import density as core_density
 from .core import eos as core_eos
 from .core import forces as core_forces
+from .core import guards as core_guards
 from .core import integrate as core_integrate
 from .core.kernels import neighbour_number
 from .core.tree import Tree, sort_order
@@ -209,6 +210,7 @@ class Simulation:
                                  self._box_lower, self._period)
         else:
             self._box_lower, self._period = np.zeros(3), np.zeros(3)
+        self._periodic = bool(np.any(self._period > 0))
 
         self.timestep_code = self._timestep_code()
         arrays["acceleration"] = np.zeros((n, 3))
@@ -399,7 +401,7 @@ class Simulation:
                                   s.get("zeta_omega", self._no_zeta))
         if threads is not None:
             threads.light()
-        if np.any(s["status"][active] != 0):
+        if core_guards.any_nonzero(s["status"], active):
             bad = active[s["status"][active] != 0]
             k = bad[0]
             raise SimulationError(f"smoothing length did not converge for {bad.size} particle(s) at t = "
@@ -413,7 +415,7 @@ class Simulation:
         core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
         tree.update_radii(s["support_radius"])  # the positions have not moved since the tree was fit
         self.tree = tree
-        if np.any(self._period > 0):
+        if self._periodic:
             self._check_minimum_image(tree)
         clock = self.profile.lap("tree", clock)
         core_eos.eos_pass(eos_targets, self._eos_kind, self._eos_params, s["position"], s["density"],
@@ -632,8 +634,10 @@ class Simulation:
             if values is None:
                 continue
             if rows is not None:
+                if core_guards.rows_finite(values.reshape(values.shape[0], -1), rows):
+                    continue
                 values = values[rows]
-            if np.isfinite(values).all():
+            elif np.isfinite(values).all():
                 continue
             bad = ~np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1)
             where = np.nonzero(bad)[0] if rows is None else rows[bad]

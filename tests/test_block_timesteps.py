@@ -100,6 +100,56 @@ def test_limiter_wakes_the_neighbours_of_a_short_step():
         assert np.all(e[~near] == 1 << (levels - 1)) and np.all(woken_end[~near] == -1)
 
 
+def test_leaves_holding_rows_are_the_active_leaves():
+    # the merge of sorted rows with the leaves (block steps) against the scan of a mask, on random subsets
+    rng = np.random.default_rng(5)
+    pos = rng.random((3000, 3))
+    order, keys = sort_order(pos)
+    tree = Tree(pos[order], np.full(3000, 0.05), np.zeros(3), keys=keys)
+    for size in (0, 1, 7, 100, 3000):
+        mask = np.zeros(3000, dtype=np.bool_)
+        mask[rng.choice(3000, size=size, replace=False)] = True
+        expected = timebins.active_leaves(tree.leaves, tree.start, tree.count, mask)
+        found = timebins.leaves_holding(tree.leaves, tree.start, tree.count, np.flatnonzero(mask))
+        assert np.array_equal(found, expected) and found.size <= size
+
+
+def test_reached_leaves_are_every_leaf_within_reach_of_a_source():
+    # the grouped walks against a test of every (source, leaf) pair, with and without bin ranges
+    rng = np.random.default_rng(6)
+    pos = rng.random((4000, 3)) ** 2  # dense in one corner, sparse elsewhere
+    order, keys = sort_order(pos)
+    pos = pos[order]
+    radius = rng.uniform(0.01, 0.08, size=4000)
+    tree = Tree(pos, radius, np.zeros(3), keys=keys)
+    leaves = tree.leaves
+    bins = rng.integers(0, 8, size=4000)
+    no_bins = np.zeros(0, dtype=np.int64)
+    for size in (1, 5, 40, leaves.size):
+        sources = np.sort(rng.choice(leaves, size=size, replace=False))
+        mask = np.zeros(4000, dtype=np.bool_)
+        for leaf in sources:
+            mask[tree.start[leaf]] = True
+        node_max, node_min = timebins._node_bin_range(bins, mask, tree.start, tree.count, tree.next)
+        for margin, apart, ranges in ((1.1, 0, False), (1.0, 2, True)):
+            flags = timebins.reached_leaves(sources, margin, apart, node_max if ranges else no_bins,
+                                            node_min if ranges else no_bins, tree.next, tree.lower, tree.upper,
+                                            tree.rmax, tree.period)
+            expected = np.zeros(tree.next.size, dtype=np.bool_)
+            for leaf in leaves:
+                for source in sources:
+                    if ranges and (node_max[source] < 0 or node_min[leaf] >= node_max[source] - apart):
+                        continue
+                    gap = np.maximum(np.maximum(tree.lower[leaf] - tree.upper[source],
+                                                tree.lower[source] - tree.upper[leaf]), 0.0)
+                    reach = margin * max(tree.rmax[source], tree.rmax[leaf])
+                    if gap @ gap < reach * reach:
+                        expected[leaf] = True
+                        break
+            assert np.array_equal(flags, expected), (size, ranges)
+            assert 0 < flags.sum()
+
+
 def test_one_bin_is_the_global_leapfrog_bit_for_bit():
     overrides = ["n_x=24", 'run.t_end="0.03 s"']
     ref = build("shock_tube", overrides, block=False)

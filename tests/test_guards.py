@@ -14,6 +14,7 @@ import pytest
 
 import diskjet
 from diskjet.cli import main
+from diskjet.core import guards
 from diskjet.interrupt import EXIT_NUMERICAL_FAILURE, LastGoodState, RunFailure
 from diskjet.io.checkpoint import read_checkpoint
 from diskjet.run import run_scene
@@ -63,8 +64,9 @@ def test_negative_internal_energy_is_caught():
     assert np.all(sim._state["internal_energy"][np.isin(sim._state["ids"], info.value.ids)] < 0)
 
 
-def test_step_collapse_after_a_kick_names_the_limiting_particle():
-    sim = lattice_box()
+@pytest.mark.parametrize("block", [False, True], ids=["global-steps", "block-steps"])
+def test_step_collapse_after_a_kick_names_the_limiting_particle(block):
+    sim = lattice_box(**({"block": True} if block else {}))
     sim.step()
     # a particle kicked to 1e5 times the sound speed: the Courant step falls by far more than collapse_factor=1000
     sim._state["velocity"][row_of(sim, 7)] = [1e5, 0.0, 0.0]
@@ -74,11 +76,49 @@ def test_step_collapse_after_a_kick_names_the_limiting_particle():
     assert info.value.ids.size == 1 and "limiting particle" in str(info.value)
 
 
-def test_step_below_min_step_is_a_collapse():
-    sim = lattice_box(min_step=1 * u.s)  # the Courant step here is about 0.03 s
+@pytest.mark.parametrize("block", [False, True], ids=["global-steps", "block-steps"])
+def test_step_below_min_step_is_a_collapse(block):
+    sim = lattice_box(min_step=1 * u.s, **({"block": True} if block else {}))  # the Courant step is about 0.03 s
     with pytest.raises(diskjet.SimulationError, match="collapsed") as info:
         sim.step()
     assert info.value.cause == "timestep-collapse"
+
+
+def test_compiled_checks_agree_with_numpy():
+    # the checks that block steps run on the particles of a substep, against numpy on random data
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=(200, 3))
+    rows = np.sort(rng.choice(200, size=40, replace=False))
+    assert guards.rows_finite(values, rows)
+    outside = np.setdiff1d(np.arange(200), rows)[5]
+    values[outside, 1] = np.nan
+    assert guards.rows_finite(values, rows)  # a NaN outside the rows is not theirs
+    values[rows[7], 2] = np.inf
+    assert not guards.rows_finite(values, rows)
+    status = np.zeros(200, dtype=np.int64)
+    status[outside] = 1
+    assert not guards.any_nonzero(status, rows)
+    status[rows[-1]] = 1
+    assert guards.any_nonzero(status, rows)
+
+    def reference(dt, last, min_step, collapse, time):
+        collapsed = (dt[rows] < min_step) | (dt[rows] * collapse < last[rows])
+        if collapsed.any():
+            return int(np.argmax(collapsed))
+        k = int(np.argmin(dt[rows]))
+        return k if time + dt[rows][k] == time else -1
+
+    tick = 0.5
+    tick_start = rng.integers(0, 8, size=200)
+    tick_end = tick_start + rng.integers(1, 8, size=200)
+    last = (tick_end - tick_start) * tick
+    for case in range(200):
+        dt = rng.uniform(0.01, 4.0, size=200)
+        time = 1e17 if case % 5 == 0 else 1.0  # at 1e17 no step of these advances the time
+        min_step = 0.05 if case % 3 == 0 else 0.0
+        expected = reference(dt, last, min_step, 1000.0 if case % 2 else 2.0, time)
+        assert guards.collapsed_step(rows, dt, tick_start, tick_end, tick, min_step,
+                                     1000.0 if case % 2 else 2.0, time) == expected
 
 
 def test_smoothing_length_that_cannot_converge():

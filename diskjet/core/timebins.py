@@ -168,6 +168,17 @@ def viscosity_switch(active, alpha, div_v, h, sound_speed, alpha_min, alpha_max,
 
 
 @njit(cache=True)
+def extremes(values):
+    """Smallest and largest entry of a non-empty 1D array, in one pass."""
+    low = values[0]
+    high = values[0]
+    for a in range(1, values.size):
+        low = min(low, values[a])
+        high = max(high, values[a])
+    return low, high
+
+
+@njit(cache=True)
 def active_leaves(leaves, start, count, mask):
     """The leaves that hold at least one particle with ``mask`` set."""
     out = np.empty(leaves.size, dtype=np.int64)
@@ -179,6 +190,27 @@ def active_leaves(leaves, start, count, mask):
                 out[found] = leaf
                 found += 1
                 break
+    return out[:found].copy()
+
+
+@njit(cache=True)
+def leaves_holding(leaves, start, count, rows):
+    """The leaves that hold at least one of the particles ``rows`` (as :func:`active_leaves`, without a mask).
+
+    ``rows`` must be sorted, and ``leaves`` in tree order (their particle
+    ranges follow each other and cover every particle), so one merge of the
+    two finds them: the work grows with ``rows`` and the leaves, not with N.
+    """
+    out = np.empty(min(leaves.size, rows.size), dtype=np.int64)
+    found = 0
+    li = 0
+    for a in range(rows.size):
+        i = rows[a]
+        while start[leaves[li]] + count[leaves[li]] <= i:
+            li += 1
+        if found == 0 or out[found - 1] != leaves[li]:
+            out[found] = leaves[li]
+            found += 1
     return out[:found].copy()
 
 
@@ -215,6 +247,56 @@ def _node_bin_range(bins, mask, start, count, nxt):
     return node_max, node_min
 
 
+#: source leaves taken together by a walk (consecutive in tree order, so near each other): the walk prunes with
+#: their common box, and tests each of them only at the leaves it reaches
+WALK_GROUP = 8
+#: "asks for no bin" (lower than any bin a source asks of its neighbours)
+NO_BIN = np.iinfo(np.int64).min
+
+
+@njit(inline="always", cache=True)
+def _gap2(lx, ly, lz, ux, uy, uz, lower, upper, node, period):
+    # squared distance between the box (lx, ly, lz)-(ux, uy, uz) and a node's box, as box_box_distance2
+    d2 = 0.0
+    for k in range(3):
+        lo = lx if k == 0 else (ly if k == 1 else lz)
+        hi = ux if k == 0 else (uy if k == 1 else uz)
+        gap = max(lower[node, k] - hi, lo - upper[node, k], 0.0)
+        L = period[k]
+        if L > 0.0 and gap > 0.0:
+            gap = min(gap, max(lower[node, k] - L - hi, lo - (upper[node, k] - L), 0.0),
+                      max(lower[node, k] + L - hi, lo - (upper[node, k] + L), 0.0))
+        d2 += gap * gap
+    return d2
+
+
+@njit(cache=True)
+def _source_groups(sources, levels_apart, node_max, lower, upper, rmax):
+    # per group of WALK_GROUP consecutive sources: the box around them, their largest radius and the highest
+    # bin that one of them asks of its neighbours (with bin ranges; a source with no masked particle asks for
+    # none, and a group with none asks for NO_BIN)
+    bins = node_max.size > 0
+    n_groups = (sources.size + WALK_GROUP - 1) // WALK_GROUP
+    box = np.empty((n_groups, 6))
+    radius = np.zeros(n_groups)
+    required = np.full(n_groups, NO_BIN if bins else 0, dtype=np.int64)
+    for g in range(n_groups):
+        for k in range(3):
+            box[g, k] = np.inf
+            box[g, 3 + k] = -np.inf
+        for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
+            s = sources[a]
+            if bins and node_max[s] < 0:
+                continue
+            for k in range(3):
+                box[g, k] = min(box[g, k], lower[s, k])
+                box[g, 3 + k] = max(box[g, 3 + k], upper[s, k])
+            radius[g] = max(radius[g], rmax[s])
+            if bins:
+                required[g] = max(required[g], node_max[s] - levels_apart)
+    return box, radius, required
+
+
 @njit(parallel=True, cache=True)
 def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period):
     """Flags (one per node) of the leaves within ``margin * max(rmax[source], rmax[leaf])`` of a leaf in ``sources``.
@@ -225,24 +307,38 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
     pass's too.  With the bin ranges of :func:`_node_bin_range` a leaf is
     flagged only where it also holds a bin more than ``levels_apart`` below
     the largest bin of the source's particles with the mask set (sources with
-    none are skipped): the leaves in which the limiter may raise a bin.  The
-    walks from each source only ever set flags, so they run in any order.
+    none are skipped): the leaves in which the limiter may raise a bin.
+
+    ``sources`` in tree order walk the tree in groups of :data:`WALK_GROUP`
+    (one walk per group, pruned with the group's box, its largest radius and
+    the highest bin it asks for; each source tested where the walk reaches a
+    leaf): the same
+    flags as one walk per source.  The walks only ever set flags, so they run
+    in any order.
     """
     flags = np.zeros(nxt.size, dtype=np.bool_)
     n_nodes = nxt.size
     bins = node_max.size == n_nodes
-    for a in prange(sources.size):
-        source = sources[a]
-        required = node_max[source] - levels_apart if bins else 0
-        if bins and node_max[source] < 0:
-            continue
+    box, radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
+    for g in prange(radius.size):
+        if bins and group_required[g] == NO_BIN:
+            continue  # no source of the group asks for a bin
+        lx, ly, lz, ux, uy, uz = box[g, 0], box[g, 1], box[g, 2], box[g, 3], box[g, 4], box[g, 5]
+        r_group = radius[g]
         node = 0
         while node < n_nodes:
-            reach = margin * max(rmax[source], rmax[node])
-            if ((not bins or node_min[node] < required)
-                    and box_box_distance2(lower, upper, source, node, period) < reach * reach):
+            reach = margin * max(r_group, rmax[node])
+            if ((not bins or node_min[node] < group_required[g])
+                    and _gap2(lx, ly, lz, ux, uy, uz, lower, upper, node, period) < reach * reach):
                 if nxt[node] == node + 1:
-                    flags[node] = True
+                    for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
+                        source = sources[a]
+                        if bins and (node_max[source] < 0 or node_min[node] >= node_max[source] - levels_apart):
+                            continue
+                        reach = margin * max(rmax[source], rmax[node])
+                        if box_box_distance2(lower, upper, source, node, period) < reach * reach:
+                            flags[node] = True
+                            break
                     node = nxt[node]
                 else:
                     node += 1
@@ -309,8 +405,10 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         the limiter then finds them itself.
     sources : int64 array
         The leaves that hold a particle with ``mask`` set, each tested
-        directly against every leaf to raise (a few of them), or empty: the
-        tree is walked from each such leaf instead.
+        directly against every leaf to raise, or empty: the tree is walked
+        from each such leaf instead.  With ``within_reach`` as well, the
+        limiter reads only the particles of the flagged leaves (which hold
+        the sources): its work is then independent of N.
 
     Returns
     -------
@@ -318,20 +416,51 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         Number of particles woken.
     """
     top = np.int64(1) << np.int64(n_levels - 1)
-    node_max, node_min = _node_bin_range(bins, mask, start, count, nxt)
-    # most leaves are far from every source, or hold no bin low enough: found first, and skipped below
-    if within_reach.size == nxt.size:
-        reached = within_reach
-    else:
-        reached = reached_leaves(leaves, 1.0, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period)
-    # the pass reads the bins as they were and writes the raised ones: no cascade within a pass, and no
-    # dependence on the order in which the threads take the leaves
-    given = bins.copy()
     n_nodes = start.size
+    # the pass reads the bins as they were (``given``) and writes the raised ones: no cascade within a pass, and
+    # no dependence on the order in which the threads take the leaves
+    if within_reach.size == n_nodes and sources.size:
+        # the sources and the leaves within their reach are known: bin ranges and bins as they were only
+        # there (the sources' largest masked bin, the reached leaves' smallest bin), no pass over every particle
+        reached = within_reach
+        node_max = np.empty(n_nodes, dtype=np.int64)
+        node_min = np.empty(n_nodes, dtype=np.int64)
+        given = np.empty(bins.size, dtype=np.int64)
+        for a in range(sources.size):
+            node = sources[a]
+            b = -1
+            for j in range(start[node], start[node] + count[node]):
+                given[j] = bins[j]  # (a source's leaf is among the flagged ones too)
+                if mask[j]:
+                    b = max(b, bins[j])
+            node_max[node] = b
+        for li in prange(leaves.size):
+            leaf = leaves[li]
+            if not reached[leaf]:
+                continue
+            low = bins[start[leaf]]
+            for j in range(start[leaf], start[leaf] + count[leaf]):
+                given[j] = bins[j]
+                low = min(low, bins[j])
+            node_min[leaf] = low
+        highest = -1
+        for a in range(sources.size):
+            highest = max(highest, node_max[sources[a]])
+    else:
+        node_max, node_min = _node_bin_range(bins, mask, start, count, nxt)
+        highest = node_max[0]
+        # most leaves are far from every source, or hold no bin low enough: found first, and skipped below
+        if within_reach.size == n_nodes:
+            reached = within_reach
+        else:
+            reached = reached_leaves(leaves, 1.0, levels_apart, node_max, node_min, nxt, lower, upper, rmax,
+                                     period)
+        given = bins.copy()
+    group_box, group_radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
     total = 0
     for li in prange(leaves.size):
         leaf = leaves[li]
-        if not reached[leaf] or node_max[0] - levels_apart <= node_min[leaf]:
+        if not reached[leaf] or highest - levels_apart <= node_min[leaf]:
             continue
         s = start[leaf]
         c = count[leaf]
@@ -340,14 +469,20 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         for k in range(c):
             need[k] = given[s + k]
         if sources.size:
-            # few source leaves: each is tested directly (cheaper than a walk from the root)
-            for a in range(sources.size):
-                node = sources[a]
-                required = node_max[node] - levels_apart
-                reach = max(rmax[leaf], rmax[node])
-                if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
-                    _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start, count,
-                                 lower, upper, rmax, period)
+            # the source leaves tested directly (cheaper than a walk from the root), in groups first
+            for g in range(group_radius.size):
+                reach = max(rmax[leaf], group_radius[g])
+                if (group_required[g] <= low or _gap2(group_box[g, 0], group_box[g, 1], group_box[g, 2],
+                                                      group_box[g, 3], group_box[g, 4], group_box[g, 5], lower,
+                                                      upper, leaf, period) >= reach * reach):
+                    continue
+                for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
+                    node = sources[a]
+                    required = node_max[node] - levels_apart
+                    reach = max(rmax[leaf], rmax[node])
+                    if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
+                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start,
+                                     count, lower, upper, rmax, period)
         else:
             node = 0
             while node < n_nodes:

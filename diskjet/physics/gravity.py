@@ -442,8 +442,10 @@ class CentralMass(PhysicsPiece):
                     period = 2.0 * math.pi * math.sqrt(r ** 3 / (self._G * (self._mass[a] + self._mass[b])))
                     dt = min(dt, self.orbit_fraction * period)
         for k in range(n_sinks):
+            if not (self._moving[k] and self._soft[k] > 0.0):
+                continue
             a = float(np.linalg.norm(self._acc[k]))
-            if self._moving[k] and self._soft[k] > 0.0 and a > 0.0:
+            if a > 0.0:
                 dt = min(dt, self.force_factor * math.sqrt(self._soft[k] / a))
         return dt
 
