@@ -73,8 +73,9 @@ PARALLEL_MIN = 32768
 #: this (at 31 leaves two threads are no faster than one, at 77 they are 1.4x faster: N = 1e4, wide disk)
 WALKS_PARALLEL_MIN = 48
 
-#: up to this many leaves with sources the limiter tests each against every leaf to raise, instead of walking the
-#: tree from each leaf to raise (a walk visits some hundred nodes)
+#: without the substep's read flags (the first limiter of a cycle, or smoothing lengths that outgrew them), up to
+#: this many leaves with sources the limiter tests each against every leaf to raise, instead of walking the tree
+#: from each leaf to raise (a walk visits some hundred nodes); with the flags it always tests them, in groups
 LIMITER_LIST_MAX = 64
 
 #: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time],
