@@ -454,12 +454,13 @@ class BlockSteps:
                                             s["div_v"], s["tick_predicted"], s["support_radius"], s["velocity"],
                                             s["acceleration"], s["tick_start"], s["tick_end"],
                                             s["velocity_predicted"], sim._energy_on, u_base, du_dt, u_eval)
-            tree.update_radii(s["support_radius"])
+            tree.update_radii(s["support_radius"], flags)  # the radii of the particles read (every one: None)
             velocity = s["velocity_predicted"]
             sim.profile.lap("drift", clock)
             s["acceleration"][active] = 0.0  # after the predictions, which use the old accelerations
             rmax_read = tree.rmax.copy() if flags is not None else None
-            sim._hydro_passes(tree, leaves, passes_mask, active, read, velocity, u_eval, 0.0, threads=self)
+            sim._hydro_passes(tree, leaves, passes_mask, active, read, velocity, u_eval, 0.0, threads=self,
+                              leaf_flags=flags)
             if flags is not None and np.all(tree.rmax <= READ_MARGIN * rmax_read):
                 self._read_flags = flags  # they cover the limiter's reach with the new smoothing lengths
         else:

@@ -377,7 +377,8 @@ class Simulation:
         active = self._active
         self._hydro_passes(tree, tree.leaves, self._all_particles, active, active, velocity, internal_energy, dt)
 
-    def _hydro_passes(self, tree, leaves, mask, active, eos_targets, velocity, internal_energy, dt, threads=None):
+    def _hydro_passes(self, tree, leaves, mask, active, eos_targets, velocity, internal_energy, dt, threads=None,
+                      leaf_flags=None):
         """Density, EOS, viscosity switch and hydro forces of the particles ``active`` (in ``leaves``).
 
         ``mask`` is the boolean (N,) form of ``active`` or an empty array for
@@ -385,6 +386,8 @@ class Simulation:
         particles that active ones read, with their predicted density).
         ``threads`` (block steps) has ``heavy()`` and ``light()``: the thread
         counts of the neighbour passes and of the light ones between them.
+        ``leaf_flags`` (block steps): node flags of leaves that hold every
+        active particle; only their radii are updated after the density pass.
         """
         s = self._state
         hydro = self.hydro
@@ -412,8 +415,11 @@ class Simulation:
                                   f"that no h resolves, or Hydro.h_tolerance ({self.hydro.h_tolerance:.3g}) "
                                   f"below round-off.", ids=s["ids"][bad], cause="smoothing-length")
         clock = self.profile.lap("density", clock)
-        core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-        tree.update_radii(s["support_radius"])  # the positions have not moved since the tree was fit
+        if leaf_flags is None:
+            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
+        else:  # only the active particles' h changed
+            core_integrate.support_radius_rows(active, s["smoothing_length"], support, s["support_radius"])
+        tree.update_radii(s["support_radius"], leaf_flags)  # the positions have not moved since the tree was fit
         self.tree = tree
         if self._periodic:
             self._check_minimum_image(tree)

@@ -120,3 +120,24 @@ def test_identical_keys_do_not_loop_forever():
     pos[-1] = 1.0
     _, _, t = sorted_tree(pos, np.full(40, 0.1), np.zeros(3))
     assert t.count[0] == 40
+
+
+def test_radii_of_flagged_leaves_equal_a_full_update():
+    # block steps change the support radii of a few leaves' particles and update only those leaves' rmax
+    rng = np.random.default_rng(8)
+    pos = rng.random((5000, 3))
+    order, keys = tree.sort_order(pos)
+    pos = pos[order]
+    radius = rng.uniform(0.01, 0.05, size=5000)
+    t = tree.Tree(pos, radius, np.zeros(3), keys=keys)
+    flags = np.zeros(t.next.size, dtype=np.bool_)
+    chosen = rng.choice(t.leaves, size=12, replace=False)
+    flags[chosen] = True
+    for leaf in chosen:  # larger and smaller radii, so that the maximum of some ancestors moves both ways
+        rows = slice(t.start[leaf], t.start[leaf] + t.count[leaf])
+        radius[rows] *= rng.choice([0.5, 3.0])
+    partial = t.rmax.copy()
+    tree.node_radii(radius, t.start, t.count, t.next, partial, flags)
+    full = t.rmax.copy()
+    tree.node_radii(radius, t.start, t.count, t.next, full, np.zeros(0, dtype=np.bool_))
+    assert np.array_equal(partial, full) and not np.array_equal(full, t.rmax)

@@ -1048,10 +1048,26 @@ def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius
     A particle is accreted by sink ``s`` when it is inside ``sink_radius[s]``
     and bound to it, ``|v - v_s|^2 / 2 - G (M_s + m) / r < 0``; if several sinks
     qualify, the most bound one (lowest specific two-body energy) takes it.
-    Writes ``target`` (int64) and returns the number of accreted particles.
+    Writes ``target`` (int64) and returns the number of accreted particles;
+    when it returns 0, ``target`` is left as it was (nothing to read).
     """
     n = pos.shape[0]
     n_sinks = sink_mass.size
+    # almost always no particle is inside a sink's radius: a branch-free count finds that first
+    inside = 0
+    for s in range(n_sinks):
+        ra = sink_radius[s]
+        if ra <= 0.0:
+            continue
+        ra2 = ra * ra
+        sx, sy, sz = sink_pos[s, 0], sink_pos[s, 1], sink_pos[s, 2]
+        for i in range(n):
+            dx = pos[i, 0] - sx
+            dy = pos[i, 1] - sy
+            dz = pos[i, 2] - sz
+            inside += dx * dx + dy * dy + dz * dz < ra2
+    if inside == 0:
+        return 0
     found = 0
     for i in prange(n):
         best = -1

@@ -63,6 +63,14 @@ def support_radius(h, support, out):
         out[i] = support * h[i]
 
 
+@njit(cache=True)
+def support_radius_rows(rows, h, support, out):
+    """``out = support * h`` of the particles ``rows`` (those whose ``h`` a block substep changed)."""
+    for a in range(rows.size):
+        i = rows[a]
+        out[i] = support * h[i]
+
+
 @njit(parallel=True, cache=True)
 def viscosity_switch(active, alpha, div_v, h, sound_speed, alpha_min, alpha_max, decay, dt):
     """Morris & Monaghan (1997) switch, integrated implicitly so alpha stays in [alpha_min, alpha_max].

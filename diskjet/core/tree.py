@@ -143,10 +143,19 @@ def build_nodes(keys, leaf_size):
 
 
 @njit(cache=True)
-def node_radii(support_radius, start, count, nxt, rmax):
-    """The largest support radius of every node, bottom-up, into ``rmax`` (as :func:`node_bounds` gives it)."""
+def node_radii(support_radius, start, count, nxt, rmax, leaf_flags):
+    """The largest support radius of every node, bottom-up, into ``rmax`` (as :func:`node_bounds` gives it).
+
+    ``leaf_flags`` (bool, one per node) picks the leaves whose particles' radii
+    changed: the others keep their ``rmax`` (block steps change a few); an
+    empty array recomputes every leaf.  Every other node is recomputed from
+    its children.
+    """
+    every_leaf = leaf_flags.size != start.size
     for node in range(start.size - 1, -1, -1):
         if nxt[node] == node + 1:  # leaf
+            if not (every_leaf or leaf_flags[node]):
+                continue
             s = start[node]
             r = support_radius[s]
             for j in range(s + 1, s + count[node]):
@@ -162,6 +171,9 @@ def node_radii(support_radius, start, count, nxt, rmax):
                     r = rmax[c]
                 c = nxt[c]
             rmax[node] = r
+
+
+_NO_FLAGS = np.zeros(0, dtype=np.bool_)
 
 
 @njit(parallel=True, cache=True)
@@ -405,9 +417,13 @@ class Tree:
         """Recompute node boxes after particles moved, keeping the topology (code units)."""
         self.lower, self.upper, self.rmax = node_bounds(pos, support_radius, self.start, self.count, self.next)
 
-    def update_radii(self, support_radius):
-        """Recompute the nodes' largest support radii in place after ``h`` changed and no particle moved."""
-        node_radii(support_radius, self.start, self.count, self.next, self.rmax)
+    def update_radii(self, support_radius, leaf_flags=None):
+        """Recompute the nodes' largest support radii in place after ``h`` changed and no particle moved.
+
+        ``leaf_flags``: node flags of the only leaves whose particles' radii changed (None: any of them).
+        """
+        node_radii(support_radius, self.start, self.count, self.next, self.rmax,
+                   _NO_FLAGS if leaf_flags is None else leaf_flags)
 
     @property
     def arrays(self):
