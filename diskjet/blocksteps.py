@@ -54,6 +54,7 @@ from .core import guards as core_guards
 from .core import integrate as core_integrate
 from .core import timebins as core_timebins
 from .core.tree import Tree
+from .physics.base import PhysicsPiece
 
 #: the tree is rebuilt (sort and topology) when the particle updates since the last rebuild reach this
 #: fraction of N, and at the start of every cycle; in between it is refit to the drifted positions
@@ -87,6 +88,14 @@ BLOCK_ARRAYS = {"time_bin": np.int64, "tick_start": np.int64, "tick_end": np.int
 #: above the density pass's cache margin (1.05), and room for the growth of a predicted ``h`` since the tree's
 #: radii were last set from it
 READ_MARGIN = 1.1
+
+
+def _kicks_each(piece):
+    """Whether a piece's half kicks take one half step per particle (it says so, or it has no half kicks)."""
+    cls = type(piece)
+    return bool(getattr(piece, "kicks_each", False)) or (
+        getattr(cls, "half_kick", PhysicsPiece.half_kick) is PhysicsPiece.half_kick
+        and getattr(cls, "kick_reaction", PhysicsPiece.kick_reaction) is PhysicsPiece.kick_reaction)
 
 
 class BlockSteps:
@@ -123,6 +132,7 @@ class BlockSteps:
         self._active_leaves = None  # the leaves that hold the current substep's active particles
         self._read_flags = None  # the leaves the current substep read, while they cover the limiter's reach
         self._threads = self._threads_now = 1  # the caller's Numba threads, and those in use
+        self._kicks_each = False  # every piece's half kicks take one half step per particle
         self._everyone = np.empty(0, dtype=np.int64)
         s = sim._state
         for name, dtype in BLOCK_ARRAYS.items():
@@ -183,24 +193,34 @@ class BlockSteps:
         if lengths is None:
             lengths = s["tick_end"][idx] - s["tick_start"][idx]
         shortest, longest = core_timebins.extremes(lengths)
-        # one step length (the usual case in a small substep) needs no sort
-        values = (shortest,) if shortest == longest else np.unique(lengths)
-        for length in values:
-            group = idx if shortest == longest else idx[lengths == length]
-            self._gas_half_kick(group, sign * 0.5 * float(length) * self.tick)
+        if shortest == longest:  # one step length (the usual case in a small substep)
+            self._gas_half_kick(idx, sign * 0.5 * float(shortest) * self.tick)
+        elif self._kicks_each:
+            # every step length in one pass: each particle's own half step (the same value as a group's)
+            self._gas_half_kick(idx, sign * 0.5 * lengths * self.tick)
+        else:  # a piece takes one half step per call
+            for length in np.unique(lengths):
+                self._gas_half_kick(idx[lengths == length], sign * 0.5 * float(length) * self.tick)
 
     def _gas_half_kick(self, group, dt_half):
+        # dt_half: a float, or (pieces permitting) one half step per particle of group [code time]
         sim = self.sim
         s = sim._state
+        each = isinstance(dt_half, np.ndarray)
         clock = wallclock.perf_counter()
         saved = sim._active
         sim._active = group  # the pieces' half kicks act on sim._active
         if any(piece.half_kick(sim, dt_half) for piece in sim._pieces):
             clock = sim.profile.lap("magnetic", clock)
+        elif each:
+            core_integrate.kick_each(group, s["velocity"], s["acceleration"], dt_half)
         else:
             core_integrate.kick(group, s["velocity"], s["acceleration"], dt_half)
         if sim.hydro is not None and sim._energy_on:
-            core_integrate.kick_scalar(group, s["internal_energy"], s["du_dt"], dt_half)
+            if each:
+                core_integrate.kick_scalar_each(group, s["internal_energy"], s["du_dt"], dt_half)
+            else:
+                core_integrate.kick_scalar(group, s["internal_energy"], s["du_dt"], dt_half)
         clock = sim.profile.lap("kicks", clock)
         for piece in sim._pieces:
             piece.kick_reaction(sim, group, dt_half)  # the sinks take the opposite momentum
@@ -385,6 +405,7 @@ class BlockSteps:
             piece.after_forces(sim)  # the magnetic push's vectors after a restart (no-op otherwise)
         sim.profile.lap("timesteps", clock)
         self._threads = self._threads_now = numba.get_num_threads()
+        self._kicks_each = all(_kicks_each(piece) for piece in sim._pieces)
         try:
             self.light()
             self._kick(everyone, +1)  # opening half kicks of every particle

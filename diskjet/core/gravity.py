@@ -1199,7 +1199,10 @@ def sink_reaction(group, mass, pull, sink_mass, sink_moving, dt_half, sink_vel):
 
     ``sink_vel[s] -= sum_i m_i pull[i, s] dt_half / M_s`` (a serial sum in
     the order of ``group``, so the result does not depend on the thread count).
+    ``dt_half`` (float64 array, code time) holds one half step for every
+    particle (size 1) or one per particle of ``group``.
     """
+    each = dt_half.size == group.size and group.size > 1
     for s in range(sink_mass.size):
         if not sink_moving[s] or sink_mass[s] <= 0.0:
             continue
@@ -1208,11 +1211,11 @@ def sink_reaction(group, mass, pull, sink_mass, sink_moving, dt_half, sink_vel):
         pz = 0.0
         for a in range(group.size):
             i = group[a]
-            m = mass[i]
+            m = mass[i] * dt_half[a] if each else mass[i]
             px += m * pull[i, 3 * s]
             py += m * pull[i, 3 * s + 1]
             pz += m * pull[i, 3 * s + 2]
-        scale = dt_half / sink_mass[s]
+        scale = 1.0 / sink_mass[s] if each else dt_half[0] / sink_mass[s]
         sink_vel[s, 0] -= px * scale
         sink_vel[s, 1] -= py * scale
         sink_vel[s, 2] -= pz * scale

@@ -23,6 +23,23 @@ def kick_scalar(active, value, rate, dt):
 
 
 @njit(parallel=True, cache=True)
+def kick_each(active, vel, acc, dt):
+    """``v += a dt_a`` for the active particles, each with its own ``dt[a]`` (block steps)."""
+    for a in prange(active.size):
+        i = active[a]
+        for k in range(3):
+            vel[i, k] += acc[i, k] * dt[a]
+
+
+@njit(parallel=True, cache=True)
+def kick_scalar_each(active, value, rate, dt):
+    """``value += rate dt_a`` for the active particles, each with its own ``dt[a]`` (block steps)."""
+    for a in prange(active.size):
+        i = active[a]
+        value[i] += rate[i] * dt[a]
+
+
+@njit(parallel=True, cache=True)
 def predict(active, base, rate, dt, out):
     """``out = base + rate dt`` (vectors or scalars): the predicted velocity or energy."""
     for a in prange(active.size):

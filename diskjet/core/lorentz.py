@@ -414,31 +414,34 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, drift, dt_half, sc
     drift : float64 array (N, 3) or (0, 3)
         Drift ``u = E x B / |B|^2`` of rotating field lines [code velocity]
         (from :func:`drift_gyration_vectors`), or empty for a static field.
-    dt_half : float
-        Half step [code time].
+    dt_half : float64 array (1,) or (active.size,)
+        Half step [code time]: one for every particle, or one per particle
+        of ``active`` (block steps kick particles of several step lengths at once).
     scheme : int
         EXACT or BORIS rotation angle.
     """
-    h = 0.5 * dt_half
+    each = dt_half.size == active.size
     rotating = drift.shape[0] > 0
     for a in prange(active.size):
         i = active[a]
+        dt_half_i = dt_half[a] if each else dt_half[0]
+        h = 0.5 * dt_half_i
         if qm[i] == 0.0:
             for k in range(3):
-                vel[i, k] += acc[i, k] * dt_half
+                vel[i, k] += acc[i, k] * dt_half_i
             continue
         vx = vel[i, 0] + acc[i, 0] * h
         vy = vel[i, 1] + acc[i, 1] * h
         vz = vel[i, 2] + acc[i, 2] * h
         if rotating:
             ux, uy, uz = drift[i, 0], drift[i, 1], drift[i, 2]
-            vx, vy, vz, _ = rotate(vx - ux, vy - uy, vz - uz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half,
+            vx, vy, vz, _ = rotate(vx - ux, vy - uy, vz - uz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half_i,
                                    scheme, 0.0)
             vx += ux
             vy += uy
             vz += uz
         else:
-            vx, vy, vz, residual[i] = rotate(vx, vy, vz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half, scheme,
+            vx, vy, vz, residual[i] = rotate(vx, vy, vz, omega[i, 0], omega[i, 1], omega[i, 2], dt_half_i, scheme,
                                              residual[i])
         vel[i, 0] = vx + acc[i, 0] * h
         vel[i, 1] = vy + acc[i, 1] * h

@@ -34,6 +34,11 @@ class PhysicsPiece(Piece):
         predicted velocity inside a step).
         """
 
+    #: whether :meth:`half_kick` and :meth:`kick_reaction` also take ``dt_half`` as a float64 array of one half step
+    #: per particle of the group (block steps then kick every step length at once); a piece that overrides neither
+    #: needs no flag
+    kicks_each = False
+
     def half_kick(self, sim, dt_half):
         """Perform the gas half kick ``v += a dt/2`` itself (return True), e.g. with a magnetic rotation.
 

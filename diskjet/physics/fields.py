@@ -233,6 +233,9 @@ class MagneticField(PhysicsPiece):
         """Bind the default :class:`Lorentz` push of this field to ``sim``."""
         self._pusher().bind(sim)
 
+    #: half_kick takes one half step per particle of the group too (see PhysicsPiece.kicks_each)
+    kicks_each = True
+
     def half_kick(self, sim, dt_half):
         """Magnetic half kick with the default settings (see :meth:`Lorentz.half_kick`)."""
         return self._pusher().half_kick(sim, dt_half)
@@ -1048,14 +1051,17 @@ class Lorentz(PhysicsPiece):
         """Whether ``sim`` has a charged particle (the magnetic pass runs only then)."""
         return self._charged(sim, self._binding(sim))
 
+    #: half_kick takes one half step per particle of the group too (see PhysicsPiece.kicks_each)
+    kicks_each = True
+
     def half_kick(self, sim, dt_half):
         """Half kick with the magnetic rotation (returns True), or nothing (False) when no particle is charged.
 
         Parameters
         ----------
         sim : Simulation
-        dt_half : float
-            Half step [code time].
+        dt_half : float or float64 array
+            Half step [code time]: one for every particle of ``sim._active``, or one per particle.
         """
         b = self._binding(sim)
         if not self._charged(sim, b):
@@ -1070,7 +1076,7 @@ class Lorentz(PhysicsPiece):
         self._gyration_vectors(sim, b)
         drift = _NO_DRIFT if b.rotation is None else b.drift
         core_lorentz.rotation_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
-                                        drift, dt_half, self._scheme)
+                                        drift, np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._scheme)
         return True
 
     def drift(self, sim, dt):

@@ -365,12 +365,18 @@ class CentralMass(PhysicsPiece):
         else:
             _advance(self._vel, self._acc, self._moving, dt_half)
 
+    #: kick_reaction takes one half step per particle of the group too (see PhysicsPiece.kicks_each)
+    kicks_each = True
+
     def kick_reaction(self, sim, group, dt_half):
-        """Block steps: the momentum the sinks' pull gave the particles ``group`` in a kick, taken from the sinks."""
+        """Block steps: the momentum the sinks' pull gave the particles ``group`` in a kick, taken from the sinks.
+
+        ``dt_half`` [code time]: a float, or one half step per particle of ``group``.
+        """
         pull = sim._state.get(PULL)
         if pull is not None and group.size:
-            core_gravity.sink_reaction(group, sim._state["mass"], pull, self._mass, self._moving, dt_half,
-                                       self._vel)
+            core_gravity.sink_reaction(group, sim._state["mass"], pull, self._mass, self._moving,
+                                       np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
 
     def drift(self, sim, dt):
         """``x += v dt`` for the sinks that move."""
