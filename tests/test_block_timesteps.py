@@ -150,6 +150,24 @@ def test_reached_leaves_are_every_leaf_within_reach_of_a_source():
             assert 0 < flags.sum()
 
 
+def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch):
+    # the wide charged disk has particles of several step lengths in most substeps: kicking them in one pass, each
+    # with its own half step, gives the bits of one kick per step length (the central mass is anchored)
+    import diskjet.blocksteps as blocksteps
+
+    overrides = WIDE_DISK + ["n_particles=1500", 'run.t_end="0.3 yr"']
+    t_end = load_scene("accretion_disk", overrides=overrides).t_end
+    each = build("accretion_disk", overrides, block=True)
+    each.evolve(t_end)
+    monkeypatch.setattr(blocksteps, "_kicks_each", lambda piece: False)
+    grouped = build("accretion_disk", overrides, block=True)
+    grouped.evolve(t_end)
+    assert each._block._kicks_each and not grouped._block._kicks_each
+    assert each.particle_updates == grouped.particle_updates and each._block.woken == grouped._block.woken
+    for name in ("position", "velocity", "smoothing_length", "density"):
+        assert np.array_equal(sorted_state(each, name), sorted_state(grouped, name)), name
+
+
 def test_one_bin_is_the_global_leapfrog_bit_for_bit():
     overrides = ["n_x=24", 'run.t_end="0.03 s"']
     ref = build("shock_tube", overrides, block=False)
