@@ -74,10 +74,11 @@ PARALLEL_MIN = 32768
 #: this (at 31 leaves two threads are no faster than one, at 77 they are 1.4x faster: N = 1e4, wide disk)
 WALKS_PARALLEL_MIN = 48
 
-#: without the substep's read flags (the first limiter of a cycle, or smoothing lengths that outgrew them), up to
-#: this many leaves with sources the limiter tests each against every leaf to raise, instead of walking the tree
-#: from each leaf to raise (a walk visits some hundred nodes); with the flags it always tests them, in groups
-LIMITER_LIST_MAX = 64
+#: up to this many leaves with sources the limiter tests them (in groups of eight) against every leaf to raise,
+#: instead of walking the tree from each leaf to raise (a walk visits some hundred nodes); with the substep's
+#: read flags too it then reads only the flagged leaves (64, 256, 1024 and no limit took 157, 141, 129 and 146 us
+#: per substep on average over the wide disk's run: N = 1e4, two threads)
+LIMITER_LIST_MAX = 1024
 
 #: per-particle state arrays of block steps: bin, current step's first and last tick, desired step [code time],
 #: tick to which h, rho and the predicted velocity and energy were last brought
@@ -293,8 +294,7 @@ class BlockSteps:
                                         s["support_radius"], tree.start, tree.count, tree.next, tree.lower,
                                         tree.upper, tree.rmax, tree.period, s["time_bin"], s["tick_start"],
                                         s["tick_end"], self._woken_end, flags,
-                                        sources if sources is not None and (within_reach is not None or
-                                                                            sources.size <= LIMITER_LIST_MAX)
+                                        sources if sources is not None and sources.size <= LIMITER_LIST_MAX
                                         else self._no_leaves)
         if n_woken == 0:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
