@@ -91,7 +91,7 @@ BLOCK_ARRAYS = {"time_bin": np.int64, "tick_start": np.int64, "tick_end": np.int
 READ_MARGIN = 1.1
 
 
-def _kicks_each(piece):
+def _piece_kicks_each(piece):
     """Whether a piece's half kicks take one half step per particle (it says so, or it has no half kicks)."""
     cls = type(piece)
     return bool(getattr(piece, "kicks_each", False)) or (
@@ -405,7 +405,7 @@ class BlockSteps:
             piece.after_forces(sim)  # the magnetic push's vectors after a restart (no-op otherwise)
         sim.profile.lap("timesteps", clock)
         self._threads = self._threads_now = numba.get_num_threads()
-        self._kicks_each = all(_kicks_each(piece) for piece in sim._pieces)
+        self._kicks_each = all(_piece_kicks_each(piece) for piece in sim._pieces)
         try:
             self.light()
             self._kick(everyone, +1)  # opening half kicks of every particle

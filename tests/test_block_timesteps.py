@@ -159,7 +159,7 @@ def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch):
     t_end = load_scene("accretion_disk", overrides=overrides).t_end
     each = build("accretion_disk", overrides, block=True)
     each.evolve(t_end)
-    monkeypatch.setattr(blocksteps, "_kicks_each", lambda piece: False)
+    monkeypatch.setattr(blocksteps, "_piece_kicks_each", lambda piece: False)
     grouped = build("accretion_disk", overrides, block=True)
     grouped.evolve(t_end)
     assert each._block._kicks_each and not grouped._block._kicks_each

@@ -312,9 +312,8 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
     ``sources`` in tree order walk the tree in groups of :data:`WALK_GROUP`
     (one walk per group, pruned with the group's box, its largest radius and
     the highest bin it asks for; each source tested where the walk reaches a
-    leaf): the same
-    flags as one walk per source.  The walks only ever set flags, so they run
-    in any order.
+    leaf): the same flags as one walk per source.  The walks only ever set
+    flags, so they run in any order.
     """
     flags = np.zeros(nxt.size, dtype=np.bool_)
     n_nodes = nxt.size

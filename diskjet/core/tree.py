@@ -173,9 +173,6 @@ def node_radii(support_radius, start, count, nxt, rmax, leaf_flags):
             rmax[node] = r
 
 
-_NO_FLAGS = np.zeros(0, dtype=np.bool_)
-
-
 @njit(parallel=True, cache=True)
 def node_bounds(pos, support_radius, start, count, nxt):
     """Tight bounding boxes and the largest support radius of every node (leaves in parallel, then bottom-up)."""
@@ -391,6 +388,9 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
         else:
             node = nxt[node]
     return found
+
+
+_NO_FLAGS = np.zeros(0, dtype=np.bool_)  # "every leaf" for node_radii
 
 
 class Tree:
