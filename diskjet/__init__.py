@@ -4,19 +4,16 @@ Physical inputs are astropy Quantities, converted once into code units with
 G = 1 by a :class:`UnitSystem`; the numerical core is Numba on plain float64
 arrays; outputs come back as Quantities and netCDF files for xarray.
 """
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("diskjet")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.1.0"
+from ._version import __version__
 
 from .units import UnitError, UnitSystem
 from .particles import Particles
 from .physics.hydro import (Adiabatic, ArtificialConductivity, ArtificialViscosity, Hydro, Isothermal,
                             LocallyIsothermal, Polytropic)
 from .physics.boundary import OpenBoundary, PeriodicBox
-from .simulation import Simulation, SimulationError, TimeStepping
+from .errors import SimulationError
+from .simulation import Simulation
+from .timestepping import TimeStepping
 
 __all__ = [
     "UnitSystem", "UnitError", "Particles", "Simulation", "SimulationError", "TimeStepping",

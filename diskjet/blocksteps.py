@@ -263,7 +263,7 @@ class BlockSteps:
                                        ts["min"], ts["collapse"], sim._time)
         if k < 0:
             return
-        from .simulation import SimulationError
+        from .errors import SimulationError
 
         dt = s["dt_desired"][active]
         last = (s["tick_end"][active] - s["tick_start"][active]) * self.tick
@@ -329,7 +329,7 @@ class BlockSteps:
                 dt_next = cap
         dt_next = min(dt_next, limit)
         if not np.isfinite(dt_next) and sim.n > 0:
-            from .simulation import SimulationError
+            from .errors import SimulationError
 
             raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
                                   "TimeStepping(max_step=...) or fixed_step")

@@ -4,7 +4,7 @@ import sys
 from pathlib import Path
 import textwrap
 
-from . import __version__
+from ._version import __version__
 
 
 def _cmd_run(args):
@@ -188,7 +188,7 @@ def main(argv=None):
         parser.print_help()
         return 2
     from .interrupt import EXIT_BAD_INPUT, EXIT_NUMERICAL_FAILURE, RunFailure, RunInterrupted
-    from .simulation import SimulationError
+    from .errors import SimulationError
 
     try:
         return args.func(args)

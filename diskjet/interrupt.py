@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulation import SimulationError
+from .errors import SimulationError
 
 EXIT_OK = 0
 EXIT_ERROR = 1

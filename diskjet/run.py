@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .io.snapshots import SCALAR, VECTOR, SnapshotWriter
 
 SNAPSHOT_FILE = "snapshots.nc"
@@ -211,7 +211,7 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
     """
     from .interrupt import FAILURE_FILE, LastGoodState, RunFailure, RunInterrupted, write_failure_report
     from .io.checkpoint import write_checkpoint
-    from .simulation import SimulationError
+    from .errors import SimulationError
 
     time_unit = output_unit(scene, "time", sim.units)
     t_end = scene.t_end
@@ -357,7 +357,7 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     """
     from .interrupt import FAILURE_FILE, StopSignals
     from .io.checkpoint import write_checkpoint
-    from .simulation import SimulationError
+    from .errors import SimulationError
 
     started = time.perf_counter()
     outdir = Path(outdir)

@@ -30,92 +30,14 @@ from .core import guards as core_guards
 from .core import integrate as core_integrate
 from .core.kernels import neighbour_number
 from .core.tree import Tree, sort_order
-from .parameters import Parameter, Piece
+from .errors import SimulationError
 from .particles import Particles
 from .physics.base import PhysicsPiece
 from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
 from .profiling import PassTimer
+from .timestepping import TimeStepping
 from .units import UnitSystem
-
-
-class TimeStepping(Piece):
-    """Time-step control.
-
-    Parameters
-    ----------
-    courant : float
-        Courant factor C in ``dt = C h / v_sig``.
-    force : float
-        Factor C_f in ``dt = C_f sqrt(h / |a|)``.
-    max_step : Quantity [time] or None
-        Upper limit on the step.
-    fixed_step : Quantity [time] or None
-        Use this step throughout instead of the criteria (for convergence studies).
-    growth : float
-        Largest factor by which the step may grow from one step to the next.
-    min_step : Quantity [time] or None
-        Stop the run (``SimulationError``) if a step falls below this.
-    collapse_factor : float
-        Stop the run if a step falls by more than this factor in one step.
-    block : bool
-        Block (hierarchical) time steps: each particle steps in a power-of-two
-        bin of its own criteria (see :mod:`diskjet.blocksteps`); False (the
-        default) gives every particle the smallest step.
-    max_levels : int
-        Block steps: number of bins, so the shortest step is ``2**-(max_levels - 1)``
-        of the longest (at most 40).
-    limiter_levels : int
-        Block steps: a particle's bin is at most this many levels above the
-        largest bin among its neighbours (Saitoh & Makino 2009; 2 allows a
-        step 4 times the shortest neighbouring one).
-    """
-
-    parameters = (
-        Parameter("courant", "number", 0.3, minimum=0.0, strict=True, doc="Courant factor C (dt = C h / v_sig)"),
-        Parameter("force", "number", 0.25, minimum=0.0, strict=True, doc="force factor C_f (dt = C_f sqrt(h/|a|))"),
-        Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest allowed step"),
-        Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant step (overrides criteria)"),
-        Parameter("growth", "number", 2.0, minimum=1.0, doc="largest growth factor of dt per step"),
-        Parameter("min_step", "time", None, minimum=0.0, doc="stop the run if the step falls below this"),
-        Parameter("collapse_factor", "number", 1000.0, minimum=1.0,
-                  doc="stop the run if the step falls by more than this factor in one step"),
-        Parameter("block", "boolean", False,
-                  doc="block time steps: each particle in a power-of-two bin of its own step (False: global step)"),
-        Parameter("max_levels", "integer", 12, minimum=1,
-                  doc="block steps: number of bins (shortest step = longest / 2**(max_levels - 1)), at most 40"),
-        Parameter("limiter_levels", "integer", 2, minimum=1,
-                  doc="block steps: largest number of bins between a particle and its neighbours"),
-    )
-
-    def __init__(self, **given):
-        super().__init__(**given)
-        from .core.timebins import MAX_LEVELS
-
-        if self.max_levels > MAX_LEVELS:
-            raise ValueError(f"TimeStepping.max_levels must be at most {MAX_LEVELS} (the bins live on a 64-bit "
-                             f"integer time line), got {self.max_levels}")
-        if self.block and self.fixed_step is not None:
-            raise ValueError(f"TimeStepping(block=True) gives each particle its own step and fixed_step "
-                             f"({self.fixed_step}) gives all the same one: choose one of them")
-
-
-class SimulationError(RuntimeError):
-    """The integration cannot go on (non-finite values, non-converged smoothing lengths, collapsed step ...).
-
-    Attributes
-    ----------
-    ids : numpy.ndarray
-        Stable ids of the particles concerned (may be empty).
-    cause : str
-        Short machine-readable cause: "non-finite", "negative-energy", "smoothing-length", "timestep-collapse",
-        "minimum-image".
-    """
-
-    def __init__(self, message, ids=(), cause=""):
-        super().__init__(message)
-        self.ids = np.asarray(ids, dtype=np.int64)
-        self.cause = cause
 
 
 class Simulation:
@@ -334,6 +256,59 @@ class Simulation:
         """The step the next call to :meth:`step` will take, Quantity [time]."""
         self._ensure_initialised()
         return self.units.to_physical(self._dt_next, "time")
+
+    # ------------------------------------------------------ the public state
+    @property
+    def state(self):
+        """The particle state: a dict of named arrays in code units (see :mod:`diskjet.state` for the registry)."""
+        return self._state
+
+    @property
+    def active(self):
+        """Rows of the particles the passes update now (every row, except inside a block-step substep)."""
+        return self._active
+
+    @property
+    def active_mask(self):
+        """Boolean (N,) form of :attr:`active`, or None when every particle is active."""
+        return self._active_mask
+
+    def set_active(self, rows, mask=None):
+        """Make the particles ``rows`` (int64 array) the active ones; ``mask`` is its boolean (N,) form or None (all)."""
+        self._active = rows
+        self._active_mask = mask
+
+    @property
+    def pieces(self):
+        """The physics pieces, in the order their hooks are called (tuple)."""
+        return tuple(self._pieces)
+
+    @property
+    def box_lower(self):
+        """Lower corner of the periodic box, code lengths (3,) (zeros in open space)."""
+        return self._box_lower
+
+    @property
+    def period(self):
+        """Period of the box along each axis, code lengths (3,) (0: not periodic)."""
+        return self._period
+
+    @property
+    def periodic(self):
+        """Whether any axis is periodic."""
+        return self._periodic
+
+    def reorder(self):
+        """Sort every per-particle array along the Morton curve; return the sorted keys (int64)."""
+        return self._reorder()
+
+    def remove_particles(self, remove):
+        """Drop the particles where the boolean (N,) mask ``remove`` is True from every state array."""
+        self._remove_particles(remove)
+
+    def initialise(self):
+        """First forces and first step, if not done yet (``step`` and ``evolve`` call this)."""
+        self._ensure_initialised()
 
     # ------------------------------------------------------------ the passes
     def _reorder(self):

@@ -146,7 +146,7 @@ class Scene:
 
     def build(self):
         """Make the :class:`diskjet.Simulation` of this scene."""
-        from ..simulation import TimeStepping
+        from ..timestepping import TimeStepping
 
         timestepping = TimeStepping(courant=self.run["courant"], force=self.run["force_factor"],
                                     max_step=self.run["max_step"], fixed_step=self.run["fixed_step"],
