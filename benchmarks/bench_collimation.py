@@ -47,7 +47,7 @@ def run_case(bz_factor, n, t_end):
     sim = scene.build()
     if bz_factor != 0.0:
         units = sim.units
-        state = sim._state
+        state = sim.state
         pos, vel, qm = state["position"], state["velocity"].copy(), state["charge_to_mass"]
         b_z = bz_factor * abs(values["field_strength"])
         radius = np.hypot(pos[:, 0], pos[:, 1])
@@ -64,7 +64,7 @@ def run_case(bz_factor, n, t_end):
                                  central_mass=diskjet.CentralMass(mass=values["star_mass"],
                                                                   accretion_radius=values["accretion_radius"]),
                                  field=Lorentz(field), boundary=sim.boundary)
-    sim._ensure_initialised()
+    sim.initialise()
     history = {}
     disk_row(sim, values, history)
     sim.evolve(scene.t_end)
@@ -84,7 +84,7 @@ def rotating_rows(n, t_end):
     scene = load_scene(str(path), overrides=[f"n_particles={n}", f'run.t_end="{t_end}"'])
     values = scene.parameters
     sim = scene.build()
-    sim._ensure_initialised()
+    sim.initialise()
     history = {}
     disk_row(sim, values, history)
     km_s = float(sim.units.unit("velocity").to("km/s"))

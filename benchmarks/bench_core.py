@@ -43,12 +43,12 @@ def setup(n):
 
 
 def measure(sim, repeats):
-    s = sim._state
+    s = sim.state
     hydro = sim.hydro
 
     def tree_build():
         order, keys = sort_order(s["position"])
-        Tree(s["position"], s["support_radius"], sim._period, keys=keys)
+        Tree(s["position"], s["support_radius"], sim.period, keys=keys)
 
     tree = sim.tree
     every = np.zeros(0, dtype=np.bool_)  # no mask: every particle of the leaves

@@ -79,7 +79,7 @@ def charged_copy(sim, field):
 
 
 def measure(sim, fields_by_name, repeats, kernel_repeats):
-    s = sim._state
+    s = sim.state
     step = best_time(sim.step, repeats)
     rows = {}
     for name, field in fields_by_name.items():
@@ -91,7 +91,7 @@ def measure(sim, fields_by_name, repeats, kernel_repeats):
             piece.drift(mag, 0.0)          # as after a drift: the field is due for evaluation
             piece.max_gyrofrequency(mag)   # (q/m) B at every particle, and the largest |omega_c|
 
-        plain_kick = best_time(lambda: core_integrate.kick(sim._active, s["velocity"], s["acceleration"], 0.0),
+        plain_kick = best_time(lambda: core_integrate.kick(sim.active, s["velocity"], s["acceleration"], 0.0),
                                kernel_repeats)
         evaluation = best_time(evaluate, kernel_repeats)
         kick = best_time(lambda: piece.half_kick(mag, 0.0), kernel_repeats)  # reads the evaluated field

@@ -46,7 +46,7 @@ def update_shares(overrides, n, t_end):
                                                                        "run.block_steps=true"])
     sim = scene.build()
     sim.evolve(scene.t_end)
-    state = sim._state
+    state = sim.state
     radius_au = np.hypot(state["position"][:, 0], state["position"][:, 1]) * sim.units.unit("length").to("AU")
     rate = 2.0 ** state["time_bin"].astype(float)
     rows = []

@@ -60,7 +60,7 @@ def timed_run(overrides, t_end, n, block, max_step=None):
     from diskjet.diagnostics import disk_row
 
     scene, sim = build(overrides, t_end, n, block, max_step)
-    sim._ensure_initialised()
+    sim.initialise()
     state = {}
     first = disk_row(sim, scene.parameters, state)
     start = time.perf_counter()
@@ -141,7 +141,7 @@ def main(argv=None):
         walls = results[case]["walls"]
         g, b = statistics.median(walls[False]), statistics.median(walls[True])
         ref_sim, sim = results[case][False][2], results[case][True][2]
-        used = np.count_nonzero(np.bincount(sim._state["time_bin"]))
+        used = np.count_nonzero(np.bincount(sim.state["time_bin"]))
         lines.append(f"| {case}: {description} | {t_end} | {g:.1f} | {b:.1f} | {g / b:.1f} | "
                      f"{ref_sim.particle_updates:.3g} | {sim.particle_updates:.3g} | "
                      f"{ref_sim.particle_updates / sim.particle_updates:.1f} | {used} |")

@@ -35,8 +35,9 @@ __all__ += ["Sink", "CentralMass", "SelfGravity"]
 
 from .io.runs import open_run  # noqa: E402  (also registers the ``diskjet`` xarray accessors)
 from .io.snapshots import open_snapshots  # noqa: E402
+from .io.restart import from_checkpoint  # noqa: E402
 
-__all__ += ["open_run", "open_snapshots"]
+__all__ += ["open_run", "open_snapshots", "from_checkpoint"]
 
 from .sweep.combine import open_sweep  # noqa: E402  (Dask itself is imported only when a sweep runs)
 

@@ -119,13 +119,14 @@ def specific_internal_energy(sim):
     Evolved for adiabatic gas; for isothermal gas that of a monatomic ideal gas
     at the same temperature, ``u = 3/2 c_s^2``; for a polytrope ``P / ((gamma-1) rho)``.
     """
-    s = sim._state
+    s = sim.state
     if "internal_energy" in s:
         return s["internal_energy"]
     if sim.hydro is None or "sound_speed" not in s:
         return None
-    if sim._eos_kind == core_eos.POLYTROPIC:
-        return s["pressure"] / ((sim._eos_params[1] - 1.0) * s["density"])
+    passes = sim.hydro.passes
+    if passes.eos_kind == core_eos.POLYTROPIC:
+        return s["pressure"] / ((passes.eos_params[1] - 1.0) * s["density"])
     return 1.5 * s["sound_speed"] ** 2
 
 
@@ -137,19 +138,19 @@ def disk_row(sim, values, state):
     particle updates and wall time), saved in checkpoints.
     """
     units = sim.units
-    s = sim._state
+    s = sim.state
     central = sim.central_mass
-    sinks_mass = central._mass
+    sinks_mass = central.mass_code
     gm = units.G * float(sinks_mass.sum())
-    centre = (sinks_mass[:, None] * central._pos).sum(axis=0) / sinks_mass.sum()
-    centre_velocity = (sinks_mass[:, None] * central._vel).sum(axis=0) / sinks_mass.sum()
+    centre = (sinks_mass[:, None] * central.position_code).sum(axis=0) / sinks_mass.sum()
+    centre_velocity = (sinks_mass[:, None] * central.velocity_code).sum(axis=0) / sinks_mass.sum()
     jet_height = units.to_code(values["jet_height"], "length", "jet_height")
     slab = units.to_code(values["flux_slab"], "length", "flux_slab")
     r0 = units.to_code(values["reference_radius"], "length", "reference_radius")
     edges = radius_edges(values, units)
     row, sums = disk_jet_row(s["position"], s["velocity"], s["mass"], specific_internal_energy(sim), centre,
                              centre_velocity, gm, jet_height, slab, edges, r0)
-    accreted = float(central._accreted_mass.sum())
+    accreted = float(central.accreted_mass_code.sum())
     escaped = sim.boundary.escaped_mass_code if hasattr(sim.boundary, "escaped_mass_code") else 0.0
     row["mass_accreted"] = accreted
     row["mass_escaped"] = escaped
@@ -159,7 +160,7 @@ def disk_row(sim, values, state):
     row["accretion_rate"] = (accreted - state.get("accreted", 0.0)) / dt_rows if dt_rows > 0 else 0.0
     row["angular_momentum_z"] = float(sums[core.LZ]) + float(central.angular_momentum_code()[2])
     kinetic = float(sums[core.KINETIC]) + central.kinetic_energy_code()
-    potential = float(sum(piece.potential_energy(sim) for piece in sim._pieces))
+    potential = sim.potential_energy_code()
     row["energy_kinetic"] = kinetic
     row["energy_potential"] = potential
     row["energy_total"] = kinetic + row["energy_thermal"] + potential

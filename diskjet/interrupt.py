@@ -191,7 +191,7 @@ class LastGoodState:
     def capture(self, sim):
         """Copy the current state of ``sim`` (call only when it passed the guards)."""
         arrays = {}
-        for name, values in sim._state.items():
+        for name, values in sim.state.items():
             kept = self._arrays.get(name)
             if kept is not None and kept.shape == values.shape and kept.dtype == values.dtype:
                 np.copyto(kept, values)
@@ -200,23 +200,27 @@ class LastGoodState:
             arrays[name] = kept
         self._arrays = arrays
         self._pieces = [{key: np.array(value, copy=True) for key, value in piece.checkpoint_state(sim).items()}
-                        for piece in sim._pieces]
-        # plain attributes only (time, next step, counters, step range): what a checkpoint header holds
-        self._scalars = {key: (list(value) if isinstance(value, list) else value)
-                         for key, value in vars(sim).items()
-                         if isinstance(value, (bool, int, float, np.floating, np.integer))
-                         or (isinstance(value, list) and all(isinstance(v, (int, float)) for v in value))}
+                        for piece in sim.pieces]
+        # what a checkpoint header holds: time, next step, counters, step range
+        self._scalars = {"time": sim.time_code, "dt_next": sim.integrator.next_step(),
+                         "initialised": sim.initialised, "steps_taken": sim.steps_taken,
+                         "particle_updates": sim.particle_updates, "wall_time": sim.wall_time,
+                         "step_range": list(sim.step_range)}
         self.time_code = sim.time_code
         self.steps = sim.steps_taken
 
     def restore(self, sim):
         """Put the copy back into ``sim`` (which may have been left half-way through a failed step)."""
-        sim._state.clear()
-        sim._state.update({name: values.copy() for name, values in self._arrays.items()})
-        for key, value in self._scalars.items():
-            setattr(sim, key, list(value) if isinstance(value, list) else value)
-        sim._resize(sim._state["mass"].size)
-        for piece, values in zip(sim._pieces, self._pieces):
+        sim.replace_state({name: values.copy() for name, values in self._arrays.items()})
+        scalars = self._scalars
+        sim.set_time(scalars["time"])
+        sim.integrator.set_next_step(scalars["dt_next"])
+        sim.mark_initialised(scalars["initialised"])
+        sim.steps_taken = scalars["steps_taken"]
+        sim.particle_updates = scalars["particle_updates"]
+        sim.wall_time = scalars["wall_time"]
+        sim.step_range = list(scalars["step_range"])
+        for piece, values in zip(sim.pieces, self._pieces):
             piece.restore_state(sim, {key: value.copy() for key, value in values.items()})
 
 
@@ -253,7 +257,7 @@ def particle_report(sim, ids, units_for, limit=REPORT_PARTICLES):
     list of dict
         One dict per particle: ``id`` and each state array as ``[value, unit]``.
     """
-    s = sim._state
+    s = sim.state
     ids = np.asarray(ids, dtype=np.int64)[:limit]
     rows = np.nonzero(np.isin(s["ids"], ids))[0]
     out = []

@@ -4,11 +4,13 @@ A :class:`PassTimer` adds up ``time.perf_counter()`` differences around whole
 passes (tree, density, forces ...), never inside a per-particle loop, so it
 costs a few hundred nanoseconds per pass and step.  ``Simulation.profile``
 holds one; ``diskjet run`` prints it at the end and writes it into the
-attributes of ``diagnostics.nc``.
+attributes of ``diagnostics.nc``.  A piece may time its hooks under a pass
+name of its own (``PhysicsPiece.profile_name``): the timer learns it when it
+first meets it.
 """
 import time
 
-#: pass -> what it covers
+#: the built-in passes -> what each covers (pieces may add their own names)
 PASSES = {
     "tree": "Morton sort, tree build or refit, support radii",
     "density": "smoothing lengths and densities",
@@ -46,12 +48,12 @@ class PassTimer:
     def lap(self, name, since):
         """Add ``perf_counter() - since`` to pass ``name``; return the current ``perf_counter()``."""
         now = time.perf_counter()
-        self.seconds[name] += now - since
+        self.seconds[name] = self.seconds.get(name, 0.0) + (now - since)
         return now
 
     def add(self, name, seconds):
         """Add ``seconds`` to pass ``name``."""
-        self.seconds[name] += seconds
+        self.seconds[name] = self.seconds.get(name, 0.0) + seconds
 
     def to_dict(self):
         """Seconds per pass (plain floats, for checkpoints)."""

@@ -84,7 +84,7 @@ def snapshot_state(sim):
     """
     from .diagnostics import specific_internal_energy
 
-    state = sim._state
+    state = sim.state
     arrays = {name: state[name] for name in SNAPSHOT_VARIABLES if name in state}
     if sim.hydro is not None and not sim.hydro.evolves_energy:
         arrays["internal_energy"] = specific_internal_energy(sim)
@@ -107,13 +107,13 @@ def write_snapshot(writer, sim, scene):
 
     clock = time.perf_counter()
     arrays = snapshot_state(sim)
-    data = {"id": sim._state["ids"]}
+    data = {"id": sim.state["ids"]}
     for name, values in arrays.items():
         physical = SNAPSHOT_VARIABLES[name][1]
         target = u.Unit(writer.variables[name]["units"])
         data[name] = sim.units.to_physical(values, physical).to_value(target)
     time_unit = u.Unit(writer.time_units)
-    writer.write(float(sim.time.to_value(time_unit)), sim._state["ids"], data)
+    writer.write(float(sim.time.to_value(time_unit)), sim.state["ids"], data)
     sim.profile.lap("io", clock)
 
 
@@ -366,10 +366,10 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     _set_threads(scene)
     sim = scene.build()
     try:
-        sim._ensure_initialised()  # densities and smoothing lengths exist from the first snapshot on
+        sim.initialise()  # densities and smoothing lengths exist from the first snapshot on
     except SimulationError as error:
         raise ValueError(f"scene {scene.name!r}: the initial conditions cannot be evolved: {error}") from error
-    n_ids = int(sim._state["ids"].max()) + 1
+    n_ids = int(sim.state["ids"].max()) + 1
     time_unit = output_unit(scene, "time", sim.units)
     command = " ".join(sys.argv) if sys.argv and sys.argv[0] else "diskjet.run_scene"
     attrs = {

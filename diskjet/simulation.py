@@ -1,43 +1,45 @@
-"""The Simulation: owns the particle state, the physics pieces and the integrator.
+"""The Simulation: the particle state, the physics pieces and the integrator that a script drives.
 
-The state is a dict of float64 arrays in code units.  Each step is a
-kick-drift-kick leapfrog::
+A Simulation holds
 
-    v_half = v + a dt/2                     (u likewise, adiabatic runs)
-    x     += v_half dt
-    (Morton reorder, tree, density, EOS, forces at x with the predicted v_half + a dt/2)
-    v      = v_half + a_new dt/2
+- the particle state ``sim.state`` (:class:`diskjet.state.State`: named float64
+  arrays in code units, with a registry of what each holds);
+- an open list of physics pieces ``sim.pieces`` (:class:`diskjet.physics.base.PhysicsPiece`):
+  hydrodynamics (:class:`diskjet.Hydro`, always first when present), sinks,
+  self-gravity, the magnetic push, boundaries, cooling ..., each adding its
+  term through the same hooks;
+- an integrator ``sim.integrator`` (:mod:`diskjet.integrators`): the global
+  kick-drift-kick leapfrog, or block time steps with ``TimeStepping(block=True)``.
 
-Only the passes the scene switched on run, and only their arrays exist: with
-``hydro=None`` there is no tree, density or force pass; an isothermal run has
-no energy equation; a run without viscosity has no alpha array.  Nothing
-Python-level runs per particle inside the step loop: every pass is a compiled
-``prange`` loop.  With ``TimeStepping(block=True)`` each particle steps in a
-power-of-two bin of its own criteria instead (:mod:`diskjet.blocksteps`), and
+One force evaluation, :meth:`Simulation.compute_forces`, serves every
+integrator: it clears the accelerations of the particles it covers and calls
+each piece's ``accelerate`` in order.  Only the pieces a scene switched on
+run, and only their arrays exist.  Nothing Python-level runs per particle
+inside the step loop: every pass is a compiled ``prange`` loop.
 ``Simulation.profile`` keeps the wall time of every pass
 (:mod:`diskjet.profiling`).
 """
-import math
+import copy
 import time as wallclock
 
-import astropy.units as u
 import numpy as np
 
-from .core import density as core_density
-from .core import eos as core_eos
-from .core import forces as core_forces
-from .core import guards as core_guards
+from . import guards
 from .core import integrate as core_integrate
-from .core.kernels import neighbour_number
-from .core.tree import Tree, sort_order
+from .core.tree import sort_order
 from .errors import SimulationError
+from .integrators import make_integrator
+from .io.checkpoint import read_checkpoint, restore, write_checkpoint
 from .particles import Particles
-from .physics.base import PhysicsPiece
+from .physics.base import ForceRequest, PhysicsPiece
 from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
 from .profiling import PassTimer
+from .state import State
 from .timestepping import TimeStepping
 from .units import UnitSystem
+
+__all__ = ["Simulation", "SimulationError", "TimeStepping"]
 
 
 class Simulation:
@@ -51,10 +53,17 @@ class Simulation:
         Code units (default: the particles' units).
     hydro : Hydro or None
         Gas dynamics; None runs no SPH pass at all.
-    boundary : PeriodicBox or None
-        Periodic box; None is open space.
+    boundary : PeriodicBox, OpenBoundary or None
+        Periodic box or escape sphere; None is open space.
     timestepping : TimeStepping or None
-        Step control (default ``TimeStepping()``).
+        Step control and the choice of integrator (default ``TimeStepping()``).
+    central_mass, self_gravity, field : PhysicsPiece or None
+        Shorthand for the sinks, self-gravity and magnetic push (:class:`diskjet.CentralMass`,
+        :class:`diskjet.SelfGravity`, :class:`diskjet.Lorentz`).
+    pieces : list of PhysicsPiece, optional
+        Further pieces (cooling, a mass supply, one of your own), called after the
+        shorthand ones in the order given.  A :class:`Hydro` among them takes the
+        place of ``hydro=``.
 
     Examples
     --------
@@ -76,22 +85,34 @@ class Simulation:
     """
 
     def __init__(self, particles, units=None, hydro=None, boundary=None, timestepping=None,
-                 central_mass=None, self_gravity=None, field=None):
+                 central_mass=None, self_gravity=None, field=None, pieces=None):
         if not isinstance(particles, Particles):
             raise TypeError(f"particles must be diskjet.Particles, got {type(particles).__name__}")
         self.units = units if units is not None else particles.units
         if not isinstance(self.units, UnitSystem):
             raise TypeError(f"units must be a diskjet.UnitSystem, got {self.units!r}")
+        extra = list(pieces) if pieces is not None else []
+        for k, piece in enumerate(extra):
+            if not isinstance(piece, PhysicsPiece):
+                raise TypeError(f"pieces[{k}] must be a diskjet physics piece, got {piece!r}")
+        given_hydro = [piece for piece in extra if isinstance(piece, Hydro)]
+        if given_hydro:
+            if hydro is not None or len(given_hydro) > 1:
+                raise ValueError("give one Hydro: either hydro= or one Hydro in pieces=")
+            hydro = given_hydro[0]
+            extra = [piece for piece in extra if piece is not hydro]
         if hydro is not None and not isinstance(hydro, Hydro):
             raise TypeError(f"hydro must be diskjet.Hydro or None, got {hydro!r}")
         if boundary is not None and not isinstance(boundary, (PeriodicBox, OpenBoundary)):
             raise TypeError(f"boundary must be diskjet.PeriodicBox, diskjet.OpenBoundary or None, got {boundary!r}")
+        if hydro is not None and hydro.bound:
+            hydro = copy.copy(hydro)  # its passes keep per-simulation work arrays
         self.hydro = hydro
         self.boundary = boundary
         self.central_mass = central_mass
         self.self_gravity = self_gravity
         self.field = field
-        self._pieces = []
+        self._pieces = [hydro] if hydro is not None else []
         open_boundary = boundary if isinstance(boundary, OpenBoundary) else None
         for keyword, piece in (("central_mass", central_mass), ("self_gravity", self_gravity), ("field", field),
                                ("boundary", open_boundary)):
@@ -100,109 +121,47 @@ class Simulation:
             if not isinstance(piece, PhysicsPiece):
                 raise TypeError(f"{keyword} must be a diskjet physics piece or None, got {piece!r}")
             self._pieces.append(piece)
+        self._pieces += extra
         self.timestepping = timestepping if timestepping is not None else TimeStepping()
         if not isinstance(self.timestepping, TimeStepping):
             raise TypeError(f"timestepping must be diskjet.TimeStepping or None, got {self.timestepping!r}")
 
-        arrays = particles.to_units(self.units)
-        n = arrays["mass"].size
-        self.n = n
-        self._state = arrays
+        self._state = State(particles.to_units(self.units))
+        self.n = self._state.n
+        self._next_id = int(self._state["ids"].max()) + 1 if self.n else 0
         self._time = 0.0
         self.steps_taken = 0
         self.particle_updates = 0
         self.wall_time = 0.0
-        # smallest and largest step taken since the last take_step_range() (code units)
+        #: smallest and largest step taken since the last take_step_range() (code units)
         self.step_range = [np.inf, 0.0]
-        self._dt_next = None
+        #: the neighbour tree of the last hydro pass (:class:`diskjet.core.tree.Tree`), or None
         self.tree = None
-        self._active = np.arange(n, dtype=np.int64)
-        # block steps: which particles the passes update (None: all of them)
+        #: Morton keys of the last sort (:meth:`reorder`), or None
+        self.sort_keys = None
+        #: what the force evaluation in progress covers (:class:`diskjet.physics.base.ForceRequest`)
+        self.evaluation = None
+        self._active = np.arange(self.n, dtype=np.int64)
         self._active_mask = None
-        self._all_particles = np.zeros(0, dtype=np.bool_)  # the passes' "every particle" mask
-        self._block = None
-        self._wants_zeta = False  # self-gravity's grad-h term needs zeta/Omega from the density pass
-        self._gravity_pairs = None  # self-gravity whose softened pairs the hydro force pass adds
+        self._scratch = {}
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
 
         if isinstance(boundary, PeriodicBox):
             self._box_lower, self._period = boundary.code(self.units)
-            core_integrate.drift(arrays["position"], np.zeros_like(arrays["position"]), 0.0,
-                                 self._box_lower, self._period)
+            position = self._state["position"]
+            core_integrate.drift(position, np.zeros_like(position), 0.0, self._box_lower, self._period)
         else:
             self._box_lower, self._period = np.zeros(3), np.zeros(3)
         self._periodic = bool(np.any(self._period > 0))
 
-        self.timestep_code = self._timestep_code()
-        arrays["acceleration"] = np.zeros((n, 3))
-        if hydro is not None:
-            self._setup_hydro(arrays, n)
+        self.timestep_code = self.timestepping.code(self.units)
+        self._state.declare("acceleration")
         for piece in self._pieces:
             piece.bind(self)
-        if self.timestepping.block:
-            from .blocksteps import BlockSteps
-
-            self._block = BlockSteps(self)
+        #: the time integrator (:mod:`diskjet.integrators`), chosen by ``TimeStepping.block``
+        self.integrator = make_integrator(self)
         self._initialised = False
-
-    # ---------------------------------------------------------------- set-up
-    def _timestep_code(self):
-        ts = self.timestepping
-        to = self.units.to_code
-        return {
-            "courant": ts.courant,
-            "force": ts.force,
-            "growth": ts.growth,
-            "max": to(ts.max_step, "time", "TimeStepping.max_step") if ts.max_step is not None else np.inf,
-            "fixed": to(ts.fixed_step, "time", "TimeStepping.fixed_step") if ts.fixed_step is not None else None,
-            "min": to(ts.min_step, "time", "TimeStepping.min_step") if ts.min_step is not None else 0.0,
-            "collapse": ts.collapse_factor,
-        }
-
-    def _setup_hydro(self, arrays, n):
-        hydro = self.hydro
-        self._eos_kind, self._eos_params = hydro.eos.code(self.units)
-        self._energy_on = hydro.evolves_energy
-        if self._energy_on and "internal_energy" not in arrays:
-            raise ValueError("an adiabatic EOS evolves the internal energy: give Particles(internal_energy=...)")
-        if self._energy_on and np.any(arrays["internal_energy"] < 0):
-            bad = np.nonzero(arrays["internal_energy"] < 0)[0][:10]
-            raise ValueError(f"internal_energy must be non-negative; particle(s) {bad.tolist()} are negative")
-        needed = neighbour_number(hydro.kernel_id, hydro.h_fact)
-        if n < needed:
-            # with fewer particles than neighbours no smoothing length satisfies rho = m (h_fact / h)^3
-            raise ValueError(f"Hydro with the {hydro.kernel} kernel and h_fact = {hydro.h_fact:.4g} needs at least "
-                             f"{math.ceil(needed)} particles (its neighbour number), got {n}")
-        for name in ("density", "omega", "div_v", "pressure", "sound_speed", "support_radius"):
-            arrays[name] = np.zeros(n)
-        arrays["n_neighbours"] = np.zeros(n, dtype=np.int64)
-        arrays["status"] = np.zeros(n, dtype=np.int64)
-        arrays["vsig_max"] = np.zeros(n)
-        arrays["velocity_predicted"] = np.zeros((n, 3))
-        if self._energy_on:
-            arrays["du_dt"] = np.zeros(n)
-            arrays["internal_energy_predicted"] = np.zeros(n)
-        visc = hydro.viscosity
-        self._viscosity_on = visc is not None
-        if visc is not None and visc.switch is not None:
-            arrays["alpha"] = np.full(n, visc.alpha_min)
-        self._disk_viscosity = visc is not None and visc.switch == "shakura_sunyaev"
-        if self._disk_viscosity and self.central_mass is None:
-            raise ValueError("ArtificialViscosity(switch='shakura_sunyaev') measures H = c_s / Omega_K about the "
-                             "central mass: give the Simulation a central_mass=CentralMass(...)")
-        self._alpha_constant = visc.alpha if visc is not None else 0.0
-        self._beta = visc.beta if visc is not None else 0.0
-        self._all_pairs = bool(visc is not None and (visc.all_pairs or self._disk_viscosity))
-        self._conductivity_alpha = hydro.conductivity.alpha_u if hydro.conductivity is not None else 0.0
-        self._no_alpha = np.zeros(1)
-        self._no_energy = np.zeros(1)
-        self._no_zeta = np.zeros(0)  # no self-gravity grad-h term: the density pass skips it
-        self._scratch_vector = np.empty((n, 3))
-        self._scratch_scalar = np.empty(n)
-        self._scratch_int = np.empty(n, dtype=np.int64)
-        self._dt_particles = np.empty(n)
-        self.tree = None
 
     # -------------------------------------------------------------- accessors
     @property
@@ -220,6 +179,15 @@ class Simulation:
         """Simulated time in code units (float)."""
         return self._time
 
+    def set_time(self, time_code):
+        """Set the simulated time [code time] (integrators, checkpoints)."""
+        self._time = float(time_code)
+
+    @property
+    def evolves_energy(self):
+        """Whether the internal energy is integrated (hydro with an adiabatic EOS)."""
+        return self.hydro is not None and self.hydro.evolves_energy
+
     @property
     def kinetic_energy(self):
         """Total kinetic energy, Quantity [energy]."""
@@ -230,7 +198,7 @@ class Simulation:
     def thermal_energy(self):
         """Total thermal energy ``sum m u`` (adiabatic runs; 0 otherwise), Quantity [energy]."""
         s = self._state
-        if "internal_energy" not in s or self.hydro is None or not self.hydro.evolves_energy:
+        if "internal_energy" not in s or not self.evolves_energy:
             return self.units.to_physical(0.0, "energy")
         return self.units.to_physical(float(np.sum(s["mass"] * s["internal_energy"])), "energy")
 
@@ -242,8 +210,12 @@ class Simulation:
     @property
     def potential_energy(self):
         """Potential energy of the pieces (gravity) at the current positions, Quantity [energy]."""
-        self._ensure_initialised()
-        return self.units.to_physical(float(sum(piece.potential_energy(self) for piece in self._pieces)), "energy")
+        self.initialise()
+        return self.units.to_physical(self.potential_energy_code(), "energy")
+
+    def potential_energy_code(self):
+        """Potential energy of the pieces at the last force evaluation, code units (float)."""
+        return float(sum(piece.potential_energy(self) for piece in self._pieces))
 
     @property
     def momentum(self):
@@ -254,13 +226,13 @@ class Simulation:
     @property
     def timestep(self):
         """The step the next call to :meth:`step` will take, Quantity [time]."""
-        self._ensure_initialised()
-        return self.units.to_physical(self._dt_next, "time")
+        self.initialise()
+        return self.units.to_physical(self.integrator.next_step(), "time")
 
     # ------------------------------------------------------ the public state
     @property
     def state(self):
-        """The particle state: a dict of named arrays in code units (see :mod:`diskjet.state` for the registry)."""
+        """The particle state: named arrays in code units (:class:`diskjet.state.State`)."""
         return self._state
 
     @property
@@ -274,7 +246,7 @@ class Simulation:
         return self._active_mask
 
     def set_active(self, rows, mask=None):
-        """Make the particles ``rows`` (int64 array) the active ones; ``mask`` is its boolean (N,) form or None (all)."""
+        """Make the particles ``rows`` (int64 array) the active ones; ``mask`` is its boolean (N,) form or None."""
         self._active = rows
         self._active_mask = mask
 
@@ -298,183 +270,37 @@ class Simulation:
         """Whether any axis is periodic."""
         return self._periodic
 
+    @property
+    def initialised(self):
+        """Whether the first forces and the first step have been computed."""
+        return self._initialised
+
+    # ------------------------------------------------ particles in and out
     def reorder(self):
-        """Sort every per-particle array along the Morton curve; return the sorted keys (int64)."""
-        return self._reorder()
-
-    def remove_particles(self, remove):
-        """Drop the particles where the boolean (N,) mask ``remove`` is True from every state array."""
-        self._remove_particles(remove)
-
-    def initialise(self):
-        """First forces and first step, if not done yet (``step`` and ``evolve`` call this)."""
-        self._ensure_initialised()
-
-    # ------------------------------------------------------------ the passes
-    def _reorder(self):
-        """Sort every per-particle array along the Morton curve; return the sorted keys."""
+        """Sort every per-particle array along the Morton curve; return (and keep as ``sort_keys``) the keys."""
         s = self._state
         order, keys = sort_order(s["position"])
         for name, values in s.items():
             if values.ndim == 2 and values.shape[1] != 3:
                 values[...] = values[order]  # e.g. one column triple per sink (block steps)
             elif values.ndim == 2:
-                core_integrate.permute_vector(values, order, self._scratch_vector)
+                core_integrate.permute_vector(values, order, self._scratch_array("vector", (3,), np.float64))
             elif values.dtype == np.int64:
-                core_integrate.permute_scalar(values, order, self._scratch_int)
+                core_integrate.permute_scalar(values, order, self._scratch_array("int", (), np.int64))
             else:
-                core_integrate.permute_scalar(values, order, self._scratch_scalar)
+                core_integrate.permute_scalar(values, order, self._scratch_array("scalar", (), np.float64))
+        self.sort_keys = keys
         return keys
 
-    def _hydro_forces(self, velocity, internal_energy, dt):
-        """Tree, density, EOS, viscosity switch (over ``dt``) and hydro forces at the current positions.
+    def _scratch_array(self, name, shape, dtype):
+        # work arrays of the reorder, kept between calls while N stays the same
+        array = self._scratch.get(name)
+        if array is None or array.shape[0] != self.n:
+            array = self._scratch[name] = np.empty((self.n,) + shape, dtype=dtype)
+        return array
 
-        ``velocity`` and ``internal_energy`` are state arrays (they are reordered with the rest).
-        """
-        s = self._state
-        hydro = self.hydro
-        clock = wallclock.perf_counter()
-        keys = self._reorder()
-        support = hydro.support
-        first = "smoothing_length" not in s
-        if first:
-            s["smoothing_length"] = np.zeros(self.n)
-            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-        else:
-            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-        tree = Tree(s["position"], s["support_radius"], self._period, keys=keys)
-        if first:
-            core_density.estimate_smoothing_length(s["mass"], hydro.h_fact, tree.start, tree.count, tree.next,
-                                                   tree.lower, tree.upper, s["smoothing_length"])
-            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-            tree.refit(s["position"], s["support_radius"])
-        self.profile.lap("tree", clock)
-        active = self._active
-        self._hydro_passes(tree, tree.leaves, self._all_particles, active, active, velocity, internal_energy, dt)
-
-    def _hydro_passes(self, tree, leaves, mask, active, eos_targets, velocity, internal_energy, dt, threads=None,
-                      leaf_flags=None):
-        """Density, EOS, viscosity switch and hydro forces of the particles ``active`` (in ``leaves``).
-
-        ``mask`` is the boolean (N,) form of ``active`` or an empty array for
-        every particle; the EOS runs on ``eos_targets`` (block steps: the
-        particles that active ones read, with their predicted density).
-        ``threads`` (block steps) has ``heavy()`` and ``light()``: the thread
-        counts of the neighbour passes and of the light ones between them.
-        ``leaf_flags`` (block steps): node flags of leaves that hold every
-        active particle; only their radii are updated after the density pass.
-        """
-        s = self._state
-        hydro = self.hydro
-        support = hydro.support
-        clock = wallclock.perf_counter()
-        if self._wants_zeta and "zeta_omega" not in s:  # restored from a checkpoint written without it
-            s["zeta_omega"] = np.zeros(self.n)
-        if threads is not None:
-            threads.heavy()
-        core_density.density_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
-                                  hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, 50,
-                                  tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
-                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
-                                  s.get("zeta_omega", self._no_zeta))
-        if threads is not None:
-            threads.light()
-        if core_guards.any_nonzero(s["status"], active):
-            bad = active[s["status"][active] != 0]
-            k = bad[0]
-            raise SimulationError(f"smoothing length did not converge for {bad.size} particle(s) at t = "
-                                  f"{self.time:.6g} (step {self.steps_taken}); ids {s['ids'][bad][:10].tolist()}; "
-                                  f"first: position={s['position'][k]}, h={s['smoothing_length'][k]:.4g}, "
-                                  f"rho={s['density'][k]:.4g}, {s['n_neighbours'][k]} neighbours (code units). "
-                                  f"Likely cause: a particle far from all others (h runs away), a density jump "
-                                  f"that no h resolves, or Hydro.h_tolerance ({self.hydro.h_tolerance:.3g}) "
-                                  f"below round-off.", ids=s["ids"][bad], cause="smoothing-length")
-        clock = self.profile.lap("density", clock)
-        if leaf_flags is None:
-            core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-        else:  # only the active particles' h changed
-            core_integrate.support_radius_rows(active, s["smoothing_length"], support, s["support_radius"])
-        tree.update_radii(s["support_radius"], leaf_flags)  # the positions have not moved since the tree was fit
-        self.tree = tree
-        if self._periodic:
-            self._check_minimum_image(tree)
-        clock = self.profile.lap("tree", clock)
-        core_eos.eos_pass(eos_targets, self._eos_kind, self._eos_params, s["position"], s["density"],
-                          internal_energy, s["pressure"], s["sound_speed"])
-        if self._disk_viscosity:
-            central = self.central_mass
-            total = float(central._mass.sum())
-            centre = (central._mass[:, None] * central._pos).sum(axis=0) / total
-            core_integrate.shakura_sunyaev_alpha(active, s["alpha"], s["position"], s["smoothing_length"],
-                                                 s["sound_speed"], centre, self.units.G * total,
-                                                 hydro.viscosity.alpha_ss)
-        elif "alpha" in s and self._block is not None:
-            self._block.viscosity_switch(active)  # each particle over its own step
-        elif "alpha" in s and dt > 0.0:
-            visc = hydro.viscosity
-            core_integrate.viscosity_switch(active, s["alpha"], s["div_v"], s["smoothing_length"],
-                                            s["sound_speed"], visc.alpha_min, visc.alpha, visc.decay, dt)
-        alpha = s.get("alpha", self._no_alpha)
-        du_dt = s.get("du_dt", self._no_energy)
-        grav_G, zeta, grav_pot = 0.0, self._no_zeta, self._no_zeta
-        if self._gravity_pairs is not None:
-            grav_G, zeta, grav_pot = self._gravity_pairs.hydro_pair_terms(self)
-        if threads is not None:
-            threads.heavy()
-        core_forces.hydro_force_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
-                                     s["support_radius"], s["density"], s["omega"], s["pressure"],
-                                     s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
-                                     self._viscosity_on, self._alpha_constant, self._beta,
-                                     self._conductivity_alpha, self._energy_on, self._all_pairs,
-                                     tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
-                                     tree.period, s["acceleration"], du_dt, s["vsig_max"], grav_G, zeta, grav_pot)
-        if threads is not None:
-            threads.light()
-        self.profile.lap("forces", clock)
-
-    def _check_minimum_image(self, tree):
-        # each pair must have a single periodic image inside the kernel: R + half a leaf < L / 2
-        s = self._state
-        leaves = tree.leaves
-        extent = (tree.upper[leaves] - tree.lower[leaves]).max(axis=0)
-        reach = float(s["support_radius"].max())
-        for k in np.nonzero(self._period > 0)[0]:
-            if reach + 0.5 * extent[k] >= 0.5 * self._period[k]:
-                worst = s["ids"][np.argmax(s["support_radius"])]
-                raise SimulationError(
-                    f"the kernel support ({reach:.4g} code lengths, particle id {worst}) is too large for the "
-                    f"periodic box: axis {'xyz'[k]} has period {self._period[k]:.4g}, and the support plus "
-                    f"half a tree leaf must stay below half of it; use a larger box or more particles",
-                    ids=[worst], cause="minimum-image")
-
-    def _compute_forces(self, velocity, internal_energy, dt=0.0):
-        self._state["acceleration"][...] = 0.0
-        if self.hydro is not None and self.n > 0:  # every particle may have been accreted or escaped
-            self._hydro_forces(velocity, internal_energy, dt)
-        self._piece_forces(velocity)
-
-    def _piece_forces(self, velocity):
-        # gravity, ... of the pieces, each timed under its own pass name
-        clock = wallclock.perf_counter()
-        for piece in self._pieces:
-            piece.accelerate(self, velocity)
-            clock = self.profile.lap(piece.profile_name, clock)
-
-    def _half_kick(self, dt_half):
-        s = self._state
-        clock = wallclock.perf_counter()
-        if any(piece.half_kick(self, dt_half) for piece in self._pieces):
-            clock = self.profile.lap("magnetic", clock)
-        else:
-            core_integrate.kick(self._active, s["velocity"], s["acceleration"], dt_half)
-        for piece in self._pieces:
-            piece.kick(self, dt_half)
-        if self.hydro is not None and self._energy_on:
-            core_integrate.kick_scalar(self._active, s["internal_energy"], s["du_dt"], dt_half)
-        self.profile.lap("kicks", clock)
-
-    def _remove_particles(self, remove):
-        """Drop the particles where the boolean mask ``remove`` is True from every state array.
+    def remove_particles(self, remove):
+        """Drop the particles where the boolean (N,) mask ``remove`` is True from every state array.
 
         Pieces that take particles away (accretion onto a sink, escape) call
         this after doing their bookkeeping; ids of the others are unchanged.
@@ -485,57 +311,115 @@ class Simulation:
         s = self._state
         for name in list(s):
             s[name] = np.ascontiguousarray(s[name][keep])
-        self._resize(int(keep.sum()))
+        self._resized()
 
-    def _resize(self, n):
-        # work arrays follow the number of particles
-        self.n = n
-        self._active = np.arange(n, dtype=np.int64)
-        self._active_mask = None
-        if self.hydro is not None:
-            self._scratch_vector = np.empty((n, 3))
-            self._scratch_scalar = np.empty(n)
-            self._scratch_int = np.empty(n, dtype=np.int64)
-            self._dt_particles = np.empty(n)
-        self.tree = None
+    def add_particles(self, position, velocity, mass, **arrays):
+        """Append particles to the state (code units); return their new ids (int64).
 
-    def _next_timestep(self, previous):
-        ts = self.timestep_code
-        if ts["fixed"] is not None:
-            return ts["fixed"]
+        Parameters
+        ----------
+        position, velocity : array (k, 3) [code length, code velocity]
+        mass : array (k,) or float [code mass]
+        **arrays
+            Values of other state arrays for the new rows (e.g. ``smoothing_length``,
+            ``internal_energy``, ``charge_to_mass``), each (k,) or (k, 3) or a float.
+            Every array of the state that is not given starts at 0 for them, except
+            those the integrator sets (block steps put new particles in the substep
+            in which they are added).
+        """
+        position = np.ascontiguousarray(position, dtype=np.float64).reshape(-1, 3)
+        k = position.shape[0]
+        if k == 0:
+            return np.zeros(0, dtype=np.int64)
+        values = dict(arrays, position=position, velocity=velocity, mass=mass)
+        unknown = sorted(set(values) - set(self._state) - {"ids"})
+        if unknown:
+            raise ValueError(f"add_particles: the state has no array {', '.join(map(repr, unknown))}; it holds "
+                             f"{', '.join(sorted(self._state))}")
+        if "smoothing_length" in self._state and "smoothing_length" not in values:
+            raise ValueError("add_particles: give smoothing_length= for the new particles (a first guess; the "
+                             "density pass iterates it)")
+        ids = np.arange(self._next_id, self._next_id + k, dtype=np.int64)
+        values["ids"] = ids
+        self._next_id += k
         s = self._state
-        dt = ts["max"]
-        if self.hydro is not None:
-            core_integrate.hydro_timestep(self._active, s["smoothing_length"], s["vsig_max"], ts["courant"],
-                                          self._dt_particles)
-            core_integrate.force_timestep(self._active, s["smoothing_length"], s["acceleration"], ts["force"],
-                                          self._dt_particles)
-            if self.n:
-                dt = min(dt, float(self._dt_particles.min()))
-        for piece in self._pieces:
-            dt = min(dt, piece.timestep(self))
-        if previous is not None:
-            dt = min(dt, ts["growth"] * previous)
-        if not np.isfinite(dt) and self.n > 0:  # with no particle left the sinks coast: any step is exact
-            raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
-                                  "TimeStepping(max_step=...) or fixed_step")
-        return dt
+        for name in list(s):
+            old = s[name]
+            new = np.zeros((k,) + old.shape[1:], dtype=old.dtype)
+            if name in values:
+                new[...] = np.asarray(values[name], dtype=old.dtype)
+            if not np.all(np.isfinite(new)):
+                raise ValueError(f"add_particles: {name} of the new particles is not finite")
+            s[name] = np.concatenate([old, new])
+        self._resized()
+        self.integrator.added_particles(k)
+        return ids
 
-    def _ensure_initialised(self):
+    def replace_state(self, arrays):
+        """Replace every state array by ``arrays`` (name -> array; checkpoints and rollbacks)."""
+        specs = self._state.specs
+        self._state.clear()
+        self._state.update(arrays)
+        self._state.specs = specs
+        for spec in specs.values():  # e.g. from a checkpoint written before a piece declared an array
+            self._state.declare(spec)
+        self._resized()
+        if self.n:
+            self._next_id = max(self._next_id, int(self._state["ids"].max()) + 1)
+
+    def _resized(self):
+        # work arrays and the active set follow the number of particles
+        self.n = self._state.n
+        self._active = np.arange(self.n, dtype=np.int64)
+        self._active_mask = None
+        self.tree = None
+        for piece in self._pieces:
+            piece.resized(self)
+
+    # ------------------------------------------------------------ the forces
+    def compute_forces(self, request):
+        """One force evaluation: clear the accelerations it covers, then each piece's ``accelerate`` in order.
+
+        Parameters
+        ----------
+        request : ForceRequest
+            The velocity and energy to evaluate at, and which particles (every
+            one, or a block-step substep's active ones with the tree ready).
+        """
+        acceleration = self._state["acceleration"]
+        if request.mask is None:
+            acceleration[...] = 0.0
+        else:
+            acceleration[self._active] = 0.0
+        threads = request.threads
+        self.evaluation = request
+        try:
+            clock = wallclock.perf_counter()
+            for piece in self._pieces:
+                if threads is not None and piece is not self.hydro:  # the hydro passes switch for themselves
+                    threads.heavy() if piece.heavy_pass else threads.light()
+                piece.accelerate(self, request.velocity)
+                clock = self.profile.lap(piece.profile_name, clock)
+        finally:
+            self.evaluation = None
+
+    def initialise(self):
+        """First forces (every particle, at the initial state) and the first step, if not done yet."""
         if self._initialised:
             return
         s = self._state
-        u_now = s.get("internal_energy", self._no_energy) if self.hydro is not None else None
-        self._compute_forces(s["velocity"], u_now)
-        if self._block is not None:
-            self._dt_next = self._block.initialise()
-        else:
-            self._dt_next = self._next_timestep(None)
+        u_now = s.get("internal_energy", self.hydro.passes.no_energy) if self.hydro is not None else None
+        self.compute_forces(ForceRequest(s["velocity"], u_now, 0.0, step_tick=self.integrator.step_tick))
+        self.integrator.initialise()
         self._initialised = True
+
+    def mark_initialised(self, initialised):
+        """Checkpoints: whether the restored state already holds its first forces and step."""
+        self._initialised = bool(initialised)
 
     # ------------------------------------------------------------- stepping
     def step(self, dt=None):
-        """Advance by one kick-drift-kick step (block steps: one cycle, which ends with every particle synchronised).
+        """Advance by one step of the integrator (block steps: one cycle, which ends with every particle synchronised).
 
         Parameters
         ----------
@@ -543,59 +427,11 @@ class Simulation:
             Step to take (default: the step from the time-step criteria).
         """
         started = wallclock.perf_counter()
-        self._ensure_initialised()
-        dt_code = self._dt_next if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
-        self._step_code(dt_code)
+        self.initialise()
+        dt_code = self.integrator.next_step() if dt is None else _positive_step(
+            self.units.to_code(dt, "time", "dt"), dt)
+        self.integrator.step(dt_code)
         self.wall_time += wallclock.perf_counter() - started
-
-    def _step_code(self, dt):
-        if self._block is not None:
-            self._block.cycle(dt)  # a whole cycle of block steps, from one synchronisation to the next
-            return
-        s = self._state
-        half = 0.5 * dt
-        self._half_kick(half)
-        clock = wallclock.perf_counter()
-        core_integrate.drift(s["position"], s["velocity"], dt, self._box_lower, self._period)
-        for piece in self._pieces:
-            piece.drift(self, dt)
-        clock = self._after_drift(clock)
-        s = self._state  # pieces may have removed particles
-        active = self._active
-        if self.hydro is not None:
-            core_integrate.predict_smoothing_length(s["smoothing_length"], s["div_v"], dt)
-            core_integrate.predict(active, s["velocity"], s["acceleration"], half, s["velocity_predicted"])
-            if self._energy_on:
-                core_integrate.predict(active, s["internal_energy"], s["du_dt"], half,
-                                       s["internal_energy_predicted"])
-                u_eval = s["internal_energy_predicted"]
-            else:
-                u_eval = s.get("internal_energy", self._no_energy)
-            self.profile.lap("drift", clock)
-            self._compute_forces(s["velocity_predicted"], u_eval, dt)
-        else:
-            self._compute_forces(s["velocity"], None)
-        self._half_kick(half)
-        self._time += dt
-        self.steps_taken += 1
-        self.particle_updates += active.size
-        self.step_range[0] = min(self.step_range[0], dt)
-        self.step_range[1] = max(self.step_range[1], dt)
-        clock = wallclock.perf_counter()
-        self._check_finite()
-        clock = self.profile.lap("guards", clock)
-        self._dt_next = self._next_timestep(dt)
-        clock = self.profile.lap("timesteps", clock)
-        self._check_timestep(dt)
-        self.profile.lap("guards", clock)
-
-    def _after_drift(self, clock):
-        # accretion, escape ...: timed under each piece's pass; returns the clock reading
-        clock = self.profile.lap("drift", clock)
-        for piece in self._pieces:
-            piece.after_drift(self)
-            clock = self.profile.lap(piece.profile_name, clock)
-        return clock
 
     def take_step_range(self):
         """Smallest and largest step (code units) taken since the previous call, and start afresh.
@@ -606,67 +442,9 @@ class Simulation:
         self.step_range = [np.inf, 0.0]
         return (low, high) if high > 0.0 else (np.nan, np.nan)
 
-    def _check_finite(self, rows=None):
-        # a few vectorised reductions per step: cheap next to the passes; block steps check the particles
-        # ``rows`` whose values a substep has just computed (the others only drifted with finite velocities)
-        s = self._state
-        for name in ("position", "velocity", "acceleration", "internal_energy", "density"):
-            values = s.get(name)
-            if values is None:
-                continue
-            if rows is not None:
-                if core_guards.rows_finite(values.reshape(values.shape[0], -1), rows):
-                    continue
-                values = values[rows]
-            elif np.isfinite(values).all():
-                continue
-            bad = ~np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1)
-            where = np.nonzero(bad)[0] if rows is None else rows[bad]
-            ids = s["ids"][where]
-            k = where[0]
-            detail = ", ".join(f"{key}={s[key][k]}" for key in ("position", "velocity", "density", "smoothing_length",
-                                                              "internal_energy") if key in s)
-            cause = ("a negative or zero internal energy or density (too large a step for a strong shock or "
-                     "rarefaction)" if name in ("internal_energy", "density") else
-                     "an acceleration that diverged (particles on top of each other, or too large a step)")
-            raise SimulationError(f"non-finite {name} for {ids.size} particle(s) at t = {self.time:.6g} "
-                                  f"(step {self.steps_taken}); ids {ids[:10].tolist()}; first: {detail} (code units). "
-                                  f"Likely cause: {cause}.", ids=ids, cause="non-finite")
-        energy = s.get("internal_energy")
-        if self.hydro is not None and self.hydro.evolves_energy and self.n and energy.min() < 0.0:
-            # P = (gamma - 1) rho u < 0: the run would go on with imaginary sound speeds
-            bad = energy < 0.0
-            ids = s["ids"][bad]
-            k = int(np.argmin(energy))
-            raise SimulationError(f"negative internal energy for {ids.size} particle(s) at t = {self.time:.6g} "
-                                  f"(step {self.steps_taken}); ids {ids[:10].tolist()}; lowest: id {s['ids'][k]} at "
-                                  f"{s['position'][k]} with u = {energy[k]:.4g}, du/dt = {s['du_dt'][k]:.4g}, "
-                                  f"rho = {s['density'][k]:.4g}, h = {s['smoothing_length'][k]:.4g} (code units). "
-                                  f"Likely cause: a step too long for the cooling rate of the particle (a fixed step, "
-                                  f"or a Courant factor above 0.3, at a strong shock or rarefaction).",
-                                  ids=ids, cause="negative-energy")
-
-    def _check_timestep(self, previous):
-        ts = self.timestep_code
-        if ts["fixed"] is not None:
-            return
-        dt = self._dt_next
-        collapsed = dt < ts["min"] or dt * ts["collapse"] < previous or self._time + dt == self._time
-        if not collapsed:
-            return
-        s = self._state
-        ids = np.empty(0, dtype=np.int64)
-        where = ""
-        if self.hydro is not None and self.n:
-            k = int(np.argmin(self._dt_particles))
-            ids = s["ids"][[k]]
-            where = (f"; the limiting particle is id {ids[0]} at {s['position'][k]} with h = "
-                     f"{s['smoothing_length'][k]:.4g}, v_sig = {s['vsig_max'][k]:.4g}, |a| = "
-                     f"{np.linalg.norm(s['acceleration'][k]):.4g} (code units)")
-        raise SimulationError(f"the time step collapsed from {previous:.4g} to {dt:.4g} code times at "
-                              f"t = {self.time:.6g} (step {self.steps_taken}){where}. Likely cause: a particle "
-                              f"pair that came very close, a density spike or an unresolved shock.", ids=ids,
-                              cause="timestep-collapse")
+    def check_finite(self, rows=None):
+        """Raise :class:`SimulationError` if a state value is not finite (``rows``: only those particles)."""
+        guards.check_finite(self, rows)
 
     # ---------------------------------------------------------- checkpoints
     def save_checkpoint(self, path, scene_text=None):
@@ -676,32 +454,13 @@ class Simulation:
         uninterrupted run (same thread count; the passes do no cross-thread
         reductions, so in practice any thread count).
         """
-        from .io.checkpoint import write_checkpoint
-
-        self._ensure_initialised()
+        self.initialise()
         write_checkpoint(self, path, scene_text=scene_text)
 
     def load_checkpoint(self, path):
         """Replace this simulation's state by a checkpoint written by one built the same way."""
-        from .io.checkpoint import read_checkpoint, restore
-
         restore(self, *read_checkpoint(path))
         return self
-
-    @classmethod
-    def from_checkpoint(cls, path):
-        """Rebuild a simulation from a checkpoint that holds its scene (runs made from scenes)."""
-        import tomllib
-
-        from .io.checkpoint import read_checkpoint, restore
-        from .scenes import scene_from_document
-
-        header, state, pieces = read_checkpoint(path)
-        if not header.get("scene"):
-            raise ValueError(f"checkpoint {path} holds no scene; build the Simulation as before and call "
-                             "sim.load_checkpoint(path)")
-        scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"], source=str(path))
-        return restore(scene.build(), header, state, pieces)
 
     def evolve(self, t_end, dt=None, progress=False, callback=None):
         """Integrate until ``t_end`` (the last step is shortened to land on it exactly).
@@ -719,20 +478,21 @@ class Simulation:
         """
         target = self.units.to_code(t_end, "time", "t_end")
         fixed = None if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
-        self._ensure_initialised()
+        self.initialise()
         bar = _progress_bar(progress, self, target)
         started = wallclock.perf_counter()
         updates0 = self.particle_updates
+        integrator = self.integrator
         try:
             while self._time < target * (1 - 1e-14) and target - self._time > 1e-300:
                 step_start = wallclock.perf_counter()
-                step = fixed if fixed is not None else self._dt_next
+                step = fixed if fixed is not None else integrator.next_step()
                 remaining = target - self._time
                 if step >= remaining * (1 - 1e-12):
                     step = remaining
                 elif step > 0.5 * remaining and fixed is None:
                     step = 0.5 * remaining  # avoid a tiny last step
-                self._step_code(step)
+                integrator.step(step)
                 self.wall_time += wallclock.perf_counter() - step_start
                 if callback is not None:
                     callback(self)

@@ -1,4 +1,6 @@
 """Time-step control of a Simulation: the criteria's factors, limits and the choice of integrator."""
+import numpy as np
+
 from .parameters import Parameter, Piece
 
 
@@ -61,3 +63,16 @@ class TimeStepping(Piece):
         if self.block and self.fixed_step is not None:
             raise ValueError(f"TimeStepping(block=True) gives each particle its own step and fixed_step "
                              f"({self.fixed_step}) gives all the same one: choose one of them")
+
+    def code(self, units):
+        """The settings in code units of ``units``: courant, force, growth, max, fixed, min, collapse (a dict)."""
+        to = units.to_code
+        return {
+            "courant": self.courant,
+            "force": self.force,
+            "growth": self.growth,
+            "max": to(self.max_step, "time", "TimeStepping.max_step") if self.max_step is not None else np.inf,
+            "fixed": to(self.fixed_step, "time", "TimeStepping.fixed_step") if self.fixed_step is not None else None,
+            "min": to(self.min_step, "time", "TimeStepping.min_step") if self.min_step is not None else 0.0,
+            "collapse": self.collapse_factor,
+        }

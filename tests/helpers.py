@@ -50,8 +50,8 @@ class Pull(PhysicsPiece):
         self.force = np.asarray(force, float)
 
     def accelerate(self, sim, velocity):
-        x = sim._state["position"]
-        a = sim._state["acceleration"]
+        x = sim.state["position"]
+        a = sim.state["acceleration"]
         if self.gm:
             r = np.sqrt(np.sum(x * x, axis=1))
             a -= self.gm * x / r[:, None] ** 3

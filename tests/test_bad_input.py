@@ -308,7 +308,7 @@ def kepler_sim():
 def test_bad_arguments_leave_the_simulation_untouched(call, fragments):
     sim = kepler_sim()
     sim.step()
-    before = {k: v.copy() for k, v in sim._state.items()}
+    before = {k: v.copy() for k, v in sim.state.items()}
     time_before = sim.time_code
     with pytest.raises(ValueError) as info:  # UnitError is a ValueError
         call(sim)
@@ -316,7 +316,7 @@ def test_bad_arguments_leave_the_simulation_untouched(call, fragments):
         assert fragment in str(info.value)
     assert sim.time_code == time_before
     for name, values in before.items():
-        assert np.array_equal(sim._state[name], values)
+        assert np.array_equal(sim.state[name], values)
 
 
 def test_run_scene_refuses_existing_run_and_leaves_it(tmp_path):

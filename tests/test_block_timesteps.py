@@ -26,7 +26,7 @@ def build(name, overrides, block, **timestepping):
 
 
 def sorted_state(sim, name):
-    return sim._state[name][np.argsort(sim._state["ids"])]
+    return sim.state[name][np.argsort(sim.state["ids"])]
 
 
 # ------------------------------------------------------------------ the bins
@@ -153,7 +153,7 @@ def test_reached_leaves_are_every_leaf_within_reach_of_a_source():
 def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch):
     # the wide charged disk has particles of several step lengths in most substeps: kicking them in one pass, each
     # with its own half step, gives the bits of one kick per step length (the central mass is anchored)
-    import diskjet.blocksteps as blocksteps
+    import diskjet.integrators.block as blocksteps
 
     overrides = WIDE_DISK + ["n_particles=1500", 'run.t_end="0.3 yr"']
     t_end = load_scene("accretion_disk", overrides=overrides).t_end
@@ -162,8 +162,8 @@ def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch):
     monkeypatch.setattr(blocksteps, "_piece_kicks_each", lambda piece: False)
     grouped = build("accretion_disk", overrides, block=True)
     grouped.evolve(t_end)
-    assert each._block._kicks_each and not grouped._block._kicks_each
-    assert each.particle_updates == grouped.particle_updates and each._block.woken == grouped._block.woken
+    assert each.integrator._kicks_each and not grouped.integrator._kicks_each
+    assert each.particle_updates == grouped.particle_updates and each.integrator.woken == grouped.integrator.woken
     for name in ("position", "velocity", "smoothing_length", "density"):
         assert np.array_equal(sorted_state(each, name), sorted_state(grouped, name)), name
 
@@ -189,10 +189,10 @@ def test_block_and_fixed_steps_are_refused_together():
 # ---------------------------------------------------------------- gravity
 def kepler_totals(sim):
     """Energy and z angular momentum of particles plus sinks (code units)."""
-    s = sim._state
+    s = sim.state
     cm = sim.central_mass
     energy = (0.5 * float(np.sum(s["mass"][:, None] * s["velocity"] ** 2)) + cm.kinetic_energy_code()
-              + sum(piece.potential_energy(sim) for piece in sim._pieces))
+              + sum(piece.potential_energy(sim) for piece in sim.pieces))
     lz = float(np.sum(s["mass"] * np.cross(s["position"], s["velocity"])[:, 2])) + cm.angular_momentum_code()[2]
     return energy, lz
 
@@ -200,7 +200,7 @@ def kepler_totals(sim):
 def kepler_errors(overrides, block, rows=10):
     scene = load_scene("kepler", overrides=overrides)
     sim = build("kepler", overrides, block)
-    sim._ensure_initialised()
+    sim.initialise()
     e0, l0 = kepler_totals(sim)
     worst_e = worst_l = 0.0
     for k in range(1, rows + 1):
@@ -220,7 +220,7 @@ def test_kepler_disk_of_test_particles_conserves_energy_and_angular_momentum():
     e_block, l_block, sim = kepler_errors(overrides, block=True)
     assert e_block < 1.5 * e_global and e_block < 1e-3
     assert l_block < 1e-12 and l_global < 1e-12
-    assert np.unique(sim._state["time_bin"]).size >= 6
+    assert np.unique(sim.state["time_bin"]).size >= 6
     assert sim.particle_updates < 0.4 * ref.particle_updates  # measured 0.28
 
 
@@ -235,7 +235,7 @@ def test_sink_and_massive_bodies_keep_momentum_and_energy():
     e_block, l_block, sim = kepler_errors(overrides, block=True)
     assert l_block < 1e-12
     assert e_block < 1e-3 and e_block < 3 * e_global
-    momentum = (sim._state["mass"][:, None] * sim._state["velocity"]).sum(axis=0) + sim.central_mass.momentum_code()
+    momentum = (sim.state["mass"][:, None] * sim.state["velocity"]).sum(axis=0) + sim.central_mass.momentum_code()
     assert np.abs(momentum).max() < 1e-15
 
 
@@ -250,14 +250,14 @@ def test_evrard_collapse_with_block_steps_keeps_energy_and_momentum():
     results = {}
     for block in (False, True):
         sim = build("evrard", ["n_particles=1000"], block)
-        sim._ensure_initialised()
+        sim.initialise()
         E = sim.units.unit("energy")
         T = sim.units.unit("time")
         energies, momenta = [], []
         while True:
             energies.append(sum(x.to_value(E) for x in (sim.kinetic_energy, sim.thermal_energy,
                                                          sim.potential_energy)))
-            mv = sim._state["mass"][:, None] * sim._state["velocity"]
+            mv = sim.state["mass"][:, None] * sim.state["velocity"]
             momenta.append(np.linalg.norm(mv.sum(axis=0)) / max(np.linalg.norm(mv, axis=1).sum(), 1e-300))
             if sim.time_code >= 1.3 - 1e-9:
                 break
@@ -269,14 +269,14 @@ def test_evrard_collapse_with_block_steps_keeps_energy_and_momentum():
     assert e_block < 0.01 and e_global < 0.01
     assert p_global < 1e-8 and p_block < 1e-3
     assert sim.particle_updates < ref.particle_updates
-    assert np.unique(sim._state["time_bin"]).size >= 2
+    assert np.unique(sim.state["time_bin"]).size >= 2
 
 
 # ------------------------------------------------------------------ hydro
 def sod_profiles(block, n_x=32):
     scene = load_scene("shock_tube", overrides=[f"n_x={n_x}"])
     sim = build("shock_tube", [f"n_x={n_x}"], block)
-    sim._ensure_initialised()
+    sim.initialise()
     e0 = float(sim.total_energy.to_value(u.erg))
     sim.evolve(scene.t_end)
     p = sim.particles
@@ -327,7 +327,7 @@ def test_sedov_block_matches_global_and_wakes_the_gas_ahead_of_the_shock():
     assert abs(r1 - r0) <= 0.0125 + 1e-12
     assert peak1 == pytest.approx(peak0, rel=0.02)
     assert e1 == pytest.approx(1.0, abs=3e-3) and e0 == pytest.approx(1.0, abs=3e-3)
-    assert sim._block.woken > 0  # the limiter woke gas the blast reached
+    assert sim.integrator.woken > 0  # the limiter woke gas the blast reached
     assert sim.particle_updates < 0.6 * ref.particle_updates  # measured 0.42
 
 
@@ -338,12 +338,12 @@ def test_limiter_holds_between_neighbours_at_every_synchronisation():
     worst = []  # largest ratio of the desired steps of two neighbours, after each cycle
 
     def check(s):
-        pos = s._state["position"] - s._box_lower
-        radius = s._state["support_radius"]
-        dt = s._state["dt_desired"]
-        pairs = cKDTree(pos, boxsize=s._period).query_pairs(float(radius.max()), output_type="ndarray")
+        pos = s.state["position"] - s.box_lower
+        radius = s.state["support_radius"]
+        dt = s.state["dt_desired"]
+        pairs = cKDTree(pos, boxsize=s.period).query_pairs(float(radius.max()), output_type="ndarray")
         d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
-        d -= s._period * np.round(d / s._period)
+        d -= s.period * np.round(d / s.period)
         close = np.linalg.norm(d, axis=1) < np.maximum(radius[pairs[:, 0]], radius[pairs[:, 1]])
         i, j = pairs[close, 0], pairs[close, 1]
         worst.append(float(np.max(np.maximum(dt[i] / dt[j], dt[j] / dt[i]))))
@@ -361,7 +361,7 @@ def _global_and_block_disk_rows(overrides):
     out = []
     for block in (False, True):
         sim = build("accretion_disk", overrides, block)
-        sim._ensure_initialised()
+        sim.initialise()
         state = {}
         disk_row(sim, scene.parameters, state)
         sim.evolve(scene.t_end)
@@ -374,13 +374,13 @@ def test_wide_disk_block_steps_agree_with_global_for_fewer_updates():
     # L_z to 2e-8 and the total energy to 4e-6; tolerances 2 particle masses and 1e-4
     overrides = WIDE_DISK + ["n_particles=2000", 'run.t_end="0.4 yr"']
     (ref, ref_sim), (blk, sim) = _global_and_block_disk_rows(overrides)
-    particle = float(sim._state["mass"][0])
+    particle = float(sim.state["mass"][0])
     for key in ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_other", "mass_accreted", "mass_escaped"):
         assert abs(blk[key] - ref[key]) <= 2 * particle + 1e-15, key
     for key in ("angular_momentum_z", "energy_total"):
         assert blk[key] == pytest.approx(ref[key], rel=1e-4), key
     assert sim.particle_updates < 0.25 * ref_sim.particle_updates
-    assert np.unique(sim._state["time_bin"]).size >= 5
+    assert np.unique(sim.state["time_bin"]).size >= 5
 
 
 def test_restart_with_block_steps_is_bitwise_identical(tmp_path):
@@ -390,21 +390,21 @@ def test_restart_with_block_steps_is_bitwise_identical(tmp_path):
     sim = scene.build()
     sim.evolve(scene.t_end / 3)
     sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())
-    restored = diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
+    restored = diskjet.from_checkpoint(tmp_path / "c.npz")
     sim.evolve(scene.t_end)
     restored.evolve(scene.t_end)
     assert restored.steps_taken == sim.steps_taken and restored.particle_updates == sim.particle_updates
-    assert set(restored._state) == set(sim._state)
-    for name in sim._state:
-        assert np.array_equal(sim._state[name], restored._state[name]), name
+    assert set(restored.state) == set(sim.state)
+    for name in sim.state:
+        assert np.array_equal(sim.state[name], restored.state[name]), name
     for key, value in sim.central_mass.checkpoint_state(sim).items():
         assert np.array_equal(value, restored.central_mass.checkpoint_state(restored)[key]), key
     # a checkpoint written before the prediction ticks were kept (they restart at 0 with every cycle)
-    older = diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
-    del older._state["tick_predicted"]
+    older = diskjet.from_checkpoint(tmp_path / "c.npz")
+    del older.state["tick_predicted"]
     older.evolve(scene.t_end)
-    for name in sim._state:
-        assert np.array_equal(sim._state[name], older._state[name]), name
+    for name in sim.state:
+        assert np.array_equal(sim.state[name], older.state[name]), name
     # a global-step simulation does not take a block-step checkpoint
     other = load_scene("accretion_disk", overrides=overrides[:-2] + ["run.n_snapshots=3"]).build()
     with pytest.raises(ValueError, match="block time steps"):
@@ -416,7 +416,7 @@ def test_particles_that_no_active_one_reads_are_not_needed(monkeypatch):
     # particle forward changes the result only by round-off (exp(a) exp(b) against exp(a + b) in the
     # predicted h; measured 2e-14 relative over 56 substeps).  Particles read but not brought forward change
     # it by far more: with half the reach (READ_MARGIN = 0.5) by 3e-8 in h and in the velocities.
-    from diskjet import blocksteps
+    from diskjet.integrators import block as blocksteps
 
     overrides = WIDE_DISK + ["n_particles=800", 'run.t_end="0.5 yr"', "run.block_steps=true"]
     scene = load_scene("accretion_disk", overrides=overrides)
@@ -441,7 +441,7 @@ def test_wide_disk_at_full_resolution_agrees_with_global():
     # agree to 3 particles and the jet speed to 5e-4.  Tolerances: 1% of each jet, 3 particles, 1e-5, 3e-4, 1e-2
     overrides = WIDE_DISK + ['run.t_end="2 yr"']
     (ref, ref_sim), (blk, sim) = _global_and_block_disk_rows(overrides)
-    particle = float(sim._state["mass"][0])
+    particle = float(sim.state["mass"][0])
     for key in ("mass_disk", "mass_accreted", "mass_escaped"):
         assert abs(blk[key] - ref[key]) <= 3 * particle + 1e-15, key
     for key in ("mass_jet_north", "mass_jet_south"):

@@ -11,8 +11,8 @@ from test_core_tree import clustered_disk
 
 
 def _settle(sim):
-    sim._ensure_initialised()
-    return sim._state
+    sim.initialise()
+    return sim.state
 
 
 @pytest.mark.parametrize("kernel", ["cubic", "quintic", "wendland_c2"])
@@ -25,7 +25,7 @@ def test_density_matches_reference_periodic(kernel):
                              boundary=periodic_box())
     s = _settle(sim)
     rho, omega = reference_density(s["position"], s["mass"], s["smoothing_length"], KERNEL_IDS[kernel],
-                                   sim._period)
+                                   sim.period)
     np.testing.assert_allclose(s["density"], rho, rtol=1e-12)
     np.testing.assert_allclose(s["omega"], omega, rtol=1e-12)
     # the smoothing length satisfies h = h_fact (m / rho)^(1/3) to the iteration tolerance

@@ -19,10 +19,10 @@ def random_gas(n=1500, seed=3, vscale=1.0):
 def test_pressure_force_matches_reference():
     hydro = diskjet.Hydro(eos=diskjet.Adiabatic(gamma=5 / 3), h_tolerance=1e-10)
     sim = diskjet.Simulation(random_gas(), units=CGS, hydro=hydro, boundary=periodic_box())
-    sim._ensure_initialised()
-    s = sim._state
+    sim.initialise()
+    s = sim.state
     a = pressure_acceleration(s["position"], s["mass"], s["smoothing_length"], s["density"], s["omega"],
-                              s["pressure"], 0, sim._period)
+                              s["pressure"], 0, sim.period)
     scale = np.abs(a).max()
     np.testing.assert_allclose(s["acceleration"], a, atol=1e-11 * scale)
 
@@ -32,8 +32,8 @@ def test_pairwise_conservation_with_viscosity_and_conductivity(conductivity):
     hydro = diskjet.Hydro(eos=diskjet.Adiabatic(gamma=1.4), viscosity=diskjet.ArtificialViscosity(switch=None),
                           conductivity=diskjet.ArtificialConductivity() if conductivity else None)
     sim = diskjet.Simulation(random_gas(), units=CGS, hydro=hydro, boundary=periodic_box())
-    sim._ensure_initialised()
-    s = sim._state
+    sim.initialise()
+    s = sim.state
     m = s["mass"][:, None]
     force = (m * s["acceleration"]).sum(axis=0)
     scale = (m * np.abs(s["acceleration"])).sum()
@@ -52,22 +52,22 @@ def test_viscous_heating_is_non_negative_per_particle():
     rates = []
     for hydro in (hydro_on, hydro_off):
         sim = diskjet.Simulation(random_gas(seed=9), units=CGS, hydro=hydro, boundary=periodic_box())
-        sim._ensure_initialised()
-        order = np.argsort(sim._state["ids"])
-        rates.append(sim._state["du_dt"][order])
+        sim.initialise()
+        order = np.argsort(sim.state["ids"])
+        rates.append(sim.state["du_dt"][order])
     assert np.all(rates[0] - rates[1] >= -1e-12 * np.abs(rates[1]).max())
 
 
 def test_switched_off_terms_allocate_nothing():
     iso = diskjet.Simulation(random_gas(), units=CGS, hydro=diskjet.Hydro(eos=diskjet.Isothermal(sound_speed="1 cm/s")),
                              boundary=periodic_box())
-    assert "du_dt" not in iso._state and "alpha" not in iso._state and "internal_energy_predicted" not in iso._state
+    assert "du_dt" not in iso.state and "alpha" not in iso.state and "internal_energy_predicted" not in iso.state
     const = diskjet.Simulation(random_gas(), units=CGS,
                                hydro=diskjet.Hydro(eos=diskjet.Adiabatic(),
                                                    viscosity=diskjet.ArtificialViscosity(switch=None)),
                                boundary=periodic_box())
-    assert "alpha" not in const._state and "du_dt" in const._state
+    assert "alpha" not in const.state and "du_dt" in const.state
     nohydro = diskjet.Simulation(random_gas(), units=CGS, timestepping=diskjet.TimeStepping(max_step="0.1 s"))
-    assert set(nohydro._state) == {"position", "velocity", "mass", "ids", "internal_energy", "acceleration"}
+    assert set(nohydro.state) == {"position", "velocity", "mass", "ids", "internal_energy", "acceleration"}
     nohydro.evolve("1 s")
     assert nohydro.tree is None

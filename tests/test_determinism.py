@@ -56,7 +56,7 @@ for case, (name, overrides) in enumerate(json.loads(sys.argv[1])):
     sim = scene.build()
     sim.evolve(scene.t_end)
     out[str(case)] = {"steps": sim.steps_taken,
-                 "state": {k: hashlib.sha256(v.tobytes()).hexdigest() for k, v in sorted(sim._state.items())}}
+                 "state": {k: hashlib.sha256(v.tobytes()).hexdigest() for k, v in sorted(sim.state.items())}}
 print(json.dumps(out))
 """
 # the disk (sink, field, open boundary, viscosity) and self-gravity with hydro (Evrard), each with the global

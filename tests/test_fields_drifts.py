@@ -41,14 +41,14 @@ def make(pos, vel, qm, field, pull=None, gyration_factor=DEFAULT_GYRATION_FACTOR
 
 def omega_c(sim, field):
     """Signed gyration vector (q/m) B at the particles [code frequency] (from the public evaluate)."""
-    b = field.evaluate(sim._state["position"] * u.AU, units=UNITS).to_value(code("magnetic_field"))
-    return sim._state["charge_to_mass"][:, None] * np.atleast_2d(b)
+    b = field.evaluate(sim.state["position"] * u.AU, units=UNITS).to_value(code("magnetic_field"))
+    return sim.state["charge_to_mass"][:, None] * np.atleast_2d(b)
 
 
 def guiding_centre(sim, field):
     """``x + (v x omega_c) / |omega_c|^2``: exact for a uniform field, O(r_L^2 / L) otherwise."""
     w = omega_c(sim, field)
-    return sim._state["position"] + np.cross(sim._state["velocity"], w) / np.sum(w * w, axis=1)[:, None]
+    return sim.state["position"] + np.cross(sim.state["velocity"], w) / np.sum(w * w, axis=1)[:, None]
 
 
 def cylinder(phi):
@@ -196,7 +196,7 @@ def _midplane_orbits(gyration_factor, t_end):
     sim = make(r_hat, np.array([1.0, 0.9])[:, None] * phi_hat, -100.0, field, pull=Pull(gm=1.0),
                gyration_factor=gyration_factor)
     sim.evolve(t_end=t_end * code("time"))
-    return sim._state["position"]
+    return sim.state["position"]
 
 
 def test_keplerian_particle_in_a_toroidal_field_does_not_drift():
@@ -238,7 +238,7 @@ def _orbit(steps, qm=3.0, t_end=2.0):
     sim = make([1.0, 0.0, 0.1], [0.1, 0.9, 0.05], qm, field, pull=Pull(gm=GM), gyration_factor=None,
                fixed=t_end / steps)
     sim.evolve(t_end=t_end * code("time"))
-    return sim._state["position"][0].copy(), sim
+    return sim.state["position"][0].copy(), sim
 
 
 def test_orbit_error_falls_as_dt_squared():

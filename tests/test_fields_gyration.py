@@ -44,7 +44,7 @@ def circle_fit(xy):
 
 def run_recording(sim, t_end):
     positions = []
-    sim.evolve(t_end=t_end * code("time"), callback=lambda s: positions.append(s._state["position"].copy()))
+    sim.evolve(t_end=t_end * code("time"), callback=lambda s: positions.append(s.state["position"].copy()))
     return np.array(positions)
 
 
@@ -60,13 +60,13 @@ def test_period_is_exact_with_the_default_step():
     sim = make([0.5, 0.2, 0.0], [V_PERP, 0, V_PAR], 1.0, uniform([0, 0, W]))
     assert sim.timestep.to_value(code("time")) == pytest.approx(DEFAULT_GYRATION_FACTOR / W, rel=1e-14)
     sim.evolve(t_end=0.37 * PERIOD * code("time"))
-    v = sim._state["velocity"][0]
+    v = sim.state["velocity"][0]
     phase = np.arctan2(v[1], v[0])
     assert abs(np.angle(np.exp(1j * (phase + W * sim.time_code)))) < 1e-13
     sim.evolve(t_end=PERIOD * code("time"))
     assert sim.steps_taken == 64
     # 128 rotations, each exact to a rounding of its angle
-    np.testing.assert_allclose(sim._state["velocity"][0], [V_PERP, 0, V_PAR], rtol=0, atol=1e-13 * V_PERP)
+    np.testing.assert_allclose(sim.state["velocity"][0], [V_PERP, 0, V_PAR], rtol=0, atol=1e-13 * V_PERP)
 
 
 @pytest.mark.parametrize("steps_per_period", [63, 126, 252])
@@ -95,7 +95,7 @@ def test_boris_rotation_lags_in_phase_as_second_order():
         dt = PERIOD / steps
         sim = make([0, 0, 0], [V_PERP, 0, 0], 1.0, uniform([0, 0, W]), rotation="boris", fixed=dt)
         sim.evolve(t_end=PERIOD * code("time"))
-        v = sim._state["velocity"][0]
+        v = sim.state["velocity"][0]
         turned = np.angle(np.exp(-1j * np.arctan2(v[1], v[0])))  # clockwise angle turned past one period
         expected = np.angle(np.exp(1j * steps * 4 * np.arctan(W * dt / 4)))
         assert turned == pytest.approx(expected, abs=1e-12)
@@ -119,10 +119,10 @@ def _speed_run(n_gyrations, gyration_factor, rotation="exact"):
                                    inner_radius=0.3 * u.AU)
              + uniform([1.0, 2.0, 3.0]))
     sim = make(pos, vel, qm, field, gyration_factor=gyration_factor, rotation=rotation)
-    speed0 = np.linalg.norm(sim._state["velocity"], axis=1)
+    speed0 = np.linalg.norm(sim.state["velocity"], axis=1)
     w_max = sim.field.max_gyrofrequency(sim)
     sim.evolve(t_end=n_gyrations * 2 * np.pi / w_max * code("time"))
-    return np.abs(np.linalg.norm(sim._state["velocity"], axis=1) / speed0 - 1).max(), sim
+    return np.abs(np.linalg.norm(sim.state["velocity"], axis=1) / speed0 - 1).max(), sim
 
 
 @pytest.mark.parametrize("rotation", ["exact", "boris"])
@@ -152,13 +152,13 @@ def test_speed_conserved_over_1e4_gyrations_at_the_default_step():
 def test_motion_along_b_is_untouched():
     # field along z: v_z is kept bit for bit and z advances at v_z
     sim = make([[0.5, 0.2, 0.1], [1, 1, 1]], [[V_PERP, 0, V_PAR], [0, 0, -1.3]], [1.0, -2.0], uniform([0, 0, W]))
-    x0 = sim._state["position"].copy()
+    x0 = sim.state["position"].copy()
     sim.evolve(t_end=10 * PERIOD * code("time"))
-    v = sim._state["velocity"]
+    v = sim.state["velocity"]
     assert v[0, 2] == V_PAR and np.array_equal(v[1], [0, 0, -1.3])
-    np.testing.assert_allclose(sim._state["position"][:, 2], x0[:, 2] + np.array([V_PAR, -1.3]) * sim.time_code,
+    np.testing.assert_allclose(sim.state["position"][:, 2], x0[:, 2] + np.array([V_PAR, -1.3]) * sim.time_code,
                                rtol=1e-13)
-    np.testing.assert_array_equal(sim._state["position"][1, :2], [1, 1])
+    np.testing.assert_array_equal(sim.state["position"][1, :2], [1, 1])
     # an oblique uniform field: the component along B is kept to round-off (its rounding, about 1e-16 of
     # |v| per rotation, adds up over the 2.7e4 rotations to a few 1e-14)
     b = np.array([0.3, -1.1, 2.0])
@@ -168,7 +168,7 @@ def test_motion_along_b_is_untouched():
     sim = make(rng.normal(size=(8, 3)), vel, rng.uniform(-2, 2, 8), uniform(b))
     sim.evolve(t_end=300 * code("time"))
     assert sim.steps_taken > 1e4
-    np.testing.assert_allclose(sim._state["velocity"] @ b_hat, vel @ b_hat, rtol=0, atol=3e-13)
+    np.testing.assert_allclose(sim.state["velocity"] @ b_hat, vel @ b_hat, rtol=0, atol=3e-13)
 
 
 # ------------------------------------------------------------------------- sense of rotation
@@ -181,7 +181,7 @@ def test_rotation_follows_the_right_hand_rule(sign):
     dt = 1e-6
     sim = make([0, 0, 0], v, sign * 2.0, uniform(b), fixed=dt)
     sim.step()
-    dv = sim._state["velocity"][0] - v
+    dv = sim.state["velocity"][0] - v
     expected = sign * 2.0 * np.cross(v, b) * dt
     np.testing.assert_allclose(dv, expected, rtol=1e-5)
     # and the gyration about B is clockwise (seen from the tip of B) for q > 0, anticlockwise for q < 0
@@ -212,7 +212,7 @@ def test_stable_without_the_gyration_step(rotation):
     sim = make(pos, vel, qm, uniform(b), gyration_factor=None, rotation=rotation, fixed=dt, pull=Pull(gm=1.0))
 
     def energy():
-        x, v = sim._state["position"], sim._state["velocity"]
+        x, v = sim.state["position"], sim.state["velocity"]
         return 0.5 * np.sum(v * v, axis=1) - 1.0 / np.linalg.norm(x, axis=1)
 
     e0 = energy()

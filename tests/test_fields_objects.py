@@ -210,7 +210,7 @@ def test_custom_field_in_code_units_pushes_like_the_preset():
         sim = diskjet.Simulation(particles([[1, 0, 0], [0, 1, 0]], [[0.3, 0.2, 0.1], [0, -1, 0.5]], qm=[1.5, -2.0]),
                                  units=UNITS, field=field)
         sim.evolve(t_end=3 * code("time"))
-        runs.append(sim._state["position"].copy())
+        runs.append(sim.state["position"].copy())
     close(runs[0], runs[1], rtol=0, atol=1e-13)
     with pytest.raises(UnitError, match="code units"):
         diskjet.CustomField(_uniform_code).evaluate([1, 0, 0] * u.AU)
@@ -365,22 +365,22 @@ def test_no_charged_particle_no_magnetic_pass_no_arrays(qm, monkeypatch):
     for name in ("rotation_half_kick", "gyration_vectors", "field_values"):
         monkeypatch.setattr(core_lorentz, name, forbidden)
     sim = _free_run(field, qm)
-    assert set(sim._state) == set(reference._state)
-    assert not any("field" in name or "lorentz" in name or "magnetic" in name for name in sim._state)
+    assert set(sim.state) == set(reference.state)
+    assert not any("field" in name or "lorentz" in name or "magnetic" in name for name in sim.state)
     assert sim.field.half_kick(sim, 0.01) is False
     assert sim.field.timestep(sim) == np.inf
     # the neutral orbits are those of a run without a field, bit for bit
-    assert np.array_equal(sim._state["position"], reference._state["position"])
-    assert np.array_equal(sim._state["velocity"], reference._state["velocity"])
+    assert np.array_equal(sim.state["position"], reference.state["position"])
+    assert np.array_equal(sim.state["velocity"], reference.state["velocity"])
 
 
 def test_neutral_particles_in_a_charged_run_get_the_plain_kick():
     field = diskjet.UniformField(B=[0, 0, 3.0] * code("magnetic_field"))
     reference = _free_run(None, [0.0, 0.0])
     sim = _free_run(field, [0.0, 1.0])
-    assert fields_module.RESIDUAL in sim._state  # charged runs carry the round-off residual of |v|^2
-    assert np.array_equal(sim._state["position"][0], reference._state["position"][0])
-    assert not np.allclose(sim._state["position"][1], reference._state["position"][1])
+    assert fields_module.RESIDUAL in sim.state  # charged runs carry the round-off residual of |v|^2
+    assert np.array_equal(sim.state["position"][0], reference.state["position"][0])
+    assert not np.allclose(sim.state["position"][1], reference.state["position"][1])
 
 
 def test_the_field_is_evaluated_once_per_step(monkeypatch):
@@ -408,8 +408,8 @@ def test_the_field_is_evaluated_once_per_step(monkeypatch):
     always._gyration_vectors = uncached
     again = _free_run(always, [1.0, -2.0])
     assert len(calls) > 3 * sim.steps_taken
-    assert np.array_equal(again._state["position"], sim._state["position"])
-    assert np.array_equal(again._state["velocity"], sim._state["velocity"])
+    assert np.array_equal(again.state["position"], sim.state["position"])
+    assert np.array_equal(again.state["velocity"], sim.state["velocity"])
 
 
 def test_a_checkpoint_restarts_a_charged_run_bit_for_bit(tmp_path):
@@ -429,7 +429,7 @@ def test_a_checkpoint_restarts_a_charged_run_bit_for_bit(tmp_path):
     for _ in range(30):
         again.step()
     for name in ("position", "velocity", fields_module.RESIDUAL):
-        assert np.array_equal(again._state[name], sim._state[name])
+        assert np.array_equal(again.state[name], sim.state[name])
     assert again.time_code == sim.time_code
 
 
@@ -437,7 +437,7 @@ def test_removing_the_charged_particles_stops_the_pass():
     field = diskjet.UniformField(B=[0, 0, 3.0] * code("magnetic_field"))
     sim = _free_run(field, [0.0, 1.0])
     assert sim.field.half_kick(sim, 0.0) is True
-    sim._remove_particles(np.array([False, True]))
+    sim.remove_particles(np.array([False, True]))
     assert sim.field.half_kick(sim, 0.0) is False
     assert sim.field.timestep(sim) == np.inf
 
@@ -473,7 +473,7 @@ def test_charged_gas_with_hydro_runs_and_keeps_arrays_in_step():
     assert sim.timestep.to_value(code("time")) <= 0.1 / 30.0 * (1 + 1e-12)
     for _ in range(5):
         sim.step()
-    s = sim._state
+    s = sim.state
     close(s["charge_to_mass"], np.where(s["ids"] % 2 == 0, 30.0, 0.0))
     assert np.all(s[fields_module.RESIDUAL][s["charge_to_mass"] == 0] == 0.0)
     # the residual is a round-off of |v|^2: at most a few units in its last place

@@ -60,7 +60,7 @@ def footpoint(x, z0, flare, profile):
 
 def invariants(sim, qm, z0, flare, profile, b0=1.0, gm=1.0):
     """Energy with the electric potential, canonical L_z, and kinetic + gravitational energy alone (each (N,))."""
-    x, v = sim._state["position"], sim._state["velocity"]
+    x, v = sim.state["position"], sim.state["velocity"]
     rf = footpoint(x, z0, flare, profile)
     mechanical = 0.5 * np.sum(v * v, axis=1) - gm / np.linalg.norm(x, axis=1)
     energy = mechanical + qm * 2 * b0 * np.sqrt(gm * rf)
@@ -81,7 +81,7 @@ def _launch(profile, fixed):
         e, ell, m = invariants(sim, qm, z0, flare, profile)
         worst_e = max(worst_e, float(np.max(np.abs(e - e0))))
         worst_l = max(worst_l, float(np.max(np.abs(ell - l0))))
-    return worst_e, worst_l, float(m[0] - m0[0]), sim._state["position"][0].copy()
+    return worst_e, worst_l, float(m[0] - m0[0]), sim.state["position"][0].copy()
 
 
 @pytest.mark.parametrize("profile", ["sheet", "smooth"])
@@ -113,7 +113,7 @@ def _bead(qm):
     radius_error = angle_error = jacobi_error = 0.0
     for t in np.linspace(0.05, 1.0, 20) * t_end:
         sim.evolve(t_end=t * code("time"))
-        x, v = sim._state["position"][0], sim._state["velocity"][0]
+        x, v = sim.state["position"][0], sim.state["velocity"][0]
         r = np.linalg.norm(x)
         radius_error = max(radius_error, abs(r / np.cosh(spin * np.sin(theta) * t) - 1))
         angle_error = max(angle_error, abs(np.arccos(x[2] / r) - theta))
@@ -149,7 +149,7 @@ def test_keplerian_field_lines_fling_gas_out_only_when_they_lean_more_than_30_de
     heights = []
     for t in np.linspace(1.0, 19.0, 19):  # 3 orbits at R_f
         sim.evolve(t_end=t * code("time"))
-        heights.append(abs(sim._state["position"][0, 2]))
+        heights.append(abs(sim.state["position"][0, 2]))
     if flung:
         # growth rate sqrt(3 sin^2 - cos^2) Omega_K = 0.56 at 35 deg: 0.01 -> beyond 1 au within the 3 orbits
         # (measured 6.5 au; 11 au at 40 deg)
@@ -173,7 +173,7 @@ def test_keplerian_disk_in_a_field_that_rotates_with_it_feels_no_force():
         worst = 0.0
         for t in np.linspace(0.5, 12.0, 24):
             sim.evolve(t_end=t * code("time"))
-            radius = np.hypot(sim._state["position"][:, 0], sim._state["position"][:, 1])
+            radius = np.hypot(sim.state["position"][:, 0], sim.state["position"][:, 1])
             worst = max(worst, float(np.max(np.abs(radius / radii - 1))))
         change[name] = worst
     # measured: neutral 3.6e-5 (the leapfrog's own O(dt^2) radius wobble), rotating 1.0e-5 (also O(dt^2): the
@@ -195,7 +195,7 @@ def test_block_steps_in_a_rotating_field_keep_the_invariants_at_second_order_and
             sim.evolve(t_end=6.0 * code("time"))
             e, ell, _ = invariants(sim, qm, z0, flare, "sheet")
             errors[block, factor] = np.max(np.abs(e - e0)), np.max(np.abs(ell - l0))
-            ends[block, factor] = sim._state["position"].copy()
+            ends[block, factor] = sim.state["position"].copy()
     # the four particles are flung 1-5 au up (the field does work 0.5-2.9, the energies are 29-66); measured
     # worst invariant errors with block steps 2.7e-3 / 1.3e-3 at C_g = 0.1 (global: 2.5e-4 / 1.1e-3, the
     # global step being everyone's smallest), and 4.0x / 4.0x smaller at C_g = 0.05

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import diskjet
+from diskjet.physics.base import ForceRequest
 from diskjet.scenes import load_scene
 
 
@@ -48,8 +49,8 @@ def gravity_and_energy(sim):
     The gas is at rest with a negligible sound speed, so the acceleration is that of gravity (with
     the tree, the hydro force pass adds the softened part of the pairs inside a kernel support).
     """
-    s = sim._state
-    sim._compute_forces(s["velocity"], sim._no_energy)
+    s = sim.state
+    sim.compute_forces(ForceRequest(s["velocity"], sim.hydro.passes.no_energy))
     return sim.self_gravity.potential_energy(sim)
 
 
@@ -59,7 +60,7 @@ def test_softened_force_is_minus_the_gradient_of_the_softened_energy(one_thread,
     # with the grad-h term (Price & Monaghan 2007) the force is exactly -dPhi/dx
     def check(grad_h):
         sim = gas_ball(400, grad_h, method)
-        s = sim._state
+        s = sim.state
         gravity_and_energy(sim)
         probe = 7
         row = int(np.nonzero(s["ids"] == probe)[0][0])
@@ -90,7 +91,7 @@ def test_softened_force_is_minus_the_gradient_of_the_softened_energy(one_thread,
 def run_evrard(n, t_end, interval=0.05):
     scene = load_scene("evrard", overrides=[f"n_particles={n}"])
     sim = scene.build()
-    sim._ensure_initialised()
+    sim.initialise()
     T = sim.units.unit("time")
     E = sim.units.unit("energy")
 
@@ -145,8 +146,8 @@ def test_self_gravity_reuses_the_hydro_tree_and_matches_direct(one_thread):
     ball_direct = gas_ball(2000, True, "direct")
     for sim in (ball_tree, ball_direct):
         gravity_and_energy(sim)
-    a_tree = ball_tree._state["acceleration"][np.argsort(ball_tree._state["ids"])]
-    a_direct = ball_direct._state["acceleration"][np.argsort(ball_direct._state["ids"])]
+    a_tree = ball_tree.state["acceleration"][np.argsort(ball_tree.state["ids"])]
+    a_direct = ball_direct.state["acceleration"][np.argsort(ball_direct.state["ids"])]
     err = np.linalg.norm(a_tree - a_direct, axis=1) / np.linalg.norm(a_direct, axis=1)
     assert np.percentile(err, 99) < 0.01
     # fewer interactions than direct summation (at N = 2000 the saving is modest: 2.8e6 against 4.0e6)
@@ -160,13 +161,13 @@ def test_softened_pairs_added_by_the_hydro_pass_equal_the_walk_evaluating_them(o
     # closest pairs is subtracted from their Newtonian sum, measured 2.6e-12 of the gravity at worst)
     ball = gas_ball(2000, True, "tree")
     ball.self_gravity.theta = 0.5
-    ball._state["velocity"][:] = np.random.default_rng(5).normal(size=(2000, 3))  # viscosity and du/dt too
-    s = ball._state
+    ball.state["velocity"][:] = np.random.default_rng(5).normal(size=(2000, 3))  # viscosity and du/dt too
+    s = ball.state
     gravity = ball.self_gravity
-    ball._compute_forces(s["velocity"], ball._no_energy)
+    ball.compute_forces(ForceRequest(s["velocity"], ball.hydro.passes.no_energy))
     folded, energy = s["acceleration"].copy(), gravity.potential_energy(ball)
-    ball._gravity_pairs, gravity._pairs_in_hydro = None, False
-    ball._compute_forces(s["velocity"], ball._no_energy)
+    gravity._pairs_in_hydro = False  # private: this test is about the fold of the pairs into the hydro pass
+    ball.compute_forces(ForceRequest(s["velocity"], ball.hydro.passes.no_energy))
     walked = s["acceleration"].copy()
     scale = np.linalg.norm(walked, axis=1)
     assert np.max(np.linalg.norm(folded - walked, axis=1) / scale) < 1e-10

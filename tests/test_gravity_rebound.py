@@ -116,9 +116,9 @@ def sjs_run(dt_years, t_end_years=1000.0, outputs=50):
     sim = diskjet.Simulation(planets, units=units, central_mass=sun,
                              self_gravity=diskjet.SelfGravity(method="direct", softening=0 * u.AU))
     ds = compare_with_rebound(sim, t_end_years * u.yr, n_outputs=outputs, dt=dt_years * u.yr)
-    s = sim._state
+    s = sim.state
     order = np.argsort(s["ids"])
-    e_dj = eccentricities(np.vstack([sun._pos, s["position"][order]]), np.vstack([sun._vel, s["velocity"][order]]),
+    e_dj = eccentricities(np.vstack([sun.position_code, s["position"][order]]), np.vstack([sun.velocity_code, s["velocity"][order]]),
                           masses)
     return ds, sim, masses, e_dj
 

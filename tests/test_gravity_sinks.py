@@ -33,8 +33,8 @@ def bodies(pos, vel, mass, units=AU_MSUN):
 
 
 def totals(sim, sinks):
-    s = sim._state
-    mass = s["mass"].sum() + sinks._mass.sum()
+    s = sim.state
+    mass = s["mass"].sum() + sinks.mass_code.sum()
     momentum = (s["mass"][:, None] * s["velocity"]).sum(axis=0) + sinks.momentum_code()
     angular = (s["mass"][:, None] * np.cross(s["position"], s["velocity"])).sum(axis=0) + sinks.angular_momentum_code()
     return mass, momentum, angular
@@ -55,7 +55,7 @@ def cold_ring(n=200, with_self_gravity=True):
 def test_accretion_conserves_mass_momentum_angular_momentum_to_round_off(one_thread):
     sim, sink = cold_ring()
     m0, p0, l0 = totals(sim, sink)
-    gas_mass = sim._state["mass"].sum()
+    gas_mass = sim.state["mass"].sum()
     seen_partial = False
     t_unit = AU_MSUN.unit("time")
     for k in range(1, 31):
@@ -118,10 +118,10 @@ def test_binary_of_sinks_orbits_its_centre_of_mass(one_thread):
     assert sim.timestep.to_value(AU_MSUN.unit("time")) <= 0.005 * period * (1 + 1e-12)
 
     def centre_of_mass():
-        s = sim._state
-        m_total = binary._mass.sum() + s["mass"].sum()
-        x = ((binary._mass[:, None] * binary._pos).sum(axis=0) + (s["mass"][:, None] * s["position"]).sum(axis=0))
-        v = ((binary._mass[:, None] * binary._vel).sum(axis=0) + (s["mass"][:, None] * s["velocity"]).sum(axis=0))
+        s = sim.state
+        m_total = binary.mass_code.sum() + s["mass"].sum()
+        x = ((binary.mass_code[:, None] * binary.position_code).sum(axis=0) + (s["mass"][:, None] * s["position"]).sum(axis=0))
+        v = ((binary.mass_code[:, None] * binary.velocity_code).sum(axis=0) + (s["mass"][:, None] * s["velocity"]).sum(axis=0))
         return x / m_total, v / m_total
 
     x0, v0 = centre_of_mass()
@@ -148,9 +148,9 @@ def test_sink_softening_is_kernel_inside_and_newtonian_outside(one_thread):
     r = np.array([0.05, 0.1, 0.15, 0.2, 0.3])
     pos = np.column_stack([r, np.zeros(5), np.zeros(5)])
     sim = diskjet.Simulation(bodies(pos, np.zeros((5, 3)), 1e-9), units=AU_MSUN, central_mass=sink)
-    sim._ensure_initialised()
-    order = np.argsort(sim._state["ids"])
-    ax = sim._state["acceleration"][order, 0]
+    sim.initialise()
+    order = np.argsort(sim.state["ids"])
+    ax = sim.state["acceleration"][order, 0]
     gh3, _, _ = core_gravity.softening_table(0, r / 0.1)  # cubic spline, h = softening_length / 2
     assert np.allclose(ax, -gh3 / 0.1 ** 3 * r, rtol=1e-14)
     assert ax[-1] == pytest.approx(-1.0 / 0.3 ** 2, rel=1e-14) and ax[-2] == pytest.approx(-1.0 / 0.2 ** 2, rel=1e-14)
@@ -229,7 +229,7 @@ def test_checkpoint_restores_the_sinks_exactly(one_thread, tmp_path):
     for s in (sim, twin):
         s.evolve(1.2 * t_unit)
     # the continued run is bitwise the same: the sinks' state and counters travel with the checkpoint
-    assert np.array_equal(sink._pos, twin_sink._pos) and np.array_equal(sink._vel, twin_sink._vel)
-    assert np.array_equal(sink._mass, twin_sink._mass) and np.array_equal(sink._spin, twin_sink._spin)
-    assert np.array_equal(sink._accreted_number, twin_sink._accreted_number) and sink._accreted_number[0] > 0
-    assert np.array_equal(sim._state["position"], twin._state["position"])
+    assert np.array_equal(sink.position_code, twin_sink.position_code) and np.array_equal(sink.velocity_code, twin_sink.velocity_code)
+    assert np.array_equal(sink.mass_code, twin_sink.mass_code) and np.array_equal(sink.spin_code, twin_sink.spin_code)
+    assert np.array_equal(sink.accreted_number, twin_sink.accreted_number) and sink.accreted_number[0] > 0
+    assert np.array_equal(sim.state["position"], twin.state["position"])

@@ -301,10 +301,10 @@ def _momentum_drifts():
     drifts = {}
     for method in ("tree", "direct"):
         sim = load_scene("plummer", overrides=["n_particles=3000", f'method="{method}"', "theta=0.5"]).build()
-        s = sim._state
+        s = sim.state
         scale = float(np.sum(s["mass"] * np.linalg.norm(s["velocity"], axis=1)))
         p0 = (s["mass"][:, None] * s["velocity"]).sum(axis=0)
         sim.evolve(0.5 * sim.units.unit("time"), dt=0.005 * sim.units.unit("time"))  # half a crossing time
-        s = sim._state
+        s = sim.state
         drifts[method] = float(np.linalg.norm((s["mass"][:, None] * s["velocity"]).sum(axis=0) - p0) / scale)
     return drifts

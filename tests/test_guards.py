@@ -38,13 +38,13 @@ def lattice_box(n_side=8, adiabatic=False, **timestepping):
 
 
 def row_of(sim, particle_id):
-    return int(np.nonzero(sim._state["ids"] == particle_id)[0][0])
+    return int(np.nonzero(sim.state["ids"] == particle_id)[0][0])
 
 
 def test_non_finite_value_names_the_particle():
     sim = lattice_box(adiabatic=True)
     sim.step()
-    sim._state["internal_energy"][row_of(sim, 100)] = np.nan
+    sim.state["internal_energy"][row_of(sim, 100)] = np.nan
     with pytest.raises(diskjet.SimulationError, match="non-finite") as info:
         sim.step()
     assert info.value.cause == "non-finite"
@@ -61,7 +61,7 @@ def test_negative_internal_energy_is_caught():
     with pytest.raises(diskjet.SimulationError, match="negative internal energy") as info:
         sim.step()
     assert info.value.cause == "negative-energy" and info.value.ids.size > 0
-    assert np.all(sim._state["internal_energy"][np.isin(sim._state["ids"], info.value.ids)] < 0)
+    assert np.all(sim.state["internal_energy"][np.isin(sim.state["ids"], info.value.ids)] < 0)
 
 
 @pytest.mark.parametrize("block", [False, True], ids=["global-steps", "block-steps"])
@@ -69,7 +69,7 @@ def test_step_collapse_after_a_kick_names_the_limiting_particle(block):
     sim = lattice_box(**({"block": True} if block else {}))
     sim.step()
     # a particle kicked to 1e5 times the sound speed: the Courant step falls by far more than collapse_factor=1000
-    sim._state["velocity"][row_of(sim, 7)] = [1e5, 0.0, 0.0]
+    sim.state["velocity"][row_of(sim, 7)] = [1e5, 0.0, 0.0]
     with pytest.raises(diskjet.SimulationError, match="collapsed") as info:
         sim.step()
     assert info.value.cause == "timestep-collapse"
@@ -138,15 +138,15 @@ def test_last_good_state_restores_exactly(block):
     sim = lattice_box(adiabatic=True, **({"block": True} if block else {}))
     sim.step()
     good = LastGoodState(sim)
-    before = {k: v.copy() for k, v in sim._state.items()}
+    before = {k: v.copy() for k, v in sim.state.items()}
     sim.step()
-    first = {k: v.copy() for k, v in sim._state.items()}
+    first = {k: v.copy() for k, v in sim.state.items()}
     good.restore(sim)
     for name, values in before.items():
-        assert np.array_equal(sim._state[name], values), name
+        assert np.array_equal(sim.state[name], values), name
     sim.step()  # the same step again from the restored state gives the same bits
     for name, values in first.items():
-        assert np.array_equal(sim._state[name], values), name
+        assert np.array_equal(sim.state[name], values), name
 
 
 def test_failed_run_checkpoints_last_good_state_and_reports(tmp_path):
@@ -167,7 +167,7 @@ def test_failed_run_checkpoints_last_good_state_and_reports(tmp_path):
     for _ in range(3):
         reference.step()
     assert header["steps_taken"] == 3 and header["time"] == reference.time_code
-    for name, values in reference._state.items():
+    for name, values in reference.state.items():
         assert np.array_equal(state[name], values), name
 
 

@@ -11,10 +11,10 @@ def test_uniform_isothermal_box_stays_uniform():
     # jittered lattice: the noise is relaxed by pressure, never amplified
     scene = load_scene("uniform_box", overrides=["n_side=12", "jitter=0.2", "viscosity=true"])
     sim = scene.build()
-    sim._ensure_initialised()
+    sim.initialise()
     noise0 = sim.particles.density.std() / sim.particles.density.mean()
     crossing = (1 * u.pc / (1 * u.km / u.s)).to(u.Myr)
-    p_scale = float(np.sum(sim._state["mass"] * np.abs(sim._state["velocity"]).max(axis=1))) + 1e-300
+    p_scale = float(np.sum(sim.state["mass"] * np.abs(sim.state["velocity"]).max(axis=1))) + 1e-300
     noise = []
     for k in range(1, 6):
         sim.evolve(k * crossing)  # five sound-crossing times of the box
@@ -22,7 +22,7 @@ def test_uniform_isothermal_box_stays_uniform():
     assert max(noise) < noise0  # the initial noise decays and does not come back
     assert noise[-1] < 0.5 * noise0
     # total momentum stays at round-off (it starts at zero)
-    p = sim._state["mass"][:, None] * sim._state["velocity"]
+    p = sim.state["mass"][:, None] * sim.state["velocity"]
     assert np.all(np.abs(p.sum(axis=0)) < 1e-12 * np.abs(p).sum(axis=0).max())
 
 
@@ -30,7 +30,7 @@ def test_lattice_box_is_exactly_quiet():
     scene = load_scene("uniform_box", overrides=["n_side=8", "eos=\"adiabatic\""])
     sim = scene.build()
     sim.evolve("2 Myr")
-    assert np.abs(sim._state["velocity"]).max() < 1e-12 * float(sim._state["sound_speed"].max())
+    assert np.abs(sim.state["velocity"]).max() < 1e-12 * float(sim.state["sound_speed"].max())
 
 
 def _sound_wave_energy_error(dt_myr, n_steps):
@@ -57,9 +57,9 @@ def test_energy_error_is_second_order_in_dt():
 def test_momentum_conserved_in_sod_to_round_off():
     scene = load_scene("shock_tube", overrides=["n_x=24"])
     sim = scene.build()
-    p_scale = float(np.sum(sim._state["mass"])) * 1.0  # mass times the largest velocity (~1 cm/s)
+    p_scale = float(np.sum(sim.state["mass"])) * 1.0  # mass times the largest velocity (~1 cm/s)
     sim.evolve("0.1 s")
-    total = np.sum(sim._state["mass"][:, None] * sim._state["velocity"], axis=0)
+    total = np.sum(sim.state["mass"][:, None] * sim.state["velocity"], axis=0)
     assert np.all(np.abs(total) < 1e-13 * p_scale)
     e = sim.total_energy
     assert sim.steps_taken > 10 and np.isfinite(e)

@@ -63,7 +63,7 @@ def test_setting_positions_through_the_view_updates_the_simulation():
                              timestepping=diskjet.TimeStepping(max_step=1 * u.yr))
     new = sim.particles.position + 1 * u.AU
     sim.particles.position = new
-    np.testing.assert_allclose(sim._state["position"], new.to_value(u.AU))
+    np.testing.assert_allclose(sim.state["position"], new.to_value(u.AU))
 
 
 def test_the_particles_of_a_running_simulation_start_another():
@@ -72,11 +72,11 @@ def test_the_particles_of_a_running_simulation_start_another():
     scene = diskjet.load_scene("accretion_disk", overrides=["n_particles=300", 'field_strength="0 G"'])
     first = scene.build()
     first.step()
-    assert "omega" in first._state
+    assert "omega" in first.state
     field = diskjet.Lorentz(diskjet.UniformField(B=[0, 0, 1] * u.mG))
     second = diskjet.Simulation(first.particles, units=first.units, hydro=first.hydro, field=field,
                                 central_mass=diskjet.CentralMass(mass=1 * u.M_sun, accretion_radius=0.1 * u.AU))
     for name in ("position", "velocity", "mass", "smoothing_length", "ids"):
-        np.testing.assert_array_equal(second._state[name], first._state[name], err_msg=name)
+        np.testing.assert_array_equal(second.state[name], first.state[name], err_msg=name)
     second.step()
-    assert second.steps_taken == 1 and np.isfinite(second._state["acceleration"]).all()
+    assert second.steps_taken == 1 and np.isfinite(second.state["acceleration"]).all()

@@ -16,16 +16,16 @@ def test_script_restart_is_bitwise_identical(tmp_path):
     sim = scene.build()
     sim.evolve(0.04 * scene.t_end.unit)
     sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())
-    restored = diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
+    restored = diskjet.from_checkpoint(tmp_path / "c.npz")
     sim.evolve(scene.t_end)
     restored.evolve(scene.t_end)
     assert restored.steps_taken == sim.steps_taken
-    for name in sim._state:
-        assert np.array_equal(sim._state[name], restored._state[name]), name
+    for name in sim.state:
+        assert np.array_equal(sim.state[name], restored.state[name]), name
     # the same restart into a simulation built by hand
     again = scene.build().load_checkpoint(tmp_path / "c.npz")
     again.evolve(scene.t_end)
-    assert np.array_equal(again._state["position"], sim._state["position"])
+    assert np.array_equal(again.state["position"], sim.state["position"])
 
 
 def test_cli_restart_after_a_crash_matches_uninterrupted(tmp_path, monkeypatch):
@@ -64,6 +64,6 @@ def test_checkpoint_from_other_physics_is_refused(tmp_path):
     with pytest.raises(ValueError, match="units"):
         other.load_checkpoint(tmp_path / "c.npz")
     with pytest.raises(ValueError, match="holds no scene"):
-        diskjet.Simulation.from_checkpoint(tmp_path / "c.npz")
+        diskjet.from_checkpoint(tmp_path / "c.npz")
     with pytest.raises(FileNotFoundError):
-        diskjet.Simulation.from_checkpoint(tmp_path / "missing.npz")
+        diskjet.from_checkpoint(tmp_path / "missing.npz")

@@ -87,9 +87,9 @@ def three_body_simulation():
 def _bodies(sim):
     # masses, positions, velocities of the sinks then the particles (code units)
     sinks = sim.central_mass
-    s = sim._state
-    return (np.concatenate([sinks._mass, s["mass"]]), np.concatenate([sinks._pos, s["position"]]),
-            np.concatenate([sinks._vel, s["velocity"]]))
+    s = sim.state
+    return (np.concatenate([sinks.mass_code, s["mass"]]), np.concatenate([sinks.position_code, s["position"]]),
+            np.concatenate([sinks.velocity_code, s["velocity"]]))
 
 
 def _energy(mass, pos, vel, G):
@@ -103,9 +103,9 @@ def _rebound_run(make, integrator, t_end, dt=None, samples=None):
     from ..validation.rebound import rebound_simulation
 
     sim, _ = make()
-    sim._ensure_initialised()
+    sim.initialise()
     rsim, _ = rebound_simulation(sim, integrator=integrator, dt=dt)
-    n = sim.n + sim.central_mass._mass.size
+    n = sim.n + sim.central_mass.mass_code.size
     mass = _bodies(sim)[0]
     xyz, v = np.zeros((n, 3)), np.zeros((n, 3))
     rsim.serialize_particle_data(xyz=xyz, vxvyvz=v)
@@ -149,7 +149,7 @@ def integrate(make, t_end, dt, repeats=1, sample_every=1):
     def timed():
         sim, _ = make()
         unit = sim.units.unit("time")
-        sim._ensure_initialised()
+        sim.initialise()
         started = time.perf_counter()
         sim.evolve(t_end * unit, dt=dt * unit)
         timed.result = (time.perf_counter() - started, sim)
@@ -161,7 +161,7 @@ def integrate(make, t_end, dt, repeats=1, sample_every=1):
     sim = timed.result[1]
     position = _bodies(sim)[1]
     check, _ = make()
-    check._ensure_initialised()
+    check.initialise()
     mass, pos, vel = _bodies(check)
     G = float(check.units.G)
     e0 = _energy(mass, pos, vel, G)
@@ -207,7 +207,7 @@ def _problem(name, make, periods, steps_per_period, repeats, error_of, log):
         rows.append(row)
         log(f"{name} {steps}/period: diskjet {row['seconds']:.3f} s error {row['error']:.2e}, REBOUND leapfrog "
             f"{peer_seconds:.3f} s error {row['rebound_error']:.2e}")
-    return {"n_bodies": sim.n + sim.central_mass._mass.size, "t_end": t_end, "period": period, "rows": rows,
+    return {"n_bodies": sim.n + sim.central_mass.mass_code.size, "t_end": t_end, "period": period, "rows": rows,
             "ias15_seconds": ias_seconds, "ias15_energy_error": ias_energy}
 
 

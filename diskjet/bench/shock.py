@@ -166,9 +166,9 @@ def run_pysph(n_x, t_end=0.2, python=None, timeout=900.0, threads=None, workdir=
     import numba
 
     sim = _scene(n_x).build()
-    sim._ensure_initialised()  # smoothing lengths of the initial state, as the PySPH start
-    s = sim._state
-    lower, period = sim._box_lower, sim._period  # code units are cm, g, s
+    sim.initialise()  # smoothing lengths of the initial state, as the PySPH start
+    s = sim.state
+    lower, period = sim.box_lower, sim.period  # code units are cm, g, s
     threads = threads or numba.config.NUMBA_NUM_THREADS
     script = Path(__file__).with_name("pysph_sod.py")
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:

@@ -33,24 +33,24 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
     """
     clock = time.perf_counter()
     path = Path(path)
-    arrays = {f"state/{name}": values for name, values in sim._state.items()}
-    for k, piece in enumerate(sim._pieces):
+    arrays = {f"state/{name}": values for name, values in sim.state.items()}
+    for k, piece in enumerate(sim.pieces):
         for key, value in piece.checkpoint_state(sim).items():
             arrays[f"piece{k}/{key}"] = np.asarray(value)
     header = {
         "format": FORMAT,
         "diskjet": __version__,
-        "time": sim._time,
-        "dt_next": sim._dt_next,
-        "initialised": sim._initialised,
+        "time": sim.time_code,
+        "dt_next": sim.integrator.next_step(),
+        "initialised": sim.initialised,
         "steps_taken": sim.steps_taken,
         "particle_updates": sim.particle_updates,
         "wall_time": sim.wall_time,
         "step_range": [float(x) if np.isfinite(x) else None for x in sim.step_range],
         "units": sim.units.to_dict(),
-        "time_steps": "block" if sim._block is not None else "global",
+        "time_steps": sim.integrator.name,
         "profile": sim.profile.to_dict(),
-        "pieces": [type(p).__name__ for p in sim._pieces],
+        "pieces": [type(p).__name__ for p in sim.pieces],
         "scene": scene_text,
         "extra": extra or {},
     }
@@ -84,24 +84,24 @@ def read_checkpoint(path):
 
 def restore(sim, header, state, pieces):
     """Put a checkpoint into a Simulation built with the same physics (same pieces, same units)."""
-    names = [type(p).__name__ for p in sim._pieces]
-    if names != header["pieces"]:
+    names = [type(p).__name__ for p in sim.pieces]
+    if names[:1] == ["Hydro"] and header["pieces"] == names[1:]:
+        pieces = [{}] + list(pieces)  # written before hydro was a piece of the list
+    elif names != header["pieces"]:
         raise ValueError(f"the checkpoint was written by a simulation with pieces {header['pieces']}, "
                          f"this one has {names}")
     from ..units import UnitSystem
 
     if UnitSystem.from_dict(header["units"]) != sim.units:
         raise ValueError(f"the checkpoint's units {header['units']} differ from the simulation's {sim.units!r}")
-    steps = "block" if sim._block is not None else "global"
+    steps = sim.integrator.name
     if header.get("time_steps", "global") != steps:
         raise ValueError(f"the checkpoint was written with {header.get('time_steps', 'global')} time steps, this "
                          f"simulation uses {steps} time steps (TimeStepping(block=...) must be the same)")
-    sim._state.clear()
-    sim._state.update({name: np.array(values) for name, values in state.items()})
-    sim._resize(sim._state["mass"].size)
-    sim._time = header["time"]
-    sim._dt_next = header["dt_next"]
-    sim._initialised = header["initialised"]
+    sim.replace_state({name: np.array(values) for name, values in state.items()})
+    sim.set_time(header["time"])
+    sim.integrator.set_next_step(header["dt_next"])
+    sim.mark_initialised(header["initialised"])
     sim.steps_taken = header["steps_taken"]
     sim.particle_updates = header["particle_updates"]
     sim.wall_time = header["wall_time"]
@@ -110,6 +110,7 @@ def restore(sim, header, state, pieces):
     sim.profile = PassTimer(header.get("profile"))
     low, high = header.get("step_range", [None, 0.0])
     sim.step_range = [np.inf if low is None else low, high]
-    for piece, values in zip(sim._pieces, pieces):
+    for piece, values in zip(sim.pieces, pieces):
         piece.restore_state(sim, values)
     return sim
+

@@ -1,38 +1,107 @@
-"""The protocol of the physics pieces a Simulation composes (gravity, sinks, fields ...).
+"""The protocol of the physics pieces a Simulation composes (hydro, gravity, sinks, fields, cooling ...).
 
 A piece is a :class:`~diskjet.parameters.Piece` (declared, unit-checked
-parameters) that also implements some of the hooks below.  The Simulation calls
-them at fixed points of each kick-drift-kick step; a hook a piece does not
-override costs one Python call per step, never a pass over the particles.
-All hooks work in code units on ``sim._state`` (a dict of float64 arrays).
+parameters) that also implements some of the hooks below.  The integrators
+call them at fixed points of each step; a hook a piece does not override costs
+one Python call per step, never a pass over the particles.  All hooks work in
+code units on the public state of the Simulation: ``sim.state`` (named arrays,
+see :mod:`diskjet.state`), ``sim.active`` and ``sim.active_mask``, ``sim.tree``,
+``sim.evaluation`` (the force evaluation in progress), ``sim.add_particles`` and
+``sim.remove_particles``.  The page "Adding a physics piece" of the docs walks
+through writing one.
 """
+from typing import NamedTuple
+
 import numpy as np
 
 from ..parameters import Piece
 
 
+class ForceRequest(NamedTuple):
+    """What one force evaluation (:meth:`diskjet.Simulation.compute_forces`) covers.
+
+    Attributes
+    ----------
+    velocity : ndarray (N, 3)
+        Velocity of velocity-dependent terms (inside a step: the predicted one) [code velocity].
+    internal_energy : ndarray or None
+        Specific internal energy at which the EOS is evaluated [code specific energy].
+    dt : float
+        Step over which the viscosity switch evolves [code time] (0: none; block steps use ``step_tick``).
+    mask : ndarray (N,) bool or None
+        The particles evaluated (``sim.active``); None: every particle.
+    leaves : ndarray or None
+        Block steps: the tree leaves that hold the active particles (None: the hydro piece
+        builds the tree itself, for every particle).
+    eos_targets : ndarray or None
+        Block steps: the particles whose pressure the active ones read.
+    threads : object or None
+        Block steps: ``heavy()`` / ``light()`` switch the Numba threads of neighbour and light passes.
+    leaf_flags : ndarray or None
+        Block steps: node flags of the leaves whose radii change in the density pass.
+    step_tick : float or None
+        Block steps: the tick [code time]; each particle's step is ``(tick_end - tick_start) * step_tick``.
+    """
+
+    velocity: np.ndarray
+    internal_energy: object = None
+    dt: float = 0.0
+    mask: object = None
+    leaves: object = None
+    eos_targets: object = None
+    threads: object = None
+    leaf_flags: object = None
+    step_tick: object = None
+
+
 class PhysicsPiece(Piece):
-    """Base class of the pieces passed to :class:`diskjet.Simulation` (``central_mass=``, ``self_gravity=``, ``field=``).
+    """Base class of the pieces of a :class:`diskjet.Simulation` (``pieces=[...]``, or ``hydro=``, ``central_mass=``,
+    ``self_gravity=``, ``field=``).
 
     With block time steps (``TimeStepping(block=True)``) only the *active*
-    particles ``sim._active`` (and ``sim._active_mask``, a boolean (N,) array,
+    particles ``sim.active`` (and ``sim.active_mask``, a boolean (N,) array,
     None when every particle is active) are updated: :meth:`accelerate` adds
     to their rows only, and :meth:`particle_timestep` gives each of them its
     own limit.
+
+    A piece declares the state arrays it owns in :meth:`bind` with
+    ``sim.state.declare(ArraySpec(...))`` (or the name of one in
+    :data:`diskjet.state.REGISTRY`); they are then reordered, compacted,
+    extended and checkpointed with the particles.
     """
 
-    #: the pass of :class:`diskjet.profiling.PassTimer` this piece's hooks are timed under
+    #: the pass of :class:`diskjet.profiling.PassTimer` this piece's hooks are timed under (any name)
     profile_name = "gravity"
 
+    #: whether :meth:`accelerate` is a neighbour pass or tree walk (block steps run it on every thread)
+    heavy_pass = False
+
     def bind(self, sim):
-        """Called once by the Simulation: convert parameters to code units, add the arrays the piece needs."""
+        """Called once by the Simulation: convert parameters to code units, declare the arrays the piece needs."""
+
+    def resized(self, sim):
+        """The number of particles changed (accretion, escape, added particles, a restored checkpoint)."""
 
     def accelerate(self, sim, velocity):
-        """Add this piece's acceleration to ``sim._state["acceleration"]`` at the current positions.
+        """Add this piece's acceleration to ``sim.state["acceleration"]`` at the current positions.
 
         ``velocity`` is the velocity to use for velocity-dependent terms (the
-        predicted velocity inside a step).
+        predicted velocity inside a step); ``sim.evaluation`` says which
+        particles the evaluation covers.
         """
+
+    def pair_terms(self, sim):
+        """What the hydro force pass adds for this piece while it visits the neighbour pairs, or None.
+
+        Self-gravity softened by h returns ``(G, zeta/Omega or an empty array,
+        potential array)``: the softened part of the pairs inside a kernel
+        support (:meth:`diskjet.SelfGravity.pair_terms`).
+        """
+        return None
+
+    def needs_morton_order(self, sim):
+        """Whether the piece walks a tree of its own on the particles' Morton order (block steps keep it sorted)."""
+        return False
 
     #: whether :meth:`half_kick` and :meth:`kick_reaction` also take ``dt_half`` as a float64 array of one half step
     #: per particle of the group (block steps then kick every step length at once); a piece that overrides neither
@@ -73,8 +142,8 @@ class PhysicsPiece(Piece):
         any piece); pieces with per-particle criteria override it.
         """
         dt = self.timestep(sim)
-        if dt < np.inf and sim._active.size:
-            active = sim._active
+        if dt < np.inf and sim.active.size:
+            active = sim.active
             out[active] = np.minimum(out[active], dt)
 
     def body_timestep(self, sim):

@@ -85,7 +85,7 @@ class OpenBoundary(PhysicsPiece):
 
     def after_drift(self, sim):
         """Remove the particles outside the escape sphere, keeping what they carried."""
-        s = sim._state
+        s = sim.state
         # a scan without temporaries first: it runs after every drift, and almost always finds no one
         if core_integrate.count_outside(s["position"], self._centre, self._radius) == 0:
             return
@@ -97,7 +97,7 @@ class OpenBoundary(PhysicsPiece):
         self.escaped_count += int(outside.sum())
         self.escaped_momentum_code += (m[:, None] * v).sum(axis=0)
         self.escaped_angular_momentum_code += (m[:, None] * np.cross(s["position"][outside], v)).sum(axis=0)
-        sim._remove_particles(outside)
+        sim.remove_particles(outside)
 
     def checkpoint_state(self, sim):
         """Counters of escaped material."""

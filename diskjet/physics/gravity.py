@@ -39,19 +39,9 @@ PULL = "sink_pull"
 
 
 def _refuse_periodic(sim, name):
-    if np.any(sim._period > 0):
+    if sim.periodic:
         raise ValueError(f"{name} works in open space: periodic gravity needs Ewald sums, which diskjet does "
                          f"not have; remove the PeriodicBox or the gravity piece")
-
-
-def _ensure_reorder_scratch(sim):
-    # without hydro the Simulation keeps no work arrays for sorting; gravity provides them
-    n = sim.n
-    vector = getattr(sim, "_scratch_vector", None)
-    if vector is None or vector.shape[0] != n:
-        sim._scratch_vector = np.empty((n, 3))
-        sim._scratch_scalar = np.empty(n)
-        sim._scratch_int = np.empty(n, dtype=np.int64)
 
 
 @njit(cache=True)
@@ -321,8 +311,8 @@ class CentralMass(PhysicsPiece):
     # ---------------------------------------------------------------- hooks
     def accelerate(self, sim, velocity):
         """Sink pull on the particles (added to the state's acceleration), reflex and sink-sink pulls."""
-        s = sim._state
-        if sim._block is not None:
+        s = sim.state
+        if sim.timestepping.block:
             self._block_accelerate(sim)
             return
         self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
@@ -335,17 +325,17 @@ class CentralMass(PhysicsPiece):
         # block steps: the particle-sink pairs are kicked with the particle's own step, on both sides
         # (kick_reaction), the sinks' mutual pull with every substep; _acc (every particle's reflex plus
         # the sinks' pull) and the energy are kept for the diagnostics and the softened sinks' step
-        s = sim._state
+        s = sim.state
         n_sinks = self._mass.size
         pull = s.get(PULL)
         if pull is None or pull.shape != (sim.n, 3 * n_sinks):
             pull = s[PULL] = np.zeros((sim.n, 3 * n_sinks))
-        core_gravity.sink_pulls(sim._active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
+        core_gravity.sink_pulls(sim.active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
                                 self._mode, self._G, pull)
         self._acc_bodies = np.zeros((n_sinks, 3))
         e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
                                                  self._G, self._acc_bodies)
-        if sim._active_mask is not None and not np.any(self._moving & (self._soft > 0.0)):
+        if sim.active_mask is not None and not np.any(self._moving & (self._soft > 0.0)):
             # in the middle of a cycle only a moving softened sink's step reads the particles' reflex (a
             # pass over every particle); the diagnostics read it, and the energy, at the cycle's end, when
             # every particle is active
@@ -360,7 +350,7 @@ class CentralMass(PhysicsPiece):
 
     def kick(self, sim, dt_half):
         """``v += a dt/2`` for the sinks that move (block steps: their mutual pull only)."""
-        if sim._block is not None:
+        if sim.timestepping.block:
             _advance(self._vel, self._acc_bodies, self._moving, dt_half)
         else:
             _advance(self._vel, self._acc, self._moving, dt_half)
@@ -373,9 +363,9 @@ class CentralMass(PhysicsPiece):
 
         ``dt_half`` [code time]: a float, or one half step per particle of ``group``.
         """
-        pull = sim._state.get(PULL)
+        pull = sim.state.get(PULL)
         if pull is not None and group.size:
-            core_gravity.sink_reaction(group, sim._state["mass"], pull, self._mass, self._moving,
+            core_gravity.sink_reaction(group, sim.state["mass"], pull, self._mass, self._moving,
                                        np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
 
     def drift(self, sim, dt):
@@ -386,7 +376,7 @@ class CentralMass(PhysicsPiece):
         """Accrete the bound particles inside the accretion radii (exact bookkeeping)."""
         if not self._accreting or sim.n == 0:
             return
-        s = sim._state
+        s = sim.state
         if self._target.size != sim.n:
             self._target = np.empty(sim.n, dtype=np.int64)
         found = core_gravity.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
@@ -420,12 +410,12 @@ class CentralMass(PhysicsPiece):
             self._accreted_number[k] += int(chosen.sum())
             self._accreted_momentum[k] += dp
             self._accreted_angular_momentum[k] += dl
-        sim._remove_particles(target >= 0)
+        sim.remove_particles(target >= 0)
 
     def timestep(self, sim):
         """Fraction of the shortest orbital period about the sinks, and the softened sinks' force criterion."""
         dt = np.inf
-        s = sim._state
+        s = sim.state
         if sim.n:
             dt = core_gravity.sink_orbit_timestep(s["position"], self._pos, self._mass, self._soft, self._G,
                                                   self.orbit_fraction)
@@ -433,8 +423,8 @@ class CentralMass(PhysicsPiece):
 
     def particle_timestep(self, sim, out):
         """Block steps: each active particle's fraction of its orbital period about every sink."""
-        if sim._active.size:
-            core_gravity.sink_orbit_timestep_each(sim._active, sim._state["position"], self._pos, self._mass,
+        if sim.active.size:
+            core_gravity.sink_orbit_timestep_each(sim.active, sim.state["position"], self._pos, self._mass,
                                                   self._soft, self._G, self.orbit_fraction, out)
 
     def body_timestep(self, sim):
@@ -460,6 +450,51 @@ class CentralMass(PhysicsPiece):
         return self._energy
 
     # ---------------------------------------------------------- diagnostics
+    @property
+    def mass_code(self):
+        """Live masses of the sinks [code mass] (S,)."""
+        return self._mass
+
+    @property
+    def position_code(self):
+        """Live positions of the sinks [code length] (S, 3)."""
+        return self._pos
+
+    @property
+    def velocity_code(self):
+        """Live velocities of the sinks [code velocity] (S, 3)."""
+        return self._vel
+
+    @property
+    def softening_code(self):
+        """Softening length of each sink [code length] (S,) (0: a point mass)."""
+        return self._soft
+
+    @property
+    def softening_mode(self):
+        """Form of the sinks' softening: a kernel id of :mod:`diskjet.core.kernels`, or PLUMMER / NEWTON."""
+        return self._mode
+
+    @property
+    def moving(self):
+        """Whether each sink moves (S,) bool (False: anchored)."""
+        return self._moving
+
+    @property
+    def accreted_mass_code(self):
+        """Mass each sink has accreted [code mass] (S,)."""
+        return self._accreted_mass
+
+    @property
+    def accreted_number(self):
+        """Number of particles each sink has accreted (S,) int."""
+        return self._accreted_number
+
+    @property
+    def spin_code(self):
+        """Spin angular momentum of each sink [code angular momentum] (S, 3)."""
+        return self._spin
+
     def kinetic_energy_code(self):
         """Kinetic energy of the sinks (code units)."""
         return 0.5 * float(np.sum(self._mass * np.sum(self._vel ** 2, axis=1)))
@@ -479,7 +514,7 @@ class CentralMass(PhysicsPiece):
                 "accreted_number": self._accreted_number, "accreted_momentum": self._accreted_momentum,
                 "accreted_angular_momentum": self._accreted_angular_momentum,
                 "energy": np.array(self._energy)}
-        if sim._block is not None:
+        if sim.timestepping.block:
             state["acceleration_bodies"] = self._acc_bodies
         return state
 
@@ -585,14 +620,11 @@ class SelfGravity(PhysicsPiece):
             # zeta/Omega of the grad-h term: the density pass sums it from the neighbours it visits
             # anyway; a state array, so that it is reordered, compacted and checkpointed with the particles
             # (block steps use an inactive neighbour's value from its last update, like its h and rho)
-            sim._state.setdefault("zeta_omega", np.zeros(sim.n))
-            sim._wants_zeta = True
+            sim.state.declare("zeta_omega")
         # softened by h on the tree: the hydro force pass, which visits every pair inside a kernel
         # support anyway, adds what softening changes of them, and the walk sums every pair as Newtonian
         self._pairs_in_hydro = self._adaptive and self.method == "tree"
         self._pot_pairs = np.zeros(0)
-        if self._pairs_in_hydro:
-            sim._gravity_pairs = self
         self._no_array = np.zeros(0)
         self._pot = np.zeros(0)
         self._soft = np.zeros(0)
@@ -613,15 +645,20 @@ class SelfGravity(PhysicsPiece):
                 self._radius = np.zeros(n)
             self._length = np.full(n, self._eps if self._mode == core_gravity.PLUMMER else self._h_fixed)
 
-    def hydro_pair_terms(self, sim):
-        """``(G, zeta/Omega or an empty array, the pairs' potential array)`` for the hydro force pass.
+    #: the tree walk is a neighbour pass (block steps run it on every thread)
+    heavy_pass = True
+
+    def pair_terms(self, sim):
+        """``(G, zeta/Omega or an empty array, the pairs' potential array)`` for the hydro force pass, or None.
 
         Only with adaptive softening on the tree (else the walk or the direct
         sum evaluates every softened pair itself).
         """
+        if not self._pairs_in_hydro:
+            return None
         if self._pot_pairs.size != sim.n:
             self._pot_pairs = np.zeros(sim.n)
-        zeta = sim._state["zeta_omega"] if self._correct else self._no_array
+        zeta = sim.state["zeta_omega"] if self._correct else self._no_array
         return self._G, zeta, self._pot_pairs
 
     def accelerate(self, sim, velocity):
@@ -631,28 +668,27 @@ class SelfGravity(PhysicsPiece):
             self._energy = 0.0
             return
         self._resize(n)
-        s = sim._state
+        s = sim.state
         soft = s["smoothing_length"] if self._adaptive else self._soft
         zeta = self._no_array
-        mask = sim._active_mask  # block steps: only the active particles' accelerations change
+        mask = sim.active_mask  # block steps: only the active particles' accelerations change
         if self._correct:
             zeta = s["zeta_omega"]  # from this evaluation's density pass
         if self.method == "direct":
-            core_gravity.direct_gravity(sim._active, s["position"], s["mass"], soft, self._mode, self._eps,
+            core_gravity.direct_gravity(sim.active, s["position"], s["mass"], soft, self._mode, self._eps,
                                         self._G, zeta, s["acceleration"], self._pot)
             self.interactions = n * (n - 1)
         else:
-            block = sim._block
+            keys = sim.sort_keys
             if sim.hydro is not None and sim.tree is not None:
                 tree = sim.tree  # built for the current (sorted) positions by the hydro pass
-            elif block is not None and block.keys is not None and block.keys.size == n:
+            elif sim.timestepping.block and keys is not None and keys.size == n:
                 # block steps: no reordering inside a step (the active set is fixed); the topology of the
                 # last sort, with boxes of the current positions
-                tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=block.keys)
+                tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
             else:
-                _ensure_reorder_scratch(sim)
-                keys = sim._reorder()
-                s = sim._state
+                keys = sim.reorder()
+                s = sim.state
                 tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
             moments = core_gravity.node_moments(s["position"], s["mass"], tree.start, tree.count, tree.next,
                                                 tree.lower, tree.upper, tree.leaves)
@@ -672,7 +708,7 @@ class SelfGravity(PhysicsPiece):
                 groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
                 tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot, pairs)
             if mask is not None:
-                s["acceleration"][sim._active] += acc[sim._active]
+                s["acceleration"][sim.active] += acc[sim.active]
         self._energy = core_gravity.potential_energy(s["mass"], self._pot)
 
     def particle_timestep(self, sim, out):
@@ -680,7 +716,7 @@ class SelfGravity(PhysicsPiece):
         if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
             return
         self._resize(sim.n)
-        core_integrate.force_timestep(sim._active, self._length, sim._state["acceleration"], self.force_factor, out)
+        core_integrate.force_timestep(sim.active, self._length, sim.state["acceleration"], self.force_factor, out)
 
     def timestep(self, sim):
         """Gravity-only runs: ``C_f sqrt(softening / |a|)`` (with hydro the Simulation applies it with h)."""
@@ -688,7 +724,7 @@ class SelfGravity(PhysicsPiece):
             return np.inf
         self._resize(sim.n)
         self._dt.fill(np.inf)
-        core_integrate.force_timestep(sim._active, self._length, sim._state["acceleration"], self.force_factor,
+        core_integrate.force_timestep(sim.active, self._length, sim.state["acceleration"], self.force_factor,
                                       self._dt)
         return float(self._dt.min())
 
@@ -704,3 +740,17 @@ class SelfGravity(PhysicsPiece):
     def potential(self):
         """Specific potential of each particle at the last evaluation, code units (in the state's order)."""
         return self._pot
+
+    @property
+    def softening_mode(self):
+        """Form of the softening: a kernel id of :mod:`diskjet.core.kernels`, PLUMMER or NEWTON (after binding)."""
+        return self._mode
+
+    @property
+    def plummer_length(self):
+        """Plummer softening length [code length] (0 unless ``softening_kernel='plummer'``)."""
+        return self._eps
+
+    def needs_morton_order(self, sim):
+        """Gravity-only runs on the tree: the walk's tree is built on the particles' Morton order."""
+        return self.method == "tree" and sim.hydro is None

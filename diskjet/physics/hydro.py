@@ -1,13 +1,16 @@
-"""Hydrodynamics pieces: equations of state, artificial viscosity and conductivity.
+"""Hydrodynamics: the Hydro piece, and its equations of state, artificial viscosity and conductivity.
 
-Each piece declares its parameters with physical types and turns them into
-code-unit numbers once, through :meth:`code`, when a Simulation is built.
+Each declares its parameters with physical types and turns them into
+code-unit numbers once, through :meth:`code` or :meth:`Hydro.bind`, when a
+Simulation is built.
 """
 import numpy as np
 
 from ..core import eos as core_eos
 from ..core.kernels import DEFAULT_H_FACT, KERNEL_IDS, SUPPORT
 from ..parameters import Parameter, Piece
+from .base import PhysicsPiece
+from .sph import SPHPasses
 
 
 class Isothermal(Piece):
@@ -166,8 +169,12 @@ class ArtificialConductivity(Piece):
     parameters = (Parameter("alpha_u", "number", 1.0, minimum=0.0, doc="conductivity parameter alpha_u"),)
 
 
-class Hydro(Piece):
+class Hydro(PhysicsPiece):
     """Gas dynamics: an equation of state, optional viscosity and conductivity, and the kernel.
+
+    The first piece of a Simulation: its force evaluation builds the neighbour
+    tree, sums densities (iterating h), evaluates the EOS and adds the pressure,
+    viscous and conductive forces (:class:`diskjet.physics.sph.SPHPasses`).
 
     Parameters
     ----------
@@ -220,6 +227,37 @@ class Hydro(Piece):
                              f"the EOS is {type(self.eos).__name__}")
         if self.h_fact is None:
             self.h_fact = float(DEFAULT_H_FACT[KERNEL_IDS[self.kernel]])
+        #: the passes bound to a Simulation (:class:`diskjet.physics.sph.SPHPasses`; None before binding)
+        self.passes = None
+
+    #: the density and force passes time themselves (tree, density, forces)
+    profile_name = "forces"
+
+    @property
+    def bound(self):
+        """Whether a Simulation has bound this piece (a Simulation given a bound Hydro works on a copy)."""
+        return self.passes is not None
+
+    def bind(self, sim):
+        """Declare the hydro arrays of the state and convert the EOS and viscosity to code units."""
+        self.passes = SPHPasses(self, sim)
+
+    def resized(self, sim):
+        """Work arrays follow the number of particles."""
+        self.passes.resized(sim)
+
+    def accelerate(self, sim, velocity):
+        """Density, EOS and hydro forces of the particles ``sim.evaluation`` covers."""
+        if sim.n > 0:  # every particle may have been accreted or escaped
+            self.passes.evaluate(sim, sim.evaluation)
+
+    def timestep(self, sim):
+        """The shortest Courant and force step of the particles [code time]."""
+        return self.passes.timestep(sim)
+
+    def particle_timestep(self, sim, out):
+        """Block steps: each active particle's Courant and force step, written into ``out`` [code time]."""
+        self.passes.particle_timestep(sim, out)
 
     @property
     def kernel_id(self):

@@ -42,8 +42,8 @@ __all__ = ["compare_with_rebound", "rebound_simulation", "lagrangian_radii", "po
 def _gravity_pieces(sim):
     from ..physics.gravity import CentralMass, SelfGravity
 
-    sinks = [p for p in sim._pieces if isinstance(p, CentralMass)]
-    gravity = [p for p in sim._pieces if isinstance(p, SelfGravity)]
+    sinks = [p for p in sim.pieces if isinstance(p, CentralMass)]
+    gravity = [p for p in sim.pieces if isinstance(p, SelfGravity)]
     return (sinks[0] if sinks else None), (gravity[0] if gravity else None)
 
 
@@ -54,21 +54,21 @@ def _rebound_softening(sim, sinks, gravity):
     lengths = set()
     notes = []
     if gravity is not None:
-        if gravity._mode == core_gravity.PLUMMER:
-            lengths.add(gravity._eps)
-        elif gravity._mode >= 0:
+        if gravity.softening_mode == core_gravity.PLUMMER:
+            lengths.add(gravity.plummer_length)
+        elif gravity.softening_mode >= 0:
             notes.append("self-gravity is kernel-softened: exact Newtonian beyond the kernel support")
-    if sinks is not None and np.any(sinks._soft > 0.0):
-        if sinks._mode == core_gravity.PLUMMER:
-            for value in np.unique(sinks._soft[sinks._soft > 0.0]):
+    if sinks is not None and np.any(sinks.softening_code > 0.0):
+        if sinks.softening_mode == core_gravity.PLUMMER:
+            for value in np.unique(sinks.softening_code[sinks.softening_code > 0.0]):
                 lengths.add(float(value))
-            if np.any(sinks._soft == 0.0):
+            if np.any(sinks.softening_code == 0.0):
                 lengths.add(0.0)
         else:
             notes.append("sinks are kernel-softened: exact Newtonian beyond their softening length")
     plummer = sorted(lengths)
     if len(plummer) > 1 or (plummer and plummer[0] > 0.0 and sinks is not None and gravity is not None
-                            and sinks._mode != gravity._mode):
+                            and sinks.softening_mode != gravity.softening_mode):
         raise ValueError(f"REBOUND softens every pair with one Plummer length; this simulation uses several "
                          f"({plummer} code lengths, or Plummer for some pairs only), which REBOUND cannot "
                          f"reproduce: use one Plummer softening for all pairs, or kernel softening")
@@ -77,17 +77,17 @@ def _rebound_softening(sim, sinks, gravity):
 
 def _bodies(sim, sinks, gravity):
     """Masses, positions, velocities of sinks then particles (sorted by id), and the interaction flags."""
-    s = sim._state
+    s = sim.state
     order = np.argsort(s["ids"], kind="stable")
     pos = s["position"][order]
     vel = s["velocity"][order]
     mass = s["mass"][order]
     ids = s["ids"][order]
     if sinks is not None:
-        pos = np.concatenate([sinks._pos, pos])
-        vel = np.concatenate([sinks._vel, vel])
-        mass = np.concatenate([sinks._mass, mass])
-        ids = np.concatenate([-1 - np.arange(sinks._mass.size), ids])
+        pos = np.concatenate([sinks.position_code, pos])
+        vel = np.concatenate([sinks.velocity_code, vel])
+        mass = np.concatenate([sinks.mass_code, mass])
+        ids = np.concatenate([-1 - np.arange(sinks.mass_code.size), ids])
     return mass, pos, vel, ids
 
 
@@ -117,13 +117,13 @@ def rebound_simulation(sim, integrator="ias15", gas_as_test_particles=False, dt=
     if sinks is None and gravity is None:
         raise ValueError("compare_with_rebound needs a simulation with gravity: a CentralMass and/or SelfGravity")
     softening, notes = _rebound_softening(sim, sinks, gravity)
-    n_sinks = 0 if sinks is None else sinks._mass.size
-    if sinks is not None and not np.all(sinks._moving):
+    n_sinks = 0 if sinks is None else sinks.mass_code.size
+    if sinks is not None and not np.all(sinks.moving):
         if n_sinks > 1 or gravity is not None or (not gas_as_test_particles and sim.n > 0):
             raise ValueError("a fixed sink has no REBOUND counterpart unless it is the only massive body: use a "
                              "single fixed sink with gas_as_test_particles=True and no self-gravity, or "
                              "let the sinks move")
-        if np.any(sinks._vel != 0.0):
+        if np.any(sinks.velocity_code != 0.0):
             raise ValueError("a fixed sink must be at rest to be reproduced in REBOUND")
     if sim.hydro is not None:
         notes.append("pressure forces of the gas are not in REBOUND")
@@ -186,18 +186,18 @@ def lagrangian_radii(mass, pos, fractions):
 
 
 def _diskjet_energy(sim, sinks):
-    s = sim._state
+    s = sim.state
     e = 0.5 * float(np.sum(s["mass"][:, None] * s["velocity"] ** 2))
     if sinks is not None:
         e += sinks.kinetic_energy_code()
-    e += float(sum(p.potential_energy(sim) for p in sim._pieces))
+    e += float(sum(p.potential_energy(sim) for p in sim.pieces))
     if sim.hydro is not None and sim.hydro.evolves_energy:
         e += float(np.sum(s["mass"] * s["internal_energy"]))
     return e
 
 
 def _diskjet_angular_momentum(sim, sinks):
-    s = sim._state
+    s = sim.state
     L = (s["mass"][:, None] * np.cross(s["position"], s["velocity"])).sum(axis=0)
     if sinks is not None:
         L = L + sinks.angular_momentum_code()
@@ -258,7 +258,7 @@ def compare_with_rebound(sim, t_end, n_outputs=20, dt=None, integrator="ias15", 
     import rebound
 
     units = sim.units
-    sim._ensure_initialised()
+    sim.initialise()
     t0 = sim.time_code
     t1 = units.to_code(t_end, "time", "t_end")
     if not t1 > t0:

@@ -25,13 +25,13 @@ def conserved(sim):
     the sinks (spin holds what they accreted) and the open boundary's
     counters.  Escaped energy is not counted.
     """
-    s = sim._state
+    s = sim.state
     m, x, v = s["mass"], s["position"], s["velocity"]
     energy = 0.5 * float(np.sum(m[:, None] * v ** 2))
     if sim.hydro is not None and sim.hydro.evolves_energy:
         energy += float(np.sum(m * s["internal_energy"]))
-    sim._ensure_initialised()
-    energy += float(sum(piece.potential_energy(sim) for piece in sim._pieces))
+    sim.initialise()
+    energy += float(sum(piece.potential_energy(sim) for piece in sim.pieces))
     lz = float(np.sum(m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])))
     momentum = (m[:, None] * v).sum(axis=0)
     central = sim.central_mass
@@ -137,11 +137,11 @@ def dense_clump(n_side, contrast, n_clump, sph_equilibrium=True):
         # the medium particles next to the clump hold clump mass in their kernels, so their SPH density
         # (and pressure) is far above 1: set u from the SPH density so that every particle has the pressure
         # P0 = (gamma - 1) u_medium of the medium, as an equilibrium of the discrete equations
-        sim._ensure_initialised()
-        s = sim._state
+        sim.initialise()
+        s = sim.state
         s["internal_energy"][:] = (gamma - 1.0) * u_medium / ((gamma - 1.0) * s["density"])
-        sim._initialised = False
-        sim._ensure_initialised()
+        sim.initialised = False
+        sim.initialise()
     return sim, np.arange(len(medium), n), radius, centre
 
 
@@ -164,7 +164,7 @@ def nearest_neighbour_distance(sim):
     """Distance of each particle to its nearest neighbour (minimum image in the unit box), code units."""
     from scipy.spatial import cKDTree
 
-    pos = sim._state["position"] % 1.0
+    pos = sim.state["position"] % 1.0
     distance, _ = cKDTree(pos, boxsize=1.0).query(pos, k=2)
     return distance[:, 1]
 

@@ -31,13 +31,13 @@ CLUMP_XFAIL = pytest.mark.xfail(strict=True, reason=(
 def test_dense_clump_in_hot_medium(size, stress_report):
     n_side, n_clump, t_end = {"short": (12, 500, 0.1), "full": (16, 2000, 0.3)}[size]
     sim, ids, radius, centre = dense_clump(n_side, 1e6, n_clump)
-    clump = np.isin(sim._state["ids"], ids)
-    rho0 = float(np.median(sim._state["density"][clump]))
-    contrast = rho0 / float(np.median(sim._state["density"][~clump]))
+    clump = np.isin(sim.state["ids"], ids)
+    rho0 = float(np.median(sim.state["density"][clump]))
+    contrast = rho0 / float(np.median(sim.state["density"][~clump]))
     before = conserved(sim)
     sim.evolve(t_end * sim.units.unit("time"))
     after = conserved(sim)
-    s = sim._state
+    s = sim.state
     clump = np.isin(s["ids"], ids)
     spread = float(np.sqrt(((s["position"][clump] - centre) ** 2).sum(axis=1)).max() / radius)
     ratio = float(np.median(s["density"][clump]) / rho0)

@@ -27,8 +27,8 @@ from scenarios import conserved, drift, self_gravitating_disk
 
 
 def mass_error(sim, mass0):
-    gone = float(sim.central_mass._accreted_mass.sum()) + sim.boundary.escaped_mass_code
-    return abs(float(sim._state["mass"].sum()) + gone - mass0) / mass0
+    gone = float(sim.central_mass.accreted_mass_code.sum()) + sim.boundary.escaped_mass_code
+    return abs(float(sim.state["mass"].sum()) + gone - mass0) / mass0
 
 
 def run_disk(overrides):
@@ -36,7 +36,7 @@ def run_disk(overrides):
     sim = scene.build()
     state = {}
     first = disk_row(sim, scene.parameters, state)
-    before, mass0 = conserved(sim), float(sim._state["mass"].sum())
+    before, mass0 = conserved(sim), float(sim.state["mass"].sum())
     sim.evolve(scene.t_end)
     last = disk_row(sim, scene.parameters, state)
     return sim, first, last, before, conserved(sim), mass0
@@ -70,10 +70,10 @@ def test_self_gravitating_disk_at_toomre_q_1(size, stress_report):
     n, t_end = {"short": (1000, 2.0), "full": (10000, 16.0)}[size]  # full: two orbits at the outer edge
     sim, disk_mass = self_gravitating_disk(n, q_min=1.0)
     before = conserved(sim)
-    mass0 = float(sim._state["mass"].sum())
+    mass0 = float(sim.state["mass"].sum())
     sim.evolve(t_end * u.yr)
     after = conserved(sim)
-    s = sim._state
+    s = sim.state
     momentum_scale = disk_mass * math.sqrt(sim.units.G * 1.0 / 1.0)
     momentum = float(np.abs(after["momentum"] - before["momentum"]).max() / momentum_scale)
     peak = float(s["density"].max() / np.median(s["density"]))
@@ -104,7 +104,7 @@ def test_long_run_of_the_default_disk(size, stress_report):
     sim, first, last, before, after, mass0 = run_disk(overrides)
     stress_report(n=sim.n, steps=sim.steps_taken, lz_drift=drift(before, after, "lz"),
                   energy_change=drift(before, after, "energy"), mass_error=mass_error(sim, mass0),
-                  accreted=float(sim.central_mass._accreted_mass.sum() / mass0),
+                  accreted=float(sim.central_mass.accreted_mass_code.sum() / mass0),
                   escaped=float(sim.boundary.escaped_mass_code / mass0))
     assert drift(before, after, "lz") < 1e-9
     assert drift(before, after, "energy") < 0.5

@@ -59,7 +59,7 @@ def test_all_gas_removed(tmp_path, where, stress_report):
     sets = ["n_particles=500", "run.n_snapshots=2", 'run.t_end="0.2 yr"', change]
     scene = load_scene("accretion_disk", overrides=sets)
     sim = scene.build()
-    before, mass0 = conserved(sim), float(sim._state["mass"].sum())
+    before, mass0 = conserved(sim), float(sim.state["mass"].sum())
     sim.evolve(scene.t_end)
     after = conserved(sim)
     assert sim.n == 0 and sim.time_code > 0
@@ -73,25 +73,25 @@ def test_all_gas_removed(tmp_path, where, stress_report):
     assert drift(before, after, "lz") < 1e-12
     assert np.all(np.isnan(open_snapshots(out / "snapshots.nc").position.values[-1]))  # no particle left
     if where == "accreted":
-        assert float(sim.central_mass._mass.sum()) == pytest.approx(1.0 + mass0, rel=1e-12)
+        assert float(sim.central_mass.mass_code.sum()) == pytest.approx(1.0 + mass0, rel=1e-12)
 
 
 BASE = ["n_particles=500", 'run.t_end="0.3 yr"']
 
 
 def evolved(sim):
-    sim._initialised = False  # the step criteria see the changed charges or field
-    sim._ensure_initialised()
+    sim.initialised = False  # the step criteria see the changed charges or field
+    sim.initialise()
     sim.evolve(0.3 * u.yr)
-    order = np.argsort(sim._state["ids"])
-    return {name: values[order] for name, values in sim._state.items()}
+    order = np.argsort(sim.state["ids"])
+    return {name: values[order] for name, values in sim.state.items()}
 
 
 def test_zero_charge_and_zero_field(stress_report):
     off = evolved(load_scene("accretion_disk", overrides=BASE + ['field_strength="0 G"']).build())
     # every charge zero with the field on: the magnetic pass is skipped, the run is the field-free one
     neutral = load_scene("accretion_disk", overrides=BASE).build()
-    neutral._state["charge_to_mass"] = np.zeros(neutral.n)
+    neutral.state["charge_to_mass"] = np.zeros(neutral.n)
     neutral = evolved(neutral)
     for name in off:
         assert np.array_equal(off[name], neutral[name]), name

@@ -28,7 +28,7 @@ def test_uniform_field_with_unresolved_gyration_keeps_every_speed(size, stress_r
     sim = diskjet.Simulation(particles, units=units, field=field,
                              timestepping=diskjet.TimeStepping(fixed_step=0.1 * u.s))
     omega_dt = field.max_gyrofrequency(sim) * 0.1
-    s = sim._state
+    s = sim.state
     speed0 = np.linalg.norm(s["velocity"], axis=1)
     vz0, x0 = s["velocity"][:, 2].copy(), s["position"].copy()
     reach = []
@@ -52,21 +52,21 @@ def test_disk_with_unresolved_gyration_stays_stable(size, stress_report):
     sim = scene.build()
     lorentz = sim.field
     lorentz.gyration_factor = None  # the criterion off: steps set by the orbits and the gas only
-    sim._initialised = False
-    sim._ensure_initialised()
+    sim.initialised = False
+    sim.initialise()
     before = conserved(sim)
-    mass0 = float(sim._state["mass"].sum())
-    vmax0 = float(np.linalg.norm(sim._state["velocity"], axis=1).max())
+    mass0 = float(sim.state["mass"].sum())
+    vmax0 = float(np.linalg.norm(sim.state["velocity"], axis=1).max())
     largest = {"omega_dt": 0.0, "speed": 0.0}
 
     def watch(s):
-        largest["omega_dt"] = max(largest["omega_dt"], lorentz.max_gyrofrequency(s) * s._dt_next)
-        largest["speed"] = max(largest["speed"], float(np.linalg.norm(s._state["velocity"], axis=1).max()))
+        largest["omega_dt"] = max(largest["omega_dt"], lorentz.max_gyrofrequency(s) * s.integrator.next_step())
+        largest["speed"] = max(largest["speed"], float(np.linalg.norm(s.state["velocity"], axis=1).max()))
 
     sim.evolve(scene.t_end, callback=watch)
     after = conserved(sim)
-    gone = float(sim.central_mass._accreted_mass.sum()) + sim.boundary.escaped_mass_code
-    mass_error = abs(float(sim._state["mass"].sum()) + gone - mass0) / mass0
+    gone = float(sim.central_mass.accreted_mass_code.sum()) + sim.boundary.escaped_mass_code
+    mass_error = abs(float(sim.state["mass"].sum()) + gone - mass0) / mass0
     stress_report(steps=sim.steps_taken, max_omega_c_dt=largest["omega_dt"], lz_drift=drift(before, after, "lz"),
                   energy_change=drift(before, after, "energy"), speed_ratio=largest["speed"] / vmax0,
                   mass_error=mass_error)

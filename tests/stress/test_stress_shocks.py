@@ -24,7 +24,7 @@ from scenarios import colliding_streams, conserved, drift, noh_sphere
 
 
 def radial_profile(sim, values, r_max, bins):
-    r = np.sqrt((sim._state["position"] ** 2).sum(axis=1))
+    r = np.sqrt((sim.state["position"] ** 2).sum(axis=1))
     edges = np.linspace(0.0, r_max, bins + 1)
     index = np.digitize(r, edges) - 1
     counts = np.bincount(index, minlength=bins + 1)[:bins]
@@ -38,11 +38,11 @@ def test_sedov_blast_at_energy_contrast_1e6(size, stress_report):
     p_ambient = 2.0 / 3.0 * 1.0 / 1e6  # (gamma - 1) E / (1e6 V): E = 1 erg in the 1 cm3 box
     scene = load_scene("sedov", overrides=[f"n_side={n_side}", f'ambient_pressure="{p_ambient!r} Ba"'])
     sim = scene.build()
-    u_contrast = float(sim._state["internal_energy"].max() / (p_ambient / (2.0 / 3.0)))
+    u_contrast = float(sim.state["internal_energy"].max() / (p_ambient / (2.0 / 3.0)))
     before = conserved(sim)
     sim.evolve(scene.t_end)
     after = conserved(sim)
-    centres, profile = radial_profile(sim, sim._state["density"], 0.5, 40)
+    centres, profile = radial_profile(sim, sim.state["density"], 0.5, 40)
     radius = float(centres[np.argmax(profile)])
     exact = sedov_radius(1.0, 1.0, 0.05, 5.0 / 3.0)
     stress_report(n=sim.n, steps=sim.steps_taken, peak_u_contrast=u_contrast, energy_drift=drift(before, after, "energy"),
@@ -60,14 +60,14 @@ def test_noh_implosion(size, stress_report):
     sim.evolve(t_end * sim.units.unit("time"))
     after = conserved(sim)
     exact = t_end / 3.0
-    centres, profile = radial_profile(sim, sim._state["density"], 0.5, 25)
+    centres, profile = radial_profile(sim, sim.state["density"], 0.5, 25)
     # between the nearly empty bins at the centre and the sphere's free edge (at 1 - t)
     outside = (centres > 0.5 * exact) & (centres < 0.8 * (1.0 - t_end))
     shock = float(0.5 * (centres[outside][:-1] + centres[outside][1:])[np.argmin(np.diff(profile[outside]))])
-    r = np.sqrt((sim._state["position"] ** 2).sum(axis=1))
+    r = np.sqrt((sim.state["position"] ** 2).sum(axis=1))
     inside = (r > 0.3 * exact) & (r < 0.8 * exact)
-    post = float(np.median(sim._state["density"][inside]))
-    h_post = float(np.median(sim._state["smoothing_length"][inside]))
+    post = float(np.median(sim.state["density"][inside]))
+    h_post = float(np.median(sim.state["smoothing_length"][inside]))
     stress_report(n=sim.n, steps=sim.steps_taken, energy_drift=drift(before, after, "energy"), shock_radius=shock,
                   exact_radius=exact, h_post_shock=h_post, post_shock_density=post, exact_density=64.0)
     assert drift(before, after, "energy") < 1e-3
@@ -81,10 +81,10 @@ def test_cold_streams_collide_at_mach_100(size, stress_report):
     t_end = 0.3
     sim = colliding_streams(n_x, mach=100.0, n_yz=n_yz)
     before = conserved(sim)
-    mass = float(sim._state["mass"].sum())
+    mass = float(sim.state["mass"].sum())
     sim.evolve(t_end * sim.units.unit("time"))
     after = conserved(sim)
-    s = sim._state
+    s = sim.state
     layer = np.abs(s["position"][:, 0] - 0.5) < 0.5 * t_end / 3.0  # inside the shocked layer (half width t/3)
     rho = float(np.median(s["density"][layer]))
     energy = float(np.median(s["internal_energy"][layer]))

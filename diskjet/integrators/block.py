@@ -50,11 +50,14 @@ import time as wallclock
 import numba
 import numpy as np
 
-from .core import guards as core_guards
-from .core import integrate as core_integrate
-from .core import timebins as core_timebins
-from .core.tree import Tree
-from .physics.base import PhysicsPiece
+from .. import guards
+from ..core import guards as core_guards
+from ..core import integrate as core_integrate
+from ..core import timebins as core_timebins
+from ..core.tree import Tree
+from ..errors import SimulationError
+from ..physics.base import ForceRequest, PhysicsPiece
+from .base import Integrator, after_drift, drift_all, take_over_kick
 
 #: the tree is rebuilt (sort and topology) when the particle updates since the last rebuild reach this
 #: fraction of N, and at the start of every cycle; in between it is refit to the drifted positions
@@ -99,7 +102,7 @@ def _piece_kicks_each(piece):
         and getattr(cls, "kick_reaction", PhysicsPiece.kick_reaction) is PhysicsPiece.kick_reaction)
 
 
-class BlockSteps:
+class BlockSteps(Integrator):
     """The block-step integrator of one Simulation (made by the Simulation when ``TimeStepping(block=True)``).
 
     Attributes
@@ -113,8 +116,10 @@ class BlockSteps:
         (taken at the shortest bin; the next cycle is shortened to fit).
     """
 
+    name = "block"
+
     def __init__(self, sim):
-        self.sim = sim
+        super().__init__(sim)
         ts = sim.timestepping
         self.levels = int(ts.max_levels)
         self.apart = int(ts.limiter_levels)
@@ -126,7 +131,7 @@ class BlockSteps:
         self.woken = 0
         self.clipped = 0
         self._rebuild = True
-        self._periodic = bool(np.any(sim._period > 0))
+        self._periodic = sim.periodic
         self._woken_end = np.empty(0, dtype=np.int64)
         self._no_flags = np.zeros(0, dtype=np.bool_)
         self._no_leaves = np.zeros(0, dtype=np.int64)
@@ -135,9 +140,14 @@ class BlockSteps:
         self._threads = self._threads_now = 1  # the caller's Numba threads, and those in use
         self._kicks_each = False  # every piece's half kicks take one half step per particle
         self._everyone = np.empty(0, dtype=np.int64)
-        s = sim._state
-        for name, dtype in BLOCK_ARRAYS.items():
-            s[name] = np.zeros(sim.n, dtype=dtype)
+        self._dt_out = np.empty(0)
+        for name in BLOCK_ARRAYS:
+            sim.state.declare(name)
+
+    @property
+    def step_tick(self):
+        """The tick [code time]: each particle's step is ``(tick_end - tick_start)`` ticks."""
+        return self.tick
 
     # ------------------------------------------------------------ helpers
     def _set_threads(self, k):
@@ -166,31 +176,20 @@ class BlockSteps:
         return self._everyone
 
     def _dt_buffer(self):
-        sim = self.sim
-        buffer = getattr(sim, "_dt_particles", None)
-        if buffer is None or buffer.size != sim.n:
-            buffer = sim._dt_particles = np.empty(sim.n)
-        return buffer
+        if self._dt_out.size != self.sim.n:
+            self._dt_out = np.empty(self.sim.n)
+        return self._dt_out
 
     def _limiter_on(self):
         sim = self.sim
         return sim.hydro is not None and sim.tree is not None and sim.n > 0
-
-    def viscosity_switch(self, active):
-        """Morris & Monaghan switch of the active particles, each over its own step."""
-        sim = self.sim
-        s = sim._state
-        visc = sim.hydro.viscosity
-        core_timebins.viscosity_switch(active, s["alpha"], s["div_v"], s["smoothing_length"], s["sound_speed"],
-                                       visc.alpha_min, visc.alpha, visc.decay, s["tick_start"], s["tick_end"],
-                                       self.tick)
 
     # -------------------------------------------------------------- kicks
     def _kick(self, idx, sign, lengths=None):
         """Gas half kicks ``sign * (step length)/2`` of the particles ``idx``, one call per step length."""
         if idx.size == 0:
             return
-        s = self.sim._state
+        s = self.sim.state
         if lengths is None:
             lengths = s["tick_end"][idx] - s["tick_start"][idx]
         shortest, longest = core_timebins.extremes(lengths)
@@ -206,31 +205,31 @@ class BlockSteps:
     def _gas_half_kick(self, group, dt_half):
         # dt_half: a float, or (pieces permitting) one half step per particle of group [code time]
         sim = self.sim
-        s = sim._state
+        s = sim.state
         each = isinstance(dt_half, np.ndarray)
         clock = wallclock.perf_counter()
-        saved = sim._active
-        sim._active = group  # the pieces' half kicks act on sim._active
-        if any(piece.half_kick(sim, dt_half) for piece in sim._pieces):
+        saved, saved_mask = sim.active, sim.active_mask
+        sim.set_active(group, saved_mask)  # the pieces' half kicks act on sim.active
+        if take_over_kick(sim, dt_half):
             clock = sim.profile.lap("magnetic", clock)
         elif each:
             core_integrate.kick_each(group, s["velocity"], s["acceleration"], dt_half)
         else:
             core_integrate.kick(group, s["velocity"], s["acceleration"], dt_half)
-        if sim.hydro is not None and sim._energy_on:
+        if sim.evolves_energy:
             if each:
                 core_integrate.kick_scalar_each(group, s["internal_energy"], s["du_dt"], dt_half)
             else:
                 core_integrate.kick_scalar(group, s["internal_energy"], s["du_dt"], dt_half)
         clock = sim.profile.lap("kicks", clock)
-        for piece in sim._pieces:
+        for piece in sim.pieces:
             piece.kick_reaction(sim, group, dt_half)  # the sinks take the opposite momentum
-        sim._active = saved
+        sim.set_active(saved, saved_mask)
         sim.profile.lap("gravity", clock)
 
     def _body_kick(self, dt_half):
         clock = wallclock.perf_counter()
-        for piece in self.sim._pieces:
+        for piece in self.sim.pieces:
             piece.kick(self.sim, dt_half)
         self.sim.profile.lap("kicks", clock)
 
@@ -238,15 +237,12 @@ class BlockSteps:
     def _desired(self, active, limit_growth):
         """Desired steps of the active particles into the state's ``dt_desired`` (code time)."""
         sim = self.sim
-        s = sim._state
+        s = sim.state
         ts = sim.timestep_code
         out = self._dt_buffer()
-        if sim.hydro is not None:
-            core_integrate.hydro_timestep(active, s["smoothing_length"], s["vsig_max"], ts["courant"], out)
-            core_integrate.force_timestep(active, s["smoothing_length"], s["acceleration"], ts["force"], out)
-        else:
+        if sim.hydro is None:  # the hydro piece (the first) writes each particle's Courant step
             out[active] = np.inf
-        for piece in sim._pieces:
+        for piece in sim.pieces:
             piece.particle_timestep(sim, out)
         core_timebins.limit_growth(active, out, s["tick_start"], s["tick_end"], self.tick,
                                    ts["growth"] if limit_growth else 0.0, ts["max"])
@@ -257,26 +253,18 @@ class BlockSteps:
         sim = self.sim
         if active.size == 0:
             return
-        s = sim._state
+        s = sim.state
         ts = sim.timestep_code
         k = core_guards.collapsed_step(active, s["dt_desired"], s["tick_start"], s["tick_end"], self.tick,
-                                       ts["min"], ts["collapse"], sim._time)
+                                       ts["min"], ts["collapse"], sim.time_code)
         if k < 0:
             return
-        from .errors import SimulationError
-
         dt = s["dt_desired"][active]
         last = (s["tick_end"][active] - s["tick_start"][active]) * self.tick
         i = active[k]
-        where = ""
-        if sim.hydro is not None:
-            where = (f"; the limiting particle is id {s['ids'][i]} at {s['position'][i]} with h = "
-                     f"{s['smoothing_length'][i]:.4g}, v_sig = {s['vsig_max'][i]:.4g}, |a| = "
-                     f"{np.linalg.norm(s['acceleration'][i]):.4g} (code units)")
-        raise SimulationError(f"the time step of particle id {s['ids'][i]} collapsed from {last[k]:.4g} to "
-                              f"{dt[k]:.4g} code times at t = {sim.time:.6g} (step {sim.steps_taken}){where}. "
-                              f"Likely cause: a particle pair that came very close, a density spike or an "
-                              f"unresolved shock.", ids=s["ids"][[i]], cause="timestep-collapse")
+        raise guards.collapse_error(sim, f"the time step of particle id {s['ids'][i]} collapsed from {last[k]:.4g} "
+                                         f"to {dt[k]:.4g} code times", guards.limiting_particle(sim, i),
+                                    s["ids"][[i]])
 
     def _limit(self, mask, now, within_reach=None, sources=None):
         """Run the limiter on the current tree; return the woken particles and the ``tick_end`` they had.
@@ -285,7 +273,7 @@ class BlockSteps:
         (the leaves the substep read), or None; ``sources``: the leaves that hold them, or None.
         """
         sim = self.sim
-        s = sim._state
+        s = sim.state
         tree = sim.tree
         if self._woken_end.size != sim.n:
             self._woken_end = np.full(sim.n, -1, dtype=np.int64)  # kept at -1 between calls
@@ -307,10 +295,10 @@ class BlockSteps:
     def _plan_next(self, previous):
         """Length of the next cycle from the desired steps of every particle (all synchronised now)."""
         sim = self.sim
-        s = sim._state
+        s = sim.state
         ts = sim.timestep_code
         dt = s["dt_desired"]
-        body = min([piece.body_timestep(sim) for piece in sim._pieces], default=np.inf)
+        body = min([piece.body_timestep(sim) for piece in sim.pieces], default=np.inf)
         dt_next = min(ts["max"], body * self.top)
         limit = ts["growth"] * previous if previous is not None else np.inf
         if sim.n:
@@ -329,8 +317,6 @@ class BlockSteps:
                 dt_next = cap
         dt_next = min(dt_next, limit)
         if not np.isfinite(dt_next) and sim.n > 0:
-            from .errors import SimulationError
-
             raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
                                   "TimeStepping(max_step=...) or fixed_step")
         if self._limiter_on() and np.isfinite(dt_next):
@@ -344,20 +330,19 @@ class BlockSteps:
         """Desired steps of every particle after the first forces; returns the first cycle's length."""
         sim = self.sim
         clock = wallclock.perf_counter()
-        sim._active = self._all(sim.n)
-        sim._active_mask = None
-        for piece in sim._pieces:
+        sim.set_active(self._all(sim.n))
+        for piece in sim.pieces:
             piece.after_forces(sim)
-        self._desired(sim._active, False)
-        dt_next = self._plan_next(None)
+        self._desired(sim.active, False)
+        self._dt_next = self._plan_next(None)
         sim.profile.lap("timesteps", clock)
-        return dt_next
+        return self._dt_next
 
     # ---------------------------------------------------------------- tree
     def _tree(self):
         """Rebuild or refit the neighbour tree (a rebuild reorders every state array)."""
         sim = self.sim
-        s = sim._state
+        s = sim.state
         n = sim.n
         if n == 0:  # every particle accreted or escaped: the sinks coast
             return
@@ -369,27 +354,28 @@ class BlockSteps:
             support = sim.hydro.support
             core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
             if rebuild or sim.tree is None:
-                self.keys = sim._reorder()
-                sim.tree = Tree(s["position"], s["support_radius"], sim._period, keys=self.keys)
+                self.keys = sim.reorder()
+                sim.tree = Tree(s["position"], s["support_radius"], sim.period, keys=self.keys)
                 self.updates = 0
             else:
                 sim.tree.refit(s["position"], s["support_radius"])
-        elif rebuild and getattr(sim.self_gravity, "method", None) == "tree":
-            from .physics.gravity import _ensure_reorder_scratch
-
-            _ensure_reorder_scratch(sim)
-            self.keys = sim._reorder()  # self-gravity builds its tree on this order (see SelfGravity.accelerate)
+        elif rebuild and any(piece.needs_morton_order(sim) for piece in sim.pieces):
+            self.keys = sim.reorder()  # self-gravity builds its tree on this order (see SelfGravity.accelerate)
             self.updates = 0
         self._rebuild = False
         sim.profile.lap("tree", clock)
 
     # --------------------------------------------------------------- cycle
+    def step(self, dt):
+        """One cycle of ``dt`` [code time]: every particle in block steps, ending synchronised."""
+        self.cycle(dt)
+
     def cycle(self, dt_top):
         """Advance every particle by ``dt_top`` (code time) in block steps, ending synchronised."""
         sim = self.sim
-        s = sim._state
+        s = sim.state
         self.tick = dt_top / self.top  # exact: a power of two
-        t0 = sim._time
+        t0 = sim.time_code
         clock = wallclock.perf_counter()
         core_timebins.start_cycle(s["dt_desired"], dt_top, self.levels, s["time_bin"], s["tick_start"],
                                   s["tick_end"])
@@ -399,13 +385,12 @@ class BlockSteps:
         self.now = 0
         self._rebuild = True
         everyone = self._all(sim.n)
-        sim._active = everyone
-        sim._active_mask = None
-        for piece in sim._pieces:
+        sim.set_active(everyone)
+        for piece in sim.pieces:
             piece.after_forces(sim)  # the magnetic push's vectors after a restart (no-op otherwise)
         sim.profile.lap("timesteps", clock)
         self._threads = self._threads_now = numba.get_num_threads()
-        self._kicks_each = all(_piece_kicks_each(piece) for piece in sim._pieces)
+        self._kicks_each = all(_piece_kicks_each(piece) for piece in sim.pieces)
         try:
             self.light()
             self._kick(everyone, +1)  # opening half kicks of every particle
@@ -413,20 +398,19 @@ class BlockSteps:
                 self._substep(t0, dt_top)
         finally:
             self.heavy()  # the caller's threads again
-        sim._time = t0 + dt_top
-        sim._active = self._all(sim.n)
-        sim._active_mask = None
+        sim.set_time(t0 + dt_top)
+        sim.set_active(self._all(sim.n))
 
     def _substep(self, t0, dt_top):
         sim = self.sim
-        s = sim._state
+        s = sim.state
         now = self.now
         top = self.top
         tick = self.tick
         clock = wallclock.perf_counter()
         # the next tick at which a step ends (a particle's, or the sinks' own criterion)
         end = int(s["tick_end"].min()) if sim.n else top
-        body = min([piece.body_timestep(sim) for piece in sim._pieces], default=np.inf)
+        body = min([piece.body_timestep(sim) for piece in sim.pieces], default=np.inf)
         if body < np.inf:
             step = top >> core_timebins.bin_of(body, dt_top, self.levels)
             end = min(end, (now // step + 1) * step)
@@ -434,14 +418,11 @@ class BlockSteps:
         sim.profile.lap("timesteps", clock)
         self.light()
         self._body_kick(0.5 * dt_sub)
-        clock = wallclock.perf_counter()
-        core_integrate.drift(s["position"], s["velocity"], dt_sub, sim._box_lower, sim._period)
-        for piece in sim._pieces:
-            piece.drift(sim, dt_sub)
+        clock = drift_all(sim, dt_sub)
         self.now = now = end
-        sim._time = t0 + now * tick
-        clock = sim._after_drift(clock)
-        s = sim._state  # pieces may have removed particles
+        sim.set_time(t0 + now * tick)
+        clock = after_drift(sim, clock)
+        s = sim.state  # pieces may have removed particles
         n = sim.n
         hydro = sim.hydro
         self._tree()  # may reorder: the active set is found after it
@@ -449,14 +430,13 @@ class BlockSteps:
         mask = s["tick_end"] == now
         active = np.flatnonzero(mask)
         everyone = active.size == n
-        sim._active = active
-        sim._active_mask = None if everyone else mask
+        sim.set_active(active, None if everyone else mask)
         velocity = s["velocity"]
         self._read_flags = flags = self._active_leaves = None
         if hydro is not None and n:
             tree = sim.tree
             if everyone:
-                leaves, passes_mask, read = tree.leaves, sim._all_particles, self._all(n)
+                leaves, passes_mask, read = tree.leaves, None, self._all(n)
             else:
                 leaves = self._active_leaves = core_timebins.leaves_holding(tree.leaves, tree.start, tree.count, active)
                 passes_mask = mask
@@ -467,31 +447,31 @@ class BlockSteps:
                 read = core_timebins.flagged_particles(tree.leaves, flags, tree.start, tree.count)
             # only the particles that the active ones read are brought to the current tick (the others when
             # they are read, or at the end of the cycle, when every particle is active)
-            if sim._energy_on:
+            energy_on = sim.evolves_energy
+            if energy_on:
                 u_base, du_dt, u_eval = s["internal_energy"], s["du_dt"], s["internal_energy_predicted"]
             else:
-                u_base, du_dt, u_eval = sim._no_energy, sim._no_energy, s.get("internal_energy", sim._no_energy)
+                none = hydro.passes.no_energy
+                u_base, du_dt, u_eval = none, none, s.get("internal_energy", none)
             core_timebins.predict_particles(read, now, tick, hydro.support, s["smoothing_length"], s["density"],
                                             s["div_v"], s["tick_predicted"], s["support_radius"], s["velocity"],
                                             s["acceleration"], s["tick_start"], s["tick_end"],
-                                            s["velocity_predicted"], sim._energy_on, u_base, du_dt, u_eval)
+                                            s["velocity_predicted"], energy_on, u_base, du_dt, u_eval)
             tree.update_radii(s["support_radius"], flags)  # the radii of the particles read (every one: None)
             velocity = s["velocity_predicted"]
             sim.profile.lap("drift", clock)
-            s["acceleration"][active] = 0.0  # after the predictions, which use the old accelerations
             rmax_read = tree.rmax.copy() if flags is not None else None
-            sim._hydro_passes(tree, leaves, passes_mask, active, read, velocity, u_eval, 0.0, threads=self,
-                              leaf_flags=flags)
+            # the accelerations of the active particles are cleared after the predictions, which use the old ones
+            sim.compute_forces(ForceRequest(velocity, u_eval, 0.0, mask=passes_mask, leaves=leaves, eos_targets=read,
+                                            threads=self, leaf_flags=flags, step_tick=tick))
             if flags is not None and np.all(tree.rmax <= READ_MARGIN * rmax_read):
                 self._read_flags = flags  # they cover the limiter's reach with the new smoothing lengths
         else:
-            s["acceleration"][active] = 0.0
-        if sim.self_gravity is not None:
-            self.heavy()  # its tree walk is a neighbour pass too
-        sim._piece_forces(velocity)
+            sim.compute_forces(ForceRequest(velocity, None, 0.0, mask=None if everyone else mask, threads=self,
+                                            step_tick=tick))
         self.light()
         clock = wallclock.perf_counter()
-        for piece in sim._pieces:
+        for piece in sim.pieces:
             piece.after_forces(sim)
         sim.profile.lap("magnetic", clock)
         self._kick(active, +1)  # closing half kicks
@@ -504,13 +484,13 @@ class BlockSteps:
             sim.step_range[0] = min(sim.step_range[0], float(lengths.min()) * tick)
             sim.step_range[1] = max(sim.step_range[1], float(lengths.max()) * tick)
         clock = wallclock.perf_counter()
-        sim._check_finite(None if everyone else active)
+        sim.check_finite(None if everyone else active)
         clock = sim.profile.lap("guards", clock)
         self._desired(active, True)
         self._check_collapse(active)
         if now >= top:
             self.heavy()
-            sim._dt_next = self._plan_next(dt_top)
+            self._dt_next = self._plan_next(dt_top)
             sim.profile.lap("timesteps", clock)
             return
         finest = math.ldexp(dt_top, -(self.levels - 1))
@@ -534,5 +514,5 @@ class BlockSteps:
             self._kick(woken, +1)
             clock = wallclock.perf_counter()
             core_timebins.shift_woken(woken, s["position"], s["velocity"], before, s["tick_start"], now, tick,
-                                      sim._box_lower, sim._period)
+                                      sim.box_lower, sim.period)
             sim.profile.lap("drift", clock)

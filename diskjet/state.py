@@ -1,0 +1,144 @@
+"""The particle state of a Simulation: named arrays in code units, and a registry of what each holds.
+
+``sim.state`` is a :class:`State`, a dict of NumPy arrays (float64 unless the
+registry says otherwise), one row per particle, in code units.  Every array
+that the Simulation, an integrator or a physics piece keeps per particle is
+declared once, as an :class:`ArraySpec` in :data:`REGISTRY` or by the piece
+that owns it (``PhysicsPiece.arrays``): its name, what it holds, its physical
+kind (a kind of :class:`diskjet.UnitSystem`, or ``"dimensionless"``,
+``"count"``, ``"flag"``, ``"ticks"``) and the owner.  Arrays exist only while
+a scene needs them: a run without viscosity has no ``alpha``, a neutral gas no
+``charge_to_mass``.  Every array is reordered (Morton sort), compacted (accretion,
+escape), extended (:meth:`diskjet.Simulation.add_particles`) and checkpointed
+with the particles.
+
+The registry is documented in ``docs/architecture.md``; ``State.describe``
+lists the arrays of a live simulation.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """One per-particle array of the state.
+
+    Attributes
+    ----------
+    name : str
+        Key in ``sim.state``.
+    holds : str
+        What it holds, one line.
+    kind : str
+        Physical kind of its values in code units (``"length"``, ``"velocity"`` ...), or
+        ``"dimensionless"``, ``"count"``, ``"flag"``, ``"ticks"`` (block-step integer time).
+    owner : str
+        Who allocates and writes it: ``"particles"`` (initial conditions), ``"simulation"``,
+        ``"hydro"``, an integrator's name, or a piece's class name.
+    columns : int
+        0 for an (N,) array, 3 for (N, 3); -1 for a width the owner chooses (e.g. 3 per sink).
+    dtype : type
+        ``np.float64`` or ``np.int64``.
+    """
+
+    name: str
+    holds: str
+    kind: str
+    owner: str
+    columns: int = 0
+    dtype: type = np.float64
+
+    def allocate(self, n, fill=0.0):
+        """A new array of this spec for ``n`` particles, filled with ``fill``."""
+        shape = (n,) if self.columns == 0 else (n, self.columns)
+        return np.full(shape, fill, dtype=self.dtype)
+
+
+def _specs(owner, *rows):
+    return {row[0]: ArraySpec(row[0], row[1], row[2], owner, *row[3:]) for row in rows}
+
+
+#: every array of the state that the Simulation, the integrators and the built-in pieces keep
+REGISTRY = {
+    **_specs("particles",
+             ("position", "position", "length", 3),
+             ("velocity", "velocity", "velocity", 3),
+             ("mass", "particle mass", "mass"),
+             ("ids", "stable particle id (follows the particle through reorders)", "count", 0, np.int64),
+             ("internal_energy", "specific internal energy u", "specific_energy"),
+             ("charge_to_mass", "charge-to-mass ratio q/m", "charge_to_mass"),
+             ("smoothing_length", "smoothing length h (the particles' guess, else found by the first density pass)",
+              "length")),
+    **_specs("simulation",
+             ("acceleration", "acceleration of the last force evaluation", "acceleration", 3)),
+    **_specs("hydro",
+             ("density", "SPH density rho", "density"),
+             ("omega", "grad-h factor Omega", "dimensionless"),
+             ("div_v", "velocity divergence", "frequency"),
+             ("pressure", "pressure", "pressure"),
+             ("sound_speed", "sound speed", "velocity"),
+             ("support_radius", "kernel support radius (support x h)", "length"),
+             ("n_neighbours", "neighbours inside the support", "count", 0, np.int64),
+             ("status", "smoothing-length iteration status (0: converged)", "flag", 0, np.int64),
+             ("vsig_max", "largest signal speed over the neighbours", "velocity"),
+             ("velocity_predicted", "velocity predicted to the force evaluation", "velocity", 3),
+             ("du_dt", "rate of change of u (adiabatic runs)", "specific_power"),
+             ("internal_energy_predicted", "u predicted to the force evaluation (adiabatic runs)",
+              "specific_energy"),
+             ("alpha", "viscosity parameter alpha_AV of the particle (switch or disk viscosity)", "dimensionless")),
+    **_specs("SelfGravity",
+             ("zeta_omega", "zeta/Omega of the softening's grad-h term, summed in the density pass",
+              "dimensionless")),
+    **_specs("CentralMass",
+             ("sink_pull", "block steps: acceleration towards each sink at the last evaluation", "acceleration",
+              -1)),
+    **_specs("block",
+             ("time_bin", "block steps: the particle's bin (step = cycle / 2**bin)", "count", 0, np.int64),
+             ("tick_start", "block steps: tick at which the current step started", "ticks", 0, np.int64),
+             ("tick_end", "block steps: tick at which the current step ends", "ticks", 0, np.int64),
+             ("dt_desired", "block steps: step the particle's criteria ask for", "time"),
+             ("tick_predicted", "block steps: tick to which h, rho, v and u were last predicted", "ticks", 0,
+              np.int64)),
+}
+
+
+class State(dict):
+    """The particle arrays of one Simulation (a dict: name -> array), with the specs of the declared ones.
+
+    Parameters
+    ----------
+    arrays : dict
+        Initial arrays (code units), e.g. from :meth:`diskjet.Particles.to_units`.
+    """
+
+    def __init__(self, arrays=()):
+        super().__init__(arrays)
+        #: name -> ArraySpec of the arrays declared so far (the registry's, and the pieces' own)
+        self.specs = {name: REGISTRY[name] for name in self if name in REGISTRY}
+
+    @property
+    def n(self):
+        """Number of particles (rows)."""
+        return int(self["mass"].size)
+
+    def declare(self, spec, fill=0.0):
+        """Record ``spec`` (an ArraySpec, or the name of one in :data:`REGISTRY`); allocate its array if missing.
+
+        Returns the array.
+        """
+        if isinstance(spec, str):
+            spec = REGISTRY[spec]
+        self.specs[spec.name] = spec
+        if spec.name not in self:
+            self[spec.name] = spec.allocate(self.n, fill)
+        return self[spec.name]
+
+    def describe(self):
+        """One line per array: name, shape, kind and owner (undeclared arrays say so)."""
+        lines = []
+        for name, values in self.items():
+            spec = self.specs.get(name) or REGISTRY.get(name)
+            what = f"{spec.kind}, {spec.owner}: {spec.holds}" if spec else "undeclared"
+            lines.append(f"{name} {values.shape} {values.dtype}: {what}")
+        return "\n".join(lines)
