@@ -144,6 +144,7 @@ class Simulation:
         self._active = np.arange(self.n, dtype=np.int64)
         self._active_mask = None
         self._scratch = {}
+        self._stepping = False  # inside a step of the integrator (pieces' hooks run)
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
 
@@ -324,8 +325,14 @@ class Simulation:
             Values of other state arrays for the new rows (e.g. ``smoothing_length``,
             ``internal_energy``, ``charge_to_mass``), each (k,) or (k, 3) or a float.
             Every array of the state that is not given starts at 0 for them, except
-            those the integrator sets (block steps put new particles in the substep
-            in which they are added).
+            those the integrator sets.
+
+        Notes
+        -----
+        Called by a piece inside a step (from ``after_drift``, e.g. a mass supply),
+        the new particles join the force evaluation that follows (block steps: they
+        start a step of their own in the current substep).  Called between steps,
+        the next step first evaluates the forces of every particle again.
         """
         position = np.ascontiguousarray(position, dtype=np.float64).reshape(-1, 3)
         k = position.shape[0]
@@ -341,18 +348,25 @@ class Simulation:
                              "density pass iterates it)")
         ids = np.arange(self._next_id, self._next_id + k, dtype=np.int64)
         values["ids"] = ids
-        self._next_id += k
         s = self._state
-        for name in list(s):
-            old = s[name]
-            new = np.zeros((k,) + old.shape[1:], dtype=old.dtype)
+        rows = {}
+        for name, old in s.items():  # every row checked before the state changes
+            new = rows[name] = np.zeros((k,) + old.shape[1:], dtype=old.dtype)
             if name in values:
-                new[...] = np.asarray(values[name], dtype=old.dtype)
-            if not np.all(np.isfinite(new)):
-                raise ValueError(f"add_particles: {name} of the new particles is not finite")
-            s[name] = np.concatenate([old, new])
+                try:
+                    new[...] = np.asarray(values[name], dtype=old.dtype)
+                except ValueError as error:
+                    raise ValueError(f"add_particles: {name} must be one value or {new.shape}: {error}") from None
+                if not np.all(np.isfinite(new)):
+                    raise ValueError(f"add_particles: {name} of the new particles is not finite")
+        for name, new in rows.items():
+            s[name] = np.concatenate([s[name], new])
+        self._next_id += k
         self._resized()
-        self.integrator.added_particles(k)
+        if self._stepping:
+            self.integrator.added_particles(k)
+        else:
+            self._initialised = False
         return ids
 
     def replace_state(self, arrays):
@@ -430,8 +444,17 @@ class Simulation:
         self.initialise()
         dt_code = self.integrator.next_step() if dt is None else _positive_step(
             self.units.to_code(dt, "time", "dt"), dt)
-        self.integrator.step(dt_code)
+        self._take_step(dt_code)
         self.wall_time += wallclock.perf_counter() - started
+
+    def _take_step(self, dt_code):
+        self._stepping = True
+        try:
+            self.integrator.step(dt_code)
+        finally:
+            self._stepping = False
+        if not self._initialised:  # particles were added between steps by a callback
+            self.initialise()
 
     def take_step_range(self):
         """Smallest and largest step (code units) taken since the previous call, and start afresh.
@@ -482,17 +505,16 @@ class Simulation:
         bar = _progress_bar(progress, self, target)
         started = wallclock.perf_counter()
         updates0 = self.particle_updates
-        integrator = self.integrator
         try:
             while self._time < target * (1 - 1e-14) and target - self._time > 1e-300:
                 step_start = wallclock.perf_counter()
-                step = fixed if fixed is not None else integrator.next_step()
+                step = fixed if fixed is not None else self.integrator.next_step()
                 remaining = target - self._time
                 if step >= remaining * (1 - 1e-12):
                     step = remaining
                 elif step > 0.5 * remaining and fixed is None:
                     step = 0.5 * remaining  # avoid a tiny last step
-                integrator.step(step)
+                self._take_step(step)
                 self.wall_time += wallclock.perf_counter() - step_start
                 if callback is not None:
                     callback(self)

@@ -141,6 +141,7 @@ class BlockSteps(Integrator):
         self._kicks_each = False  # every piece's half kicks take one half step per particle
         self._everyone = np.empty(0, dtype=np.int64)
         self._dt_out = np.empty(0)
+        self._added = False  # particles were added in the current substep
         for name in BLOCK_ARRAYS:
             sim.state.declare(name)
 
@@ -148,6 +149,22 @@ class BlockSteps(Integrator):
     def step_tick(self):
         """The tick [code time]: each particle's step is ``(tick_end - tick_start)`` ticks."""
         return self.tick
+
+    def added_particles(self, k):
+        """New particles (the last ``k`` rows) start a step of their own in the current substep.
+
+        A piece adds them after the drift: they are active in this substep (a
+        step of zero length ends now), get their forces with the others, and
+        their first real step from their own criteria.
+        """
+        sim = self.sim
+        s = sim.state
+        new = slice(sim.n - k, sim.n)
+        for name in ("tick_start", "tick_end", "tick_predicted"):
+            s[name][new] = self.now
+        s["time_bin"][new] = self.levels - 1
+        self._rebuild = True  # they are in no leaf of the tree yet
+        self._added = True
 
     # ------------------------------------------------------------ helpers
     def _set_threads(self, k):
@@ -481,12 +498,18 @@ class BlockSteps(Integrator):
         self.updates += active.size
         if active.size:
             lengths = s["tick_end"][active] - s["tick_start"][active]
+            if lengths.min() == 0:  # particles added in this substep took no step yet
+                lengths = lengths[lengths > 0] if np.any(lengths > 0) else lengths
             sim.step_range[0] = min(sim.step_range[0], float(lengths.min()) * tick)
             sim.step_range[1] = max(sim.step_range[1], float(lengths.max()) * tick)
         clock = wallclock.perf_counter()
         sim.check_finite(None if everyone else active)
         clock = sim.profile.lap("guards", clock)
         self._desired(active, True)
+        if self._added:  # particles added in this substep: their first step has no growth limit
+            self._added = False
+            fresh = active[s["tick_start"][active] == s["tick_end"][active]]
+            self._desired(fresh, False)
         self._check_collapse(active)
         if now >= top:
             self.heavy()
