@@ -8,6 +8,10 @@ The scene (and the default of ``diskjet run``):
   viscosity ``alpha_ss`` realised as an artificial viscosity on all pairs with
   a per-particle ``alpha_AV = 10 alpha_ss H / h`` (Lodato & Price 2010), so that
   ``nu = alpha_ss c_s H`` everywhere and at any resolution;
+- optionally (``cooling_beta > 0``), adiabatic gas instead, starting with the
+  internal energy of the isothermal profile and cooling back towards it on
+  ``cooling_beta / Omega`` (:class:`~diskjet.physics.cooling.BetaCooling`), so
+  that viscous and compressional heating can warm the disk;
 - an optional *infall ring* just outside the disk (``infall_fraction`` of the
   particles between ``outer_radius`` and ``infall_outer_radius``) rotating at
   ``infall_rotation`` times the equilibrium speed, so that it falls inwards;
@@ -42,9 +46,10 @@ from ..diagnostics import disk_row
 from ..parameters import Parameter
 from ..particles import Particles
 from ..physics.boundary import OpenBoundary
+from ..physics.cooling import BetaCooling
 from ..physics.fields import HourglassField, Lorentz, ToroidalField, charge_to_mass_for_magnetisation
 from ..physics.gravity import CentralMass, SelfGravity
-from ..physics.hydro import ArtificialViscosity, Hydro, LocallyIsothermal
+from ..physics.hydro import Adiabatic, ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
 from .disk_ic import disk_particles
 from .registry import register
@@ -62,6 +67,11 @@ PARAMETERS = (
     Parameter("aspect_ratio", "number", 0.08, minimum=0.0, strict=True, doc="H/R at R0"),
     Parameter("edge_taper", "number", 1.0, minimum=0.0,
               doc="width of the smooth disk edges in local scale heights (0: sharp edges, not in pressure balance)"),
+    Parameter("cooling_beta", "number", 0.0, minimum=0.0,
+              doc="beta of the cooling t_cool = beta / Omega towards the isothermal profile (0: a locally "
+                  "isothermal disk; > 0: adiabatic gas that cools, see BetaCooling)"),
+    Parameter("adiabatic_index", "number", 5.0 / 3.0, minimum=1.0, strict=True,
+              doc="gamma of the adiabatic gas when cooling_beta > 0"),
     Parameter("alpha_ss", "number", 0.01, minimum=0.0, doc="Shakura-Sunyaev viscosity alpha_SS (0: none)"),
     Parameter("self_gravity", "boolean", False,
               doc="gas self-gravity (Barnes-Hut tree, softened with h); the rotation then includes the enclosed mass"),
@@ -162,15 +172,26 @@ def build_accretion_disk(values, units, timestepping=None):
         qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"],
                                               values["reference_radius"], parts[0])
         charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
-    particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
+    profile = dict(sound_speed=c0 * V, reference_radius=values["reference_radius"],
+                   power_law_index=values["sound_speed_index"])
+    cooling, energy, eos = [], None, LocallyIsothermal(**profile)
+    if values["cooling_beta"] > 0:
+        # adiabatic gas that starts on the isothermal profile (the same pressure) and cools back towards it
+        gamma = values["adiabatic_index"]
+        eos = Adiabatic(gamma=gamma)
+        cooling = [BetaCooling(beta=values["cooling_beta"], **profile)]
+        r0 = units.to_code(values["reference_radius"], "length", "reference_radius")
+        radius = np.hypot(pos[:, 0], pos[:, 1])
+        energy = c0 ** 2 * (radius / r0) ** (-2.0 * values["sound_speed_index"]) / (gamma - 1.0) \
+            * units.unit("specific_energy")
+    particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge,
+                          internal_energy=energy, units=units)
     viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
                  if values["alpha_ss"] > 0 else None)
-    hydro = Hydro(eos=LocallyIsothermal(sound_speed=c0 * V, reference_radius=values["reference_radius"],
-                                        power_law_index=values["sound_speed_index"]),
-                  viscosity=viscosity)
+    hydro = Hydro(eos=eos, viscosity=viscosity)
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping,
                      central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
                      field=Lorentz(field, gyration_factor=values["gyration_factor"]) if field is not None else None,
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
-                     boundary=OpenBoundary(escape_radius=values["escape_radius"]))
+                     boundary=OpenBoundary(escape_radius=values["escape_radius"]), pieces=cooling)
     return sim
