@@ -30,8 +30,9 @@ __all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "
             "Lorentz", "charge_to_mass_for_magnetisation", "charge_to_mass_by_region"]
 
 from .physics.gravity import CentralMass, SelfGravity, Sink  # noqa: E402
+from .physics.cooling import BetaCooling  # noqa: E402
 
-__all__ += ["Sink", "CentralMass", "SelfGravity"]
+__all__ += ["Sink", "CentralMass", "SelfGravity", "BetaCooling"]
 
 from .io.runs import open_run  # noqa: E402  (also registers the ``diskjet`` xarray accessors)
 from .io.snapshots import open_snapshots  # noqa: E402
