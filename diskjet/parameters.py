@@ -17,6 +17,27 @@ from .units import UnitError, require_quantity
 PLAIN_KINDS = ("number", "integer", "boolean", "string", "choice", "vector")
 
 
+def quantity_text(quantity):
+    """A Quantity as the text that parses back to it: ``"0.3 AU"``, ``"[1.0, 2.0] km / s"``.
+
+    The number is written with :func:`repr` (the shortest text that reads back
+    as the same float) and the unit with astropy's own spelling, so
+    ``astropy.units.Quantity(quantity_text(q))`` has the same value and unit as ``q``.
+
+    Parameters
+    ----------
+    quantity : astropy.units.Quantity
+        A scalar or an array (written as a list).
+
+    Returns
+    -------
+    str
+    """
+    # plain floats: repr() of a numpy scalar would write "np.float64(...)"
+    number = quantity.value.tolist() if quantity.ndim else float(quantity.value)
+    return f"{number!r} {quantity.unit.to_string()}".rstrip()
+
+
 @dataclass(frozen=True)
 class Parameter:
     """A declared input.
@@ -171,8 +192,6 @@ class Piece:
         for p in self.parameters:
             value = getattr(self, p.name)
             if isinstance(value, u.Quantity):
-                # plain floats: repr() of a numpy scalar would write "np.float64(...)"
-                number = value.value.tolist() if value.ndim else float(value.value)
-                value = f"{number!r} {value.unit.to_string()}"
+                value = quantity_text(value)
             out[p.name] = value
         return out

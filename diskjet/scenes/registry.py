@@ -31,8 +31,9 @@ from pathlib import Path
 import astropy.units as u
 import numpy as np
 
-from ..parameters import Parameter, resolve
+from ..parameters import Parameter, quantity_text, resolve
 from ..units import UnitSystem
+from .toml import document_to_toml
 
 #: parameters of the [run] table, common to every scene
 RUN_PARAMETERS = (
@@ -232,44 +233,6 @@ def scene_from_document(document, text="", source="", overrides=()):
                  overrides=list(overrides), document=document)
 
 
-_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
-
-
-def _toml_string(text):
-    # a TOML basic string: quote, backslash and control characters escaped, everything else as it is
-    # (JSON would write characters beyond the BMP as surrogate pairs, which TOML refuses)
-    out = []
-    for ch in text:
-        if ch in _TOML_ESCAPES:
-            out.append(_TOML_ESCAPES[ch])
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
-def _toml_value(value):
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return _toml_string(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise ValueError(f"cannot write {value!r} to a scene file")
-
-
-def document_to_toml(document):
-    """Write a scene document (top-level keys and flat tables) as TOML text."""
-    lines = [f"{key} = {_toml_value(value)}" for key, value in document.items() if not isinstance(value, dict)]
-    for key, table in document.items():
-        if isinstance(table, dict):
-            lines += ["", f"[{key}]"] + [f"{name} = {_toml_value(value)}" for name, value in table.items()]
-    return "\n".join(lines) + "\n"
-
-
 def load_scene(path_or_name, overrides=()):
     """Load a scene file (TOML) or a built-in scene by name, with optional ``key=value`` overrides.
 
@@ -312,7 +275,7 @@ def _document_value(value, key):
     if isinstance(value, u.Quantity):
         if not value.isscalar:
             raise ValueError(f"{key} must be a scalar Quantity, got an array of shape {value.shape}")
-        return f"{float(value.value)!r} {value.unit.to_string()}"
+        return quantity_text(value)
     if isinstance(value, (bool, int, float, str)) or value is None:
         return float(value) if isinstance(value, np.floating) else value
     if isinstance(value, np.integer):

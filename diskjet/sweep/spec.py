@@ -37,7 +37,6 @@ when the file is read, so a bad sweep fails before any run starts.
 """
 import difflib
 import itertools
-import json
 import math
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -46,6 +45,7 @@ from pathlib import Path
 import astropy.units as u
 
 from ..scenes import RUN_PARAMETERS, SCENES, scene_from_document
+from ..scenes.toml import toml_value
 
 TOP_LEVEL_KEYS = ("scene", "title", "combine", "set", "vary", "seeds")
 VARY_KEYS = ("values", "start", "stop", "num", "step", "spacing", "unit")
@@ -58,19 +58,6 @@ DEFAULT_THREADS = 1
 def _suggest(key, valid):
     hint = difflib.get_close_matches(str(key), [str(v) for v in valid], n=1)
     return f"; did you mean {hint[0]!r}?" if hint else ""
-
-
-def _toml_value(value):
-    """``value`` as TOML text, for a ``key=value`` override."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)  # a TOML basic string
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise ValueError(f"cannot write {value!r} as a scene value")
 
 
 @dataclass(frozen=True)
@@ -103,8 +90,8 @@ class SweptParameter:
     def override(self, value):
         """The ``key=value`` override of one value (a quantity string for physical kinds)."""
         if self.unit:
-            return f"{self.key}={_toml_value(f'{value!r} {self.unit}')}"
-        return f"{self.key}={_toml_value(value)}"
+            return f"{self.key}={toml_value(f'{value!r} {self.unit}')}"
+        return f"{self.key}={toml_value(value)}"
 
 
 @dataclass(frozen=True)
@@ -472,7 +459,7 @@ def parse_sweep(document, text="", source=""):
             continue
         full, _ = (key, None) if key.startswith("units.") else _declared(spec, key, f"{label} [set]")
         fixed[full] = value
-    fixed_overrides = [f"{k}={_toml_value(v)}" for k, v in fixed.items()]
+    fixed_overrides = [f"{k}={toml_value(v)}" for k, v in fixed.items()]
 
     vary_table = document.get("vary")
     if not isinstance(vary_table, dict) or not vary_table:
