@@ -43,7 +43,7 @@ def update_shares(overrides, n, t_end):
     from diskjet.scenes import load_scene
 
     scene = load_scene("accretion_disk", overrides=list(overrides) + [f"n_particles={n}", f'run.t_end="{t_end}"',
-                                                                       "run.block_steps=true"])
+                                                                       "run.block=true"])
     sim = scene.build()
     sim.evolve(scene.t_end)
     state = sim._state

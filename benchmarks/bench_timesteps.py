@@ -5,7 +5,7 @@ Run with ``python -m benchmarks.bench_timesteps [--repeats 3] [--threads 1] [--n
 Each case is the ``accretion_disk`` scene made wide (``R_out / R_in`` of 30 or
 100, the infall ring and escape radius moved out with it), run from the same
 initial conditions with global steps (the default) and with block steps
-(``[run] block_steps = true``, 12 bins) to the same simulated time, in one
+(``[run] block = true``, 12 bins) to the same simulated time, in one
 process, alternating global and block runs ``repeats`` times (the Numba cache
 is warmed first).  The wall time is that of ``Simulation.evolve`` (the
 set-up is the same for both); the table gives medians and the ratio of the
@@ -48,7 +48,7 @@ COMPARED = ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_other", "mass
 def build(overrides, t_end, n, block, max_step=None):
     from diskjet.scenes import load_scene
 
-    extra = [f"n_particles={n}", f'run.t_end="{t_end}"', f"run.block_steps={'true' if block else 'false'}"]
+    extra = [f"n_particles={n}", f'run.t_end="{t_end}"', f"run.block={'true' if block else 'false'}"]
     if max_step is not None:
         extra.append(f'run.max_step="{max_step}"')
     scene = load_scene("accretion_disk", overrides=list(overrides) + extra)
@@ -130,7 +130,7 @@ def main(argv=None):
              f"shared, so wall times are noisy; the particle updates are exact.\n",
              "Command: `python -m benchmarks.bench_timesteps --repeats {0} --threads {1} --n {2}`.\n".format(
                  args.repeats, args.threads, args.n),
-             "Scene: `accretion_disk` with the overrides of each case; block steps are `[run] block_steps = true` "
+             "Scene: `accretion_disk` with the overrides of each case; block steps are `[run] block = true` "
              "(12 bins, limiter 2 bins). The wall time is that of `Simulation.evolve` to the simulated time "
              "(set-up excluded, the same for both).\n",
              "| case | simulated time | global wall [s] | block wall [s] | wall ratio global/block | "

@@ -31,7 +31,7 @@ CASES = {
     "kepler": ("kepler", [], None),
     "plummer": ("plummer", [], "0.5 Myr"),
     "accretion_disk": ("accretion_disk", ["n_particles=2000"], "1 yr"),
-    "wide_block": ("accretion_disk", WIDE + ["n_particles=3000", "run.block_steps=true"], "0.6 yr"),
+    "wide_block": ("accretion_disk", WIDE + ["n_particles=3000", "run.block=true"], "0.6 yr"),
 }
 
 

@@ -20,8 +20,8 @@ WIDE_DISK = ['outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius
 
 
 def build(name, overrides, block, **timestepping):
-    """A scene's Simulation with global or block steps (``[run] block_steps``)."""
-    return load_scene(name, overrides=list(overrides) + [f"run.block_steps={'true' if block else 'false'}"]
+    """A scene's Simulation with global or block steps (``[run] block``)."""
+    return load_scene(name, overrides=list(overrides) + [f"run.block={'true' if block else 'false'}"]
                       + [f"run.{key}={value}" for key, value in timestepping.items()]).build()
 
 
@@ -385,7 +385,7 @@ def test_wide_disk_block_steps_agree_with_global_for_fewer_updates():
 
 def test_restart_with_block_steps_is_bitwise_identical(tmp_path):
     # the disk exercises every piece: sink (accretion), charged gas in a field, open boundary, viscosity
-    overrides = WIDE_DISK + ["n_particles=600", 'run.t_end="0.3 yr"', "run.block_steps=true", "run.n_snapshots=3"]
+    overrides = WIDE_DISK + ["n_particles=600", 'run.t_end="0.3 yr"', "run.block=true", "run.n_snapshots=3"]
     scene = load_scene("accretion_disk", overrides=overrides)
     sim = scene.build()
     sim.evolve(scene.t_end / 3)
@@ -418,7 +418,7 @@ def test_particles_that_no_active_one_reads_are_not_needed(monkeypatch):
     # it by far more: with half the reach (READ_MARGIN = 0.5) by 3e-8 in h and in the velocities.
     from diskjet import blocksteps
 
-    overrides = WIDE_DISK + ["n_particles=800", 'run.t_end="0.5 yr"', "run.block_steps=true"]
+    overrides = WIDE_DISK + ["n_particles=800", 'run.t_end="0.5 yr"', "run.block=true"]
     scene = load_scene("accretion_disk", overrides=overrides)
     some = scene.build()
     some.evolve(scene.t_end)

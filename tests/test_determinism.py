@@ -64,8 +64,8 @@ print(json.dumps(out))
 SCENES = [("accretion_disk", ["n_particles=300", 'run.t_end="0.3 yr"']),
           ("evrard", ["n_particles=300", 'run.t_end="10 Myr"']),
           ("accretion_disk", ["n_particles=400", 'run.t_end="0.3 yr"', 'outer_radius="30 AU"',
-                              'infall_outer_radius="40 AU"', 'escape_radius="100 AU"', "run.block_steps=true"]),
-          ("evrard", ["n_particles=300", 'run.t_end="10 Myr"', "run.block_steps=true"])]
+                              'infall_outer_radius="40 AU"', 'escape_radius="100 AU"', "run.block=true"]),
+          ("evrard", ["n_particles=300", 'run.t_end="10 Myr"', "run.block=true"])]
 
 
 def threaded_runs(threads):

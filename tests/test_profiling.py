@@ -32,7 +32,7 @@ def test_run_prints_the_table_and_writes_it_into_the_diagnostics(tmp_path, capsy
     out = tmp_path / "run"
     assert main(["run", "-o", str(out), "-q", "--no-plots", "--set", "n_particles=300",
                  "--set", 'run.t_end="0.02 yr"', "--set", "run.n_snapshots=1", "--set",
-                 f"run.block_steps={block}"]) == 0
+                 f"run.block={block}"]) == 0
     printed = capsys.readouterr().out
     assert "time per pass:" in printed
     table = printed.split("time per pass:\n", 1)[1]

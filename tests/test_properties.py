@@ -16,7 +16,7 @@ from hypothesis.extra import numpy as hnp
 
 from diskjet.core import kernels, tree
 from diskjet.scenes import SCENES, scene_from_document
-from diskjet.scenes.registry import RUN_PARAMETERS, TOP_LEVEL_KEYS
+from diskjet.scenes.registry import RENAMED_RUN_KEYS, RUN_PARAMETERS, TOP_LEVEL_KEYS
 
 # DISKJET_HYPOTHESIS_EXAMPLES=2000 searches deeper (docs/reliability.md)
 QUICK = settings(max_examples=int(os.environ.get("DISKJET_HYPOTHESIS_EXAMPLES", 40)), deadline=None,
@@ -106,7 +106,7 @@ def test_unknown_keys_are_refused_by_name(name, key):
     if key not in declared:
         with pytest.raises(ValueError, match="no parameter"):
             scene_from_document({"scene": name, "parameters": {key: 1}})
-    if key not in {p.name for p in RUN_PARAMETERS}:
+    if key not in {p.name for p in RUN_PARAMETERS} | set(RENAMED_RUN_KEYS):
         with pytest.raises(ValueError, match="no parameter"):
             scene_from_document({"scene": name, "run": {key: 1}})
     if key not in TOP_LEVEL_KEYS:

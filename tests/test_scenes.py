@@ -83,3 +83,46 @@ def test_piece_parameters_are_validated():
     with pytest.raises(diskjet.UnitError, match="radius"):
         Demo(radius=3 * u.M_sun)
     assert resolve(Demo.parameters, {}, "Demo") == {"radius": 1 * u.AU}
+
+
+def test_run_table_declares_the_timestepping_parameters_once():
+    # the same declarations (names, defaults, bounds) as diskjet.TimeStepping: one place for both
+    run = {p.name: p for p in RUN_PARAMETERS}
+    for p in diskjet.TimeStepping.parameters:
+        assert run[p.name] is p
+    scene = load_scene("shock_tube", overrides=["run.limiter_levels=3", "growth=1.5", 'run.min_step="1e-9 s"',
+                                                "run.collapse_factor=50", "run.force=0.2", "run.block=true"])
+    timestepping = scene.timestepping()
+    assert (timestepping.limiter_levels, timestepping.growth, timestepping.collapse_factor) == (3, 1.5, 50.0)
+    assert timestepping.min_step == 1e-9 * u.s and timestepping.force == 0.2 and timestepping.block
+    # the defaults of a scene are those of TimeStepping()
+    assert repr(load_scene("shock_tube").timestepping()) == repr(diskjet.TimeStepping())
+
+
+@pytest.mark.parametrize("old, new, value", [("force_factor", "force", 0.125), ("block_steps", "block", True)])
+def test_former_run_keys_are_read_with_a_warning_naming_the_new_one(tmp_path, old, new, value):
+    text = f'scene = "shock_tube"\n[run]\n{old} = {str(value).lower()}\n'
+    with pytest.warns(FutureWarning, match=f"{old} is now called {new}"):
+        scene = load_scene(write(tmp_path, text))
+    assert scene.run[new] == value and old not in scene.run
+    assert getattr(scene.timestepping(), new) == value
+    for override in (f"run.{old}={str(value).lower()}", f"{old}={str(value).lower()}"):
+        with pytest.warns(FutureWarning, match=f"--set .*{old} is now called {new}"):
+            assert load_scene("shock_tube", overrides=[override]).run[new] == value
+    with pytest.raises(ValueError, match=f"both {old} .* and {new}"):
+        load_scene(write(tmp_path, text + f"{new} = {str(value).lower()}\n"))
+
+
+def test_former_run_keys_in_a_sweep_file_are_read_with_a_warning():
+    from diskjet.sweep import parse_sweep
+
+    with pytest.warns(FutureWarning, match="force_factor is now called force"):
+        sweep = parse_sweep({"scene": "shock_tube", "set": {"n_x": 8},
+                             "vary": {"run.force_factor": {"values": [0.1, 0.2]}}})
+    assert sweep.parameters[0].key == "run.force"
+    assert [sweep.scene(run).run["force"] for run in sweep.runs] == [0.1, 0.2]
+
+
+def test_run_settings_that_exclude_each_other_fail_when_the_scene_is_read():
+    with pytest.raises(ValueError, match=r"\[run\].*fixed_step.*choose one"):
+        load_scene("shock_tube", overrides=["run.block=true", 'run.fixed_step="1e-3 s"'])

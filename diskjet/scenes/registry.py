@@ -25,6 +25,7 @@ A scene file is TOML; quantities are strings::
 """
 import difflib
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,26 +33,56 @@ import astropy.units as u
 import numpy as np
 
 from ..parameters import Parameter, quantity_text, resolve
+from ..timestepping import TimeStepping
 from ..units import UnitSystem
 from .toml import document_to_toml
 
-#: parameters of the [run] table, common to every scene
+#: parameters of the [run] table, common to every scene: how long, how often to write, the time-step
+#: control (the parameters of :class:`diskjet.TimeStepping`, under their own names) and the threads
 RUN_PARAMETERS = (
     Parameter("t_end", "time", None, minimum=0, strict=True, doc="simulated time to reach (scene default if omitted)"),
     Parameter("n_snapshots", "integer", 10, minimum=1, doc="number of snapshot intervals (snapshots at t=0 and "
                                                             "n_snapshots equally spaced times)"),
-    Parameter("courant", "number", 0.3, minimum=0.0, strict=True, doc="Courant factor"),
-    Parameter("force_factor", "number", 0.25, minimum=0.0, strict=True, doc="force time-step factor"),
-    Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest time step"),
-    Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant time step (overrides criteria)"),
-    Parameter("block_steps", "boolean", False,
-              doc="block time steps: each particle in a power-of-two bin of its own step (false: one global step)"),
-    Parameter("max_levels", "integer", 12, minimum=1, doc="block steps: number of bins (longest / shortest step = "
-                                                          "2**(max_levels - 1)), at most 40"),
+    *TimeStepping.parameters,
     Parameter("threads", "integer", None, minimum=1, doc="Numba threads (default: all cores)"),
     Parameter("diagnostics_per_snapshot", "integer", 5, minimum=1,
               doc="rows of the diagnostics time series per snapshot interval (scenes with diagnostics)"),
 )
+
+#: former names of [run] keys -> the names of the TimeStepping parameters they set (still read, with a warning)
+RENAMED_RUN_KEYS = {"force_factor": "force", "block_steps": "block"}
+
+
+def run_key(name, where="[run]"):
+    """The name of a ``[run]`` key now: ``name`` itself, or the new name of a former one (with a FutureWarning).
+
+    Parameters
+    ----------
+    name : str
+        A key of the ``[run]`` table as given.
+    where : str
+        Where it was given, for the warning (``"scene file disk.toml [run]"``, ``"--set"``).
+
+    Returns
+    -------
+    str
+    """
+    new = RENAMED_RUN_KEYS.get(name)
+    if new is None:
+        return name
+    warnings.warn(f"{where}: {name} is now called {new} (the name of the TimeStepping parameter); write "
+                  f"{new} = ... instead", FutureWarning, stacklevel=3)
+    return new
+
+
+def _current_run_table(table, where):
+    """The ``[run]`` table with former key names replaced by the new ones (both given: an error)."""
+    for key in table:
+        if RENAMED_RUN_KEYS.get(key) in table:
+            raise ValueError(f"{where} gives both {key} (the former name) and {RENAMED_RUN_KEYS[key]}: keep "
+                             f"{RENAMED_RUN_KEYS[key]}")
+    return {run_key(key, where): value for key, value in table.items()}
+
 
 TOP_LEVEL_KEYS = ("scene", "title", "units", "parameters", "run")
 UNIT_KEYS = ("length", "mass", "time", "magnetic_field")
@@ -145,14 +176,13 @@ class Scene:
         """Simulated end time, Quantity [time]."""
         return self.run["t_end"]
 
+    def timestepping(self):
+        """The :class:`diskjet.TimeStepping` of the ``[run]`` settings."""
+        return TimeStepping(**{p.name: self.run[p.name] for p in TimeStepping.parameters})
+
     def build(self):
         """Make the :class:`diskjet.Simulation` of this scene."""
-        from ..timestepping import TimeStepping
-
-        timestepping = TimeStepping(courant=self.run["courant"], force=self.run["force_factor"],
-                                    max_step=self.run["max_step"], fixed_step=self.run["fixed_step"],
-                                    block=self.run["block_steps"], max_levels=self.run["max_levels"])
-        return self.spec.build(self.parameters, self.units, timestepping)
+        return self.spec.build(self.parameters, self.units, self.timestepping())
 
 
 def _parse_override(text):
@@ -184,7 +214,7 @@ def apply_overrides(document, overrides, spec):
             name = key
             if name in {p.name for p in spec.parameters}:
                 table = "parameters"
-            elif name in {p.name for p in RUN_PARAMETERS}:
+            elif name in {p.name for p in RUN_PARAMETERS} or name in RENAMED_RUN_KEYS:
                 table = "run"
             elif name in ("title",):
                 document["title"] = value
@@ -192,6 +222,8 @@ def apply_overrides(document, overrides, spec):
             else:
                 valid = [p.name for p in spec.parameters] + [p.name for p in RUN_PARAMETERS]
                 raise ValueError(f"--set {key}: scene {spec.name!r} has no parameter {key!r}{_suggest(key, valid)}")
+        if table == "run":
+            name = run_key(name, f"--set {key}")
         document.setdefault(table, {})[name] = value
     return document
 
@@ -215,6 +247,8 @@ def scene_from_document(document, text="", source="", overrides=()):
         raise ValueError(f"unknown scene {name!r}{_suggest(name, SCENES)} (built-in scenes: {', '.join(SCENES)})")
     spec = SCENES[name]
     document = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
+    if isinstance(document.get("run"), dict):
+        document["run"] = _current_run_table(document["run"], f"scene file {source} [run]" if source else "[run]")
     apply_overrides(document, overrides, spec)
     for table in ("units", "parameters", "run"):
         if table in document and not isinstance(document[table], dict):
@@ -229,8 +263,13 @@ def scene_from_document(document, text="", source="", overrides=()):
     if run["t_end"] is None:
         run["t_end"] = u.Quantity(spec.default_t_end)
     title = document.get("title", f"diskjet {name}")
-    return Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
-                 overrides=list(overrides), document=document)
+    scene = Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
+                  overrides=list(overrides), document=document)
+    try:
+        scene.timestepping()  # settings that exclude each other fail here, before anything is built
+    except ValueError as error:
+        raise ValueError(f"[run]: {error}") from None
+    return scene
 
 
 def load_scene(path_or_name, overrides=()):

@@ -45,6 +45,7 @@ from pathlib import Path
 import astropy.units as u
 
 from ..scenes import RUN_PARAMETERS, SCENES, scene_from_document
+from ..scenes.registry import RENAMED_RUN_KEYS, run_key
 from ..scenes.toml import toml_value
 
 TOP_LEVEL_KEYS = ("scene", "title", "combine", "set", "vary", "seeds")
@@ -235,8 +236,11 @@ def _declared(spec, key, where):
         declared = tables[table]
     else:
         name = key
-        table = "parameters" if name in scene_parameters else "run" if name in run_parameters else None
+        table = ("parameters" if name in scene_parameters
+                 else "run" if name in run_parameters or name in RENAMED_RUN_KEYS else None)
         declared = scene_parameters if table == "parameters" else run_parameters
+    if table == "run":
+        name = run_key(name, where)
     if table is None or name not in declared:
         valid = list(scene_parameters) + [f"run.{n}" for n in run_parameters]
         raise ValueError(f"{where}: scene {spec.name!r} has no parameter {key!r}{_suggest(key, valid)} "
