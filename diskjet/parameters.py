@@ -8,6 +8,7 @@ generate the scene-file reference and ``diskjet scenes``.
 import difflib
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import astropy.units as u
 
@@ -165,6 +166,48 @@ def resolve(parameters, given, owner):
         if values[p.name] is None and p.required:
             raise ValueError(f"{owner}.{p.name} is required: {p.doc}")
     return values
+
+
+def to_code_values(parameters, values, units):
+    """Every declared value in code units, converted in one call with the declared kinds and names.
+
+    Parameters
+    ----------
+    parameters : sequence of Parameter
+        The declarations (a scene's ``PARAMETERS``).
+    values : mapping
+        Validated values by name (from :func:`resolve`): Quantities for the
+        physical kinds, plain values for the others.
+    units : diskjet.UnitSystem
+        The code units.
+
+    Returns
+    -------
+    types.SimpleNamespace
+        One attribute per declared parameter: a float (or float64 array) in
+        code units for a physical kind, the value as given for the plain kinds
+        (:data:`PLAIN_KINDS`) and for None.
+
+    Raises
+    ------
+    diskjet.UnitError
+        If a physical value has the wrong dimension (naming the parameter).
+
+    Examples
+    --------
+    >>> import astropy.units as u
+    >>> from diskjet import UnitSystem
+    >>> declared = (Parameter("radius", "length", "1 AU"), Parameter("n", "integer", 3))
+    >>> code = to_code_values(declared, {"radius": 2 * u.AU, "n": 3}, UnitSystem(u.AU, u.solMass))
+    >>> code.radius, code.n
+    (2.0, 3)
+    """
+    code = {}
+    for p in parameters:
+        value = values[p.name]
+        plain = p.kind in PLAIN_KINDS or value is None
+        code[p.name] = value if plain else units.to_code(value, p.kind, p.name)
+    return SimpleNamespace(**code)
 
 
 class Piece:

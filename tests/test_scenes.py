@@ -2,7 +2,7 @@
 import astropy.units as u
 import pytest
 
-from diskjet.parameters import Parameter, Piece, resolve
+from diskjet.parameters import PLAIN_KINDS, Parameter, Piece, resolve, to_code_values
 from diskjet.scenes import SCENES, RUN_PARAMETERS, load_scene
 import diskjet
 
@@ -126,3 +126,24 @@ def test_former_run_keys_in_a_sweep_file_are_read_with_a_warning():
 def test_run_settings_that_exclude_each_other_fail_when_the_scene_is_read():
     with pytest.raises(ValueError, match=r"\[run\].*fixed_step.*choose one"):
         load_scene("shock_tube", overrides=["run.block=true", 'run.fixed_step="1e-3 s"'])
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_one_call_converts_every_value_of_a_scene_to_code_units(name):
+    # the same numbers, to the bit, as one units.to_code per value with the declared kind and name
+    scene = load_scene(name)
+    code = to_code_values(scene.spec.parameters, scene.parameters, scene.units)
+    assert set(vars(code)) == {p.name for p in scene.spec.parameters}
+    for p in scene.spec.parameters:
+        value = scene.parameters[p.name]
+        if p.kind in PLAIN_KINDS or value is None:
+            assert getattr(code, p.name) is value, p.name
+        else:
+            expected = scene.units.to_code(value, p.kind, p.name)
+            assert type(getattr(code, p.name)) is float and getattr(code, p.name) == expected, p.name
+
+
+def test_code_values_name_the_parameter_of_a_wrong_dimension():
+    declared = (Parameter("inner_radius", "length", "1 AU"),)
+    with pytest.raises(diskjet.UnitError, match="inner_radius must be a length"):
+        to_code_values(declared, {"inner_radius": 1 * u.solMass}, diskjet.UnitSystem(u.AU, u.solMass))

@@ -39,7 +39,7 @@ import astropy.units as u
 import numpy as np
 
 from ..diagnostics import disk_row
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.boundary import OpenBoundary
 from ..physics.fields import HourglassField, Lorentz, ToroidalField, charge_to_mass_for_magnetisation
@@ -97,35 +97,31 @@ PARAMETERS = (
 
 def disk_setup(values, units):
     """Particles, hydro and the code-unit numbers of the scene (used by the builder and the diagnostics)."""
-    to = units.to_code
+    code = to_code_values(PARAMETERS, values, units)
     G = units.G
-    gm = G * to(values["star_mass"], "mass", "star_mass")
-    r_in = to(values["inner_radius"], "length", "inner_radius")
-    r_out = to(values["outer_radius"], "length", "outer_radius")
-    r0 = to(values["reference_radius"], "length", "reference_radius")
+    gm = G * code.star_mass
+    r_in, r_out, r0 = code.inner_radius, code.outer_radius, code.reference_radius
     if not r_in < r_out:
         raise ValueError(f"accretion_disk.inner_radius ({values['inner_radius']}) must be below outer_radius "
                          f"({values['outer_radius']})")
-    m_disk = to(values["disk_mass"], "mass", "disk_mass")
-    p, q, h0 = values["surface_density_index"], values["sound_speed_index"], values["aspect_ratio"]
-    n = values["n_particles"]
-    n_infall = int(round(values["infall_fraction"] * n))
-    taper = values["edge_taper"]
-    self_gravity = values["self_gravity"]
-    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=values["seed"], taper=taper,
-                          self_gravity=self_gravity)
+    m_disk = code.disk_mass
+    p, q, h0 = code.surface_density_index, code.sound_speed_index, code.aspect_ratio
+    n = code.n_particles
+    n_infall = int(round(code.infall_fraction * n))
+    disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=code.seed,
+                          taper=code.edge_taper, self_gravity=code.self_gravity)
     pos, vel, mass = disk["position"], disk["velocity"], disk["mass"]
     if n_infall:
-        r_fall = to(values["infall_outer_radius"], "length", "infall_outer_radius")
+        r_fall = code.infall_outer_radius
         if not r_fall > r_out:
             raise ValueError("accretion_disk.infall_outer_radius must exceed outer_radius")
         # the ring continues the disk's surface density, so its particles have the disk's mass
         ring_mass = m_disk / (n - n_infall) * n_infall
         # the ring is meant to fall in: its rotation ignores the disk's own gravity
-        ring = disk_particles(n_infall, r_out, r_fall, ring_mass, p, q, h0, r0, gm, G=G, seed=values["seed"] + 1,
-                              taper=taper)
+        ring = disk_particles(n_infall, r_out, r_fall, ring_mass, p, q, h0, r0, gm, G=G, seed=code.seed + 1,
+                              taper=code.edge_taper)
         pos = np.vstack([pos, ring["position"]])
-        vel = np.vstack([vel, values["infall_rotation"] * ring["velocity"]])
+        vel = np.vstack([vel, code.infall_rotation * ring["velocity"]])
         mass = np.concatenate([mass, ring["mass"]])
     return pos, vel, mass, disk["sound_speed_r0"]
 

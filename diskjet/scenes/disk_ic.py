@@ -45,8 +45,19 @@ def halton(n, seed=0):
     return (points + shift) % 1.0
 
 
-def _inverse_normal(u):
-    # inverse CDF of a Gaussian truncated at +-_Z_MAX, by interpolation on a fine table
+def inverse_normal(u):
+    """Inverse CDF of a standard Gaussian cut at 4 sigma (``_Z_MAX``): heights, in scale heights, of quantiles ``u``.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        Quantiles in [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray
+        Heights (dimensionless, in units of the scale height), by interpolation on a fine table.
+    """
     x = np.linspace(-_Z_MAX, _Z_MAX, 40001)
     cdf = 0.5 * (1.0 + np.array([math.erf(v / math.sqrt(2.0)) for v in x]))
     cdf = (cdf - cdf[0]) / (cdf[-1] - cdf[0])
@@ -142,7 +153,7 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
     c_s = c0 * (radius / r0) ** (-q)
     omega = np.sqrt(gm_central / radius ** 3)
     height = c_s / omega
-    z = height * _inverse_normal(u[:, 1])
+    z = height * inverse_normal(u[:, 1])
     phi = 2.0 * math.pi * u[:, 2]
     position = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
     gm = gm_central + (G * enclosed if self_gravity else 0.0)

@@ -15,7 +15,7 @@ smoothing length (Price & Monaghan 2007).
 import numpy as np
 
 from ..core.kernels import KERNEL_IDS
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.gravity import SelfGravity
 from ..physics.hydro import Adiabatic, ArtificialViscosity, Hydro
@@ -52,12 +52,11 @@ def evrard_positions(n):
           default_t_end="44.7 Myr")
 def build_evrard(values, units, timestepping=None):
     """Simulation of the Evrard collapse from validated parameters (default t_end = 3 sqrt(R^3/(G M)))."""
-    to = units.to_code
-    mass = to(values["total_mass"], "mass", "total_mass")
-    radius = to(values["radius"], "length", "radius")
-    pos = evrard_positions(values["n_particles"]) * radius
+    code = to_code_values(PARAMETERS, values, units)
+    mass, radius = code.total_mass, code.radius
+    pos = evrard_positions(code.n_particles) * radius
     n = pos.shape[0]
-    u0 = values["thermal_factor"] * units.G * mass / radius
+    u0 = code.thermal_factor * units.G * mass / radius
     particles = Particles(position=pos * units.unit("length"), velocity=np.zeros_like(pos) * units.unit("velocity"),
                           mass=mass / n * units.unit("mass"), internal_energy=u0 * units.unit("specific_energy"),
                           units=units)

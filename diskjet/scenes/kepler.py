@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.gravity import CentralMass, Sink
 from ..simulation import Simulation
@@ -41,19 +41,17 @@ PARAMETERS = (
           default_t_end="100 yr")
 def build_kepler(values, units, timestepping=None):
     """Simulation of Kepler orbits from validated parameters."""
-    to = units.to_code
-    e = values["eccentricity"]
+    code = to_code_values(PARAMETERS, values, units)
+    e = code.eccentricity
     if e >= 1.0:
         raise ValueError(f"kepler.parameters.eccentricity must be below 1 (bound orbits), got {e}")
-    n = values["n_particles"]
-    m_sink = to(values["central_mass"], "mass", "central_mass")
-    m = to(values["particle_mass"], "mass", "particle_mass")
-    a_in = to(values["semi_major_axis"], "length", "semi_major_axis")
-    outer = values["outer_semi_major_axis"]
-    a_out = to(outer, "length", "outer_semi_major_axis") if outer is not None else a_in
+    n = code.n_particles
+    m_sink, m = code.central_mass, code.particle_mass
+    a_in = code.semi_major_axis
+    a_out = code.outer_semi_major_axis if code.outer_semi_major_axis is not None else a_in
     a = a_in * (a_out / a_in) ** (np.arange(n) / max(n - 1, 1))
     phase = 2.0 * math.pi * np.arange(n) / n
-    inclination = values["max_inclination"] * (np.arange(n) / max(n - 1, 1))
+    inclination = code.max_inclination * (np.arange(n) / max(n - 1, 1))
     mu = units.G * (m_sink + m)
     r_peri = a * (1.0 - e)
     v_peri = np.sqrt(mu / a * (1.0 + e) / (1.0 - e))
@@ -63,7 +61,7 @@ def build_kepler(values, units, timestepping=None):
     pos = r_peri[:, None] * radial
     vel = v_peri[:, None] * along
     m_total = m_sink + n * m
-    fixed = values["fixed_sink"]
+    fixed = code.fixed_sink
     if fixed:
         sink_pos = np.zeros(3)
         sink_vel = np.zeros(3)

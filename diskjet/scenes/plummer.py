@@ -10,7 +10,7 @@ Self-gravity uses a fixed Plummer softening ``softening``.
 """
 import numpy as np
 
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.gravity import SelfGravity
 from ..simulation import Simulation
@@ -64,11 +64,10 @@ def plummer_sphere(n, rng, truncation=20.0):
           default_t_end="2 Myr")
 def build_plummer(values, units, timestepping=None):
     """Simulation of a Plummer sphere from validated parameters."""
-    to = units.to_code
-    n = values["n_particles"]
-    mass = to(values["total_mass"], "mass", "total_mass")
-    a = to(values["scale_radius"], "length", "scale_radius")
-    pos, vel = plummer_sphere(n, np.random.default_rng(values["seed"]), values["truncation"])
+    code = to_code_values(PARAMETERS, values, units)
+    n = code.n_particles
+    mass, a = code.total_mass, code.scale_radius
+    pos, vel = plummer_sphere(n, np.random.default_rng(code.seed), code.truncation)
     v_unit = np.sqrt(units.G * mass / a)
     particles = Particles(position=pos * a * units.unit("length"), velocity=vel * v_unit * units.unit("velocity"),
                           mass=mass / n * units.unit("mass"), units=units)

@@ -10,7 +10,7 @@ gamma = 5/3) and the peak density tends to ``(gamma+1)/(gamma-1) rho``.
 import numpy as np
 
 from ..core.kernels import DEFAULT_H_FACT, KERNEL_IDS, kernel_table
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.boundary import PeriodicBox
 from ..physics.hydro import Adiabatic, ArtificialConductivity, ArtificialViscosity, Hydro
@@ -38,13 +38,10 @@ PARAMETERS = (
           default_t_end="0.05 s")
 def build_sedov(values, units, timestepping=None):
     """Simulation of a Sedov blast from validated parameters."""
-    to = units.to_code
-    size = to(values["box_size"], "length", "box_size")
-    rho = to(values["density"], "density", "density")
-    energy = to(values["energy"], "energy", "energy")
-    p_amb = to(values["ambient_pressure"], "pressure", "ambient_pressure")
-    gamma = values["gamma"]
-    cells = cells_for(size, size / values["n_side"])
+    code = to_code_values(PARAMETERS, values, units)
+    size, rho, energy, p_amb = code.box_size, code.density, code.energy, code.ambient_pressure
+    gamma = code.gamma
+    cells = cells_for(size, size / code.n_side)
     pos, volume = close_packed_lattice([-0.5 * size] * 3, [0.5 * size] * 3, (cells, cells, cells))
     spacing = volume ** (1.0 / 3.0)
     m = rho * volume

@@ -15,7 +15,7 @@ import numpy as np
 from ..particles import Particles
 from ..physics.boundary import PeriodicBox
 from ..physics.hydro import Adiabatic, ArtificialConductivity, ArtificialViscosity, Hydro
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..simulation import Simulation
 from .lattice import cells_for, close_packed_lattice
 from .registry import register
@@ -42,22 +42,19 @@ PARAMETERS = (
 
 def shock_tube_particles(values, units):
     """Particles (lattices) of a shock tube and its periodic box, from validated parameters."""
-    to = units.to_code
-    rho_l = to(values["left_density"], "density", "left_density")
-    rho_r = to(values["right_density"], "density", "right_density")
-    p_l = to(values["left_pressure"], "pressure", "left_pressure")
-    p_r = to(values["right_pressure"], "pressure", "right_pressure")
-    v_l = to(values["left_velocity"], "velocity", "left_velocity")
-    v_r = to(values["right_velocity"], "velocity", "right_velocity")
-    half = to(values["half_length"], "length", "half_length")
-    gamma = values["gamma"]
+    code = to_code_values(PARAMETERS, values, units)
+    rho_l, rho_r = code.left_density, code.right_density
+    p_l, p_r = code.left_pressure, code.right_pressure
+    v_l, v_r = code.left_velocity, code.right_velocity
+    half = code.half_length
+    gamma = code.gamma
     rho_dense = max(rho_l, rho_r)
-    cell_dense = half / cells_for(half, half / values["n_x"])
-    width = values["n_yz"] * cell_dense
+    cell_dense = half / cells_for(half, half / code.n_x)
+    width = code.n_yz * cell_dense
     sides = []
     for rho, lo, hi in ((rho_l, -half, 0.0), (rho_r, 0.0, half)):
         ratio = (rho_dense / rho) ** (1.0 / 3.0)
-        across = max(1, int(round(values["n_yz"] / ratio)))
+        across = max(1, int(round(code.n_yz / ratio)))
         along = max(1, int(round((hi - lo) / (width / across))))
         pos, volume = close_packed_lattice([lo, 0.0, 0.0], [hi, width, width], (along, across, across))
         sides.append((pos, rho * volume))

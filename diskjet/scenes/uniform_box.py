@@ -6,7 +6,7 @@ launches a standing sound wave, which the energy-conservation tests use.
 """
 import numpy as np
 
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.boundary import PeriodicBox
 from ..physics.hydro import Adiabatic, ArtificialViscosity, Hydro, Isothermal
@@ -36,29 +36,26 @@ PARAMETERS = (
           default_t_end="10 Myr")
 def build_uniform_box(values, units, timestepping=None):
     """Simulation of a uniform box from validated parameters."""
-    to = units.to_code
-    size = to(values["box_size"], "length", "box_size")
-    rho = to(values["density"], "density", "density")
-    c_s = values["sound_speed"]
-    pos, counts = cubic_lattice([0.0] * 3, [size] * 3, size / values["n_side"])
-    if values["jitter"] > 0:
-        rng = np.random.default_rng(values["seed"])
-        pos = (pos + values["jitter"] * size / values["n_side"] * rng.uniform(-0.5, 0.5, pos.shape)) % size
+    code = to_code_values(PARAMETERS, values, units)
+    size, rho = code.box_size, code.density
+    pos, counts = cubic_lattice([0.0] * 3, [size] * 3, size / code.n_side)
+    if code.jitter > 0:
+        rng = np.random.default_rng(code.seed)
+        pos = (pos + code.jitter * size / code.n_side * rng.uniform(-0.5, 0.5, pos.shape)) % size
     m = rho * size ** 3 / len(pos)
     velocity = np.zeros_like(pos)
-    amplitude = to(values["velocity_amplitude"], "velocity", "velocity_amplitude")
-    velocity[:, 0] = amplitude * np.sin(2 * np.pi * pos[:, 0] / size)
-    gamma = values["gamma"]
-    if values["eos"] == "isothermal":
-        eos = Isothermal(sound_speed=c_s)
+    velocity[:, 0] = code.velocity_amplitude * np.sin(2 * np.pi * pos[:, 0] / size)
+    gamma = code.gamma
+    if code.eos == "isothermal":
+        eos = Isothermal(sound_speed=values["sound_speed"])
         energy = None
     else:
         eos = Adiabatic(gamma=gamma)
-        c = to(c_s, "velocity", "sound_speed")
+        c = code.sound_speed
         energy = np.full(len(pos), c * c / (gamma * (gamma - 1.0))) * units.unit("specific_energy")
     L = units.unit("length")
     particles = Particles(position=pos * L, velocity=velocity * units.unit("velocity"), mass=m * units.unit("mass"),
                           internal_energy=energy, units=units)
     box = PeriodicBox(lower=[0.0] * 3 * L, upper=[size] * 3 * L)
-    hydro = Hydro(eos=eos, viscosity=ArtificialViscosity() if values["viscosity"] else None)
+    hydro = Hydro(eos=eos, viscosity=ArtificialViscosity() if code.viscosity else None)
     return Simulation(particles, units=units, hydro=hydro, boundary=box, timestepping=timestepping)

@@ -14,13 +14,13 @@ import math
 import astropy.units as u
 import numpy as np
 
-from ..parameters import Parameter
+from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.gravity import CentralMass
 from ..physics.hydro import ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
 from ..validation import viscous_ring as analytic
-from .disk_ic import _inverse_normal, halton
+from .disk_ic import halton, inverse_normal
 from .registry import register
 
 SOUND_SPEED_INDEX = 0.75  # c_s^2 ~ Omega: constant nu
@@ -41,19 +41,17 @@ PARAMETERS = (
 
 def ring_viscosity(values, units):
     """nu = alpha_ss (H/R)_0^2 R0^2 Omega0 in code units."""
-    r0 = units.to_code(values["ring_radius"], "length", "ring_radius")
-    gm = units.G * units.to_code(values["star_mass"], "mass", "star_mass")
-    return values["alpha_ss"] * values["aspect_ratio"] ** 2 * r0 ** 2 * math.sqrt(gm / r0 ** 3)
+    code = to_code_values(PARAMETERS, values, units)
+    r0, gm = code.ring_radius, units.G * code.star_mass
+    return code.alpha_ss * code.aspect_ratio ** 2 * r0 ** 2 * math.sqrt(gm / r0 ** 3)
 
 
 def ring_particles(values, units):
     """Positions, velocities, masses (code units) and c_s at R0 of the ring at tau0."""
-    to = units.to_code
-    r0 = to(values["ring_radius"], "length", "ring_radius")
-    gm = units.G * to(values["star_mass"], "mass", "star_mass")
-    m_ring = to(values["ring_mass"], "mass", "ring_mass")
-    tau0 = values["initial_tau"]
-    n = values["n_particles"]
+    code = to_code_values(PARAMETERS, values, units)
+    r0, gm, m_ring = code.ring_radius, units.G * code.star_mass, code.ring_mass
+    tau0 = code.initial_tau
+    n = code.n_particles
     nu = ring_viscosity(values, units)
     # tabulated enclosed mass; the profile is negligible beyond 8 sqrt(tau0) of the ring
     width = 8.0 * math.sqrt(tau0)
@@ -62,14 +60,14 @@ def ring_particles(values, units):
     dm = 2.0 * math.pi * grid * sigma
     cdf = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
     cdf /= cdf[-1]
-    points = halton(n, values["seed"])
+    points = halton(n, code.seed)
     radius = np.interp(points[:, 0], cdf, grid)
     omega0 = math.sqrt(gm / r0 ** 3)
-    c0 = values["aspect_ratio"] * omega0 * r0
+    c0 = code.aspect_ratio * omega0 * r0
     c_s = c0 * (radius / r0) ** -SOUND_SPEED_INDEX
     omega = np.sqrt(gm / radius ** 3)
     height = c_s / omega
-    z = height * _inverse_normal(points[:, 1])
+    z = height * inverse_normal(points[:, 1])
     phi = 2.0 * math.pi * points[:, 2]
     log_sigma = np.log(np.maximum(sigma, 1e-300))
     slope = np.interp(radius, grid, np.gradient(log_sigma, np.log(grid)))
