@@ -61,7 +61,8 @@ GLOBAL_ATTRIBUTES = {
     "source": "`diskjet` and its version",
     "history": "UTC time and command line of the run",
     "scene": "the scene file as given (with the `--set` overrides as comments)",
-    "scene_resolved": "the scene as TOML with every override applied: `diskjet run` of it repeats the run",
+    "scene_resolved": "the fully resolved scene as TOML (every parameter, `[units]` and `[run]` setting, defaults "
+                      "and overrides included): `diskjet run` of it repeats the run",
     "scene_name": "the built-in scene",
     "unit_system": "the code units (lengths, masses, times, the value of G, the code velocity)",
 }

@@ -133,6 +133,11 @@ def _suggest(key, valid):
     return f"; did you mean {hint[0]!r}?" if hint else ""
 
 
+#: the first lines of a resolved scene file
+RESOLVED_HEADER = ("The scene as resolved: every parameter, [units] and [run] setting, defaults included.\n"
+                   "`diskjet run` of this file repeats the run.")
+
+
 @dataclass
 class Scene:
     """A loaded scene: validated parameters, units and run settings.
@@ -142,14 +147,18 @@ class Scene:
     spec : SceneSpec
         The built-in scene this file uses.
     parameters : dict
-        Validated scene parameters (Quantities for physical ones).
+        Validated scene parameters (Quantities for physical ones), every declared one.
     run : dict
-        Validated ``[run]`` settings.
+        Validated ``[run]`` settings, every one of :data:`RUN_PARAMETERS`.
     units : UnitSystem
         Code units.
     title : str
     text : str
         The scene file as written (stored in output files).
+    source : str
+        Where the scene came from (a path, ``built-in:NAME``, ``make_scene``).
+    overrides : list of str
+        The ``key=value`` overrides applied to ``text``.
     """
 
     spec: SceneSpec
@@ -160,11 +169,34 @@ class Scene:
     text: str
     source: str = ""
     overrides: list = field(default_factory=list)
-    document: dict = field(default_factory=dict)
+
+    def resolved_document(self):
+        """The fully resolved scene as a document (dict) of TOML values.
+
+        Every scene parameter and every ``[run]`` setting with its value,
+        defaults included (Quantities as written by :func:`diskjet.scenes.toml.toml_value`),
+        and the ``[units]`` table (``time`` only where it was given: else it
+        follows from G = 1).  Settings that are None (off, or "all cores") are
+        left out, which reads back as None.
+        """
+        units = {key: value for key, value in self.units.to_dict().items()
+                 if key in UNIT_KEYS and not (key == "time" and self.units.time_from_G)}
+        return {
+            "scene": self.name,
+            "title": self.title,
+            "units": units,
+            "parameters": {p.name: self.parameters[p.name] for p in self.spec.parameters
+                           if self.parameters[p.name] is not None},
+            "run": {p.name: self.run[p.name] for p in RUN_PARAMETERS if self.run[p.name] is not None},
+        }
 
     def resolved_text(self):
-        """The scene as a TOML document with the ``--set`` overrides applied (rebuilds the same scene)."""
-        return document_to_toml(self.document)
+        """The fully resolved scene as a TOML scene file: loading it gives this scene again, to the bit.
+
+        Written as ``scene.toml`` into a run's output directory, as the
+        ``scene_resolved`` attribute of its files and into its checkpoints.
+        """
+        return document_to_toml(self.resolved_document(), header=RESOLVED_HEADER)
 
     @property
     def name(self):
@@ -264,7 +296,7 @@ def scene_from_document(document, text="", source="", overrides=()):
         run["t_end"] = u.Quantity(spec.default_t_end)
     title = document.get("title", f"diskjet {name}")
     scene = Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
-                  overrides=list(overrides), document=document)
+                  overrides=list(overrides))
     try:
         scene.timestepping()  # settings that exclude each other fail here, before anything is built
     except ValueError as error:

@@ -41,7 +41,7 @@ def _continue_or_start(scene, run_dir):
     how, why = "started", None
     scene_file = run_dir / "scene.toml"
     if (run_dir / CHECKPOINT_FILE).exists() and scene_file.exists():
-        if scene_file.read_text() == scene.resolved_text():
+        if scene_file.read_text(encoding="utf-8") == scene.resolved_text():
             try:
                 return restart_run(run_dir, progress=False), "continued", None
             except Exception as error:  # e.g. an output file torn by the kill: the run starts again
