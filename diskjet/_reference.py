@@ -161,11 +161,11 @@ def snapshot_unit(name, kind):
 
 def diagnostics_unit(name, kind):
     """The unit string of diagnostics ``kind`` in ``diagnostics.nc`` of built-in scene ``name`` (as written)."""
-    from .run import _diagnostic_unit, unit_string
+    from .run import diagnostic_unit, unit_string
     from .scenes import load_scene
 
     scene = load_scene(name)
-    return unit_string(_diagnostic_unit(scene, kind, scene.units)[0])
+    return unit_string(diagnostic_unit(scene, kind, scene.units)[0])
 
 
 def _parameter_rows(parameters):

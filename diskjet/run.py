@@ -84,7 +84,7 @@ def snapshot_state(sim):
     """
     from .diagnostics import specific_internal_energy
 
-    state = sim._state
+    state = sim.state
     arrays = {name: state[name] for name in SNAPSHOT_VARIABLES if name in state}
     if sim.hydro is not None and not sim.hydro.evolves_energy:
         arrays["internal_energy"] = specific_internal_energy(sim)
@@ -107,13 +107,13 @@ def write_snapshot(writer, sim, scene):
 
     clock = time.perf_counter()
     arrays = snapshot_state(sim)
-    data = {"id": sim._state["ids"]}
+    data = {"id": sim.state["ids"]}
     for name, values in arrays.items():
         physical = SNAPSHOT_VARIABLES[name][1]
         target = u.Unit(writer.variables[name]["units"])
         data[name] = sim.units.to_physical(values, physical).to_value(target)
     time_unit = u.Unit(writer.time_units)
-    writer.write(float(sim.time.to_value(time_unit)), sim._state["ids"], data)
+    writer.write(float(sim.time.to_value(time_unit)), sim.state["ids"], data)
     sim.profile.lap("io", clock)
 
 
@@ -130,7 +130,12 @@ def _progress(progress, total, unit):
                 bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} [{elapsed}<{remaining}{postfix}]")
 
 
-def _diagnostic_unit(scene, kind, units):
+def diagnostic_unit(scene, kind, units):
+    """(unit in the file, code unit) of a diagnostics variable of ``kind`` (see :data:`diskjet.diagnostics.VARIABLES`).
+
+    Angles are written in degrees, wall-clock times and rates per wall-clock
+    second in seconds, physical kinds in the scene's output unit.
+    """
     import astropy.units as u
 
     if kind == "angle":
@@ -156,7 +161,7 @@ class DiagnosticsOutput:
         self.convert = {}
         variables = {}
         for name, (kind, long_name) in VARIABLES.items():
-            target, code = _diagnostic_unit(scene, kind, sim.units)
+            target, code = diagnostic_unit(scene, kind, sim.units)
             self.convert[name] = float(code.to(target))
             variables[name] = dict(units=unit_string(target), long_name=long_name, axis=PROFILES.get(name))
         if append:
@@ -366,10 +371,10 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     _set_threads(scene)
     sim = scene.build()
     try:
-        sim._ensure_initialised()  # densities and smoothing lengths exist from the first snapshot on
+        sim.initialise()  # densities and smoothing lengths exist from the first snapshot on
     except SimulationError as error:
         raise ValueError(f"scene {scene.name!r}: the initial conditions cannot be evolved: {error}") from error
-    n_ids = int(sim._state["ids"].max()) + 1
+    n_ids = int(sim.state["ids"].max()) + 1
     time_unit = output_unit(scene, "time", sim.units)
     command = " ".join(sys.argv) if sys.argv and sys.argv[0] else "diskjet.run_scene"
     attrs = {
@@ -418,17 +423,12 @@ def restart_run(outdir, progress=True, handle_signals=True):
     last good state of a failed run (which then fails again at the same step).
     Failures and signals are handled as in :func:`run_scene`.
     """
-    import tomllib
-
     from .interrupt import StopSignals
-    from .io.checkpoint import read_checkpoint, restore
-    from .scenes import scene_from_document
+    from .io.checkpoint import restore
 
     started = time.perf_counter()
     outdir = Path(outdir)
-    header, state, pieces = read_checkpoint(outdir / CHECKPOINT_FILE)
-    scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"],
-                                source=str(outdir / CHECKPOINT_FILE))
+    scene, header, state, pieces = _read_checkpoint_with_scene(outdir / CHECKPOINT_FILE)
     _set_threads(scene)
     sim = restore(scene.build(), header, state, pieces)
     extra = header["extra"]
@@ -455,6 +455,50 @@ def restart_run(outdir, progress=True, handle_signals=True):
             diagnostics.close(sim, time.perf_counter() - started)
     return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim,
                      time_unit=output_unit(scene, "time", sim.units), run_seconds=time.perf_counter() - started)
+
+
+def _read_checkpoint_with_scene(path):
+    """(scene, header, state, pieces) of a checkpoint that holds its scene."""
+    import tomllib
+
+    from .io.checkpoint import read_checkpoint
+    from .scenes import scene_from_document
+
+    header, state, pieces = read_checkpoint(path)
+    if not header.get("scene"):
+        raise ValueError(f"checkpoint {path} holds no scene; build the Simulation as before and call "
+                         "sim.load_checkpoint(path)")
+    scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"], source=str(path))
+    return scene, header, state, pieces
+
+
+def simulation_from_checkpoint(path):
+    """Rebuild a simulation from a checkpoint that holds its scene (runs and ``save_checkpoint(scene_text=...)``).
+
+    The scene the checkpoint holds is built and the checkpoint's state put
+    into it; the simulation continues bitwise identically to the one that
+    wrote it.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``checkpoint.npz``.
+
+    Returns
+    -------
+    diskjet.Simulation
+
+    Raises
+    ------
+    ValueError
+        The checkpoint holds no scene (build the Simulation and call ``load_checkpoint``).
+    FileNotFoundError
+        There is no file at ``path``.
+    """
+    from .io.checkpoint import restore
+
+    scene, header, state, pieces = _read_checkpoint_with_scene(path)
+    return restore(scene.build(), header, state, pieces)
 
 
 def _set_threads(scene):

@@ -111,9 +111,9 @@ def run_task(sweep_dir, base_text, base_source, run):
 
 def _is_stop_request(error):
     """Whether ``error`` is a run stopped by a signal (it left a checkpoint to continue from)."""
-    from .. import interrupt
+    from ..interrupt import RunInterrupted
 
-    return isinstance(error, interrupt.RunInterrupted)
+    return isinstance(error, RunInterrupted)
 
 
 @dataclass
