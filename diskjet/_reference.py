@@ -182,7 +182,7 @@ def scene_reference():
         ``scene-NAME`` for cross-references.
     """
     from .scenes import RUN_PARAMETERS, SCENES
-    from .scenes.registry import TOP_LEVEL_KEYS, UNIT_KEYS
+    from .scenes.registry import RENAMED_RUN_KEYS, TOP_LEVEL_KEYS, UNIT_KEYS
 
     lines = ["## The file", "",
              "A scene file is TOML. Top-level keys: " + ", ".join(f"`{k}`" for k in TOP_LEVEL_KEYS) + ".",
@@ -194,7 +194,10 @@ def scene_reference():
              "or an unknown key is an error that names the parameter. The same keys work as "
              "`diskjet run --set key=value` (bare names are looked up in the scene's parameters, then in `[run]`) "
              "and as keyword arguments of `diskjet.make_scene` (Quantities).", "",
-             "(run-table)=", "## `[run]`: every scene", ""]
+             "(run-table)=", "## `[run]`: every scene", "",
+             "The time-step settings are the parameters of `diskjet.TimeStepping`, under the same names. "
+             "Former names, still read with a warning: "
+             + ", ".join(f"`{old}` (now `{new}`)" for old, new in RENAMED_RUN_KEYS.items()) + ".", ""]
     lines += _table(["key", "kind", "default", "accepts", "meaning"], _parameter_rows(RUN_PARAMETERS))
     lines.append("")
     for name, spec in SCENES.items():

@@ -44,7 +44,7 @@ class TimeStepping(Piece):
         Parameter("collapse_factor", "number", 1000.0, minimum=1.0,
                   doc="stop the run if the step falls by more than this factor in one step"),
         Parameter("block", "boolean", False,
-                  doc="block time steps: each particle in a power-of-two bin of its own step (False: global step)"),
+                  doc="block time steps: each particle in a power-of-two bin of its own step (off: one global step)"),
         Parameter("max_levels", "integer", 12, minimum=1,
                   doc="block steps: number of bins (shortest step = longest / 2**(max_levels - 1)), at most 40"),
         Parameter("limiter_levels", "integer", 2, minimum=1,
