@@ -61,7 +61,8 @@ GLOBAL_ATTRIBUTES = {
     "source": "`diskjet` and its version",
     "history": "UTC time and command line of the run",
     "scene": "the scene file as given (with the `--set` overrides as comments)",
-    "scene_resolved": "the scene as TOML with every override applied: `diskjet run` of it repeats the run",
+    "scene_resolved": "the fully resolved scene as TOML (every parameter, `[units]` and `[run]` setting, defaults "
+                      "and overrides included): `diskjet run` of it repeats the run",
     "scene_name": "the built-in scene",
     "unit_system": "the code units (lengths, masses, times, the value of G, the code velocity)",
 }
@@ -160,11 +161,11 @@ def snapshot_unit(name, kind):
 
 def diagnostics_unit(name, kind):
     """The unit string of diagnostics ``kind`` in ``diagnostics.nc`` of built-in scene ``name`` (as written)."""
-    from .run import _diagnostic_unit, unit_string
+    from .run import diagnostic_unit, unit_string
     from .scenes import load_scene
 
     scene = load_scene(name)
-    return unit_string(_diagnostic_unit(scene, kind, scene.units)[0])
+    return unit_string(diagnostic_unit(scene, kind, scene.units)[0])
 
 
 def _parameter_rows(parameters):
@@ -181,7 +182,7 @@ def scene_reference():
         ``scene-NAME`` for cross-references.
     """
     from .scenes import RUN_PARAMETERS, SCENES
-    from .scenes.registry import TOP_LEVEL_KEYS, UNIT_KEYS
+    from .scenes.registry import RENAMED_RUN_KEYS, TOP_LEVEL_KEYS, UNIT_KEYS
 
     lines = ["## The file", "",
              "A scene file is TOML. Top-level keys: " + ", ".join(f"`{k}`" for k in TOP_LEVEL_KEYS) + ".",
@@ -193,7 +194,10 @@ def scene_reference():
              "or an unknown key is an error that names the parameter. The same keys work as "
              "`diskjet run --set key=value` (bare names are looked up in the scene's parameters, then in `[run]`) "
              "and as keyword arguments of `diskjet.make_scene` (Quantities).", "",
-             "(run-table)=", "## `[run]`: every scene", ""]
+             "(run-table)=", "## `[run]`: every scene", "",
+             "The time-step settings are the parameters of `diskjet.TimeStepping`, under the same names. "
+             "Former names, still read with a warning: "
+             + ", ".join(f"`{old}` (now `{new}`)" for old, new in RENAMED_RUN_KEYS.items()) + ".", ""]
     lines += _table(["key", "kind", "default", "accepts", "meaning"], _parameter_rows(RUN_PARAMETERS))
     lines.append("")
     for name, spec in SCENES.items():

@@ -130,7 +130,12 @@ def _progress(progress, total, unit):
                 bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} [{elapsed}<{remaining}{postfix}]")
 
 
-def _diagnostic_unit(scene, kind, units):
+def diagnostic_unit(scene, kind, units):
+    """(unit in the file, code unit) of a diagnostics variable of ``kind`` (see :data:`diskjet.diagnostics.VARIABLES`).
+
+    Angles are written in degrees, wall-clock times and rates per wall-clock
+    second in seconds, physical kinds in the scene's output unit.
+    """
     import astropy.units as u
 
     if kind == "angle":
@@ -156,7 +161,7 @@ class DiagnosticsOutput:
         self.convert = {}
         variables = {}
         for name, (kind, long_name) in VARIABLES.items():
-            target, code = _diagnostic_unit(scene, kind, sim.units)
+            target, code = diagnostic_unit(scene, kind, sim.units)
             self.convert[name] = float(code.to(target))
             variables[name] = dict(units=unit_string(target), long_name=long_name, axis=PROFILES.get(name))
         if append:
@@ -418,17 +423,12 @@ def restart_run(outdir, progress=True, handle_signals=True):
     last good state of a failed run (which then fails again at the same step).
     Failures and signals are handled as in :func:`run_scene`.
     """
-    import tomllib
-
     from .interrupt import StopSignals
-    from .io.checkpoint import read_checkpoint, restore
-    from .scenes import scene_from_document
+    from .io.checkpoint import restore
 
     started = time.perf_counter()
     outdir = Path(outdir)
-    header, state, pieces = read_checkpoint(outdir / CHECKPOINT_FILE)
-    scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"],
-                                source=str(outdir / CHECKPOINT_FILE))
+    scene, header, state, pieces = _read_checkpoint_with_scene(outdir / CHECKPOINT_FILE)
     _set_threads(scene)
     sim = restore(scene.build(), header, state, pieces)
     extra = header["extra"]
@@ -455,6 +455,50 @@ def restart_run(outdir, progress=True, handle_signals=True):
             diagnostics.close(sim, time.perf_counter() - started)
     return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim,
                      time_unit=output_unit(scene, "time", sim.units), run_seconds=time.perf_counter() - started)
+
+
+def _read_checkpoint_with_scene(path):
+    """(scene, header, state, pieces) of a checkpoint that holds its scene."""
+    import tomllib
+
+    from .io.checkpoint import read_checkpoint
+    from .scenes import scene_from_document
+
+    header, state, pieces = read_checkpoint(path)
+    if not header.get("scene"):
+        raise ValueError(f"checkpoint {path} holds no scene; build the Simulation as before and call "
+                         "sim.load_checkpoint(path)")
+    scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"], source=str(path))
+    return scene, header, state, pieces
+
+
+def simulation_from_checkpoint(path):
+    """Rebuild a simulation from a checkpoint that holds its scene (runs and ``save_checkpoint(scene_text=...)``).
+
+    The scene the checkpoint holds is built and the checkpoint's state put
+    into it; the simulation continues bitwise identically to the one that
+    wrote it.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``checkpoint.npz``.
+
+    Returns
+    -------
+    diskjet.Simulation
+
+    Raises
+    ------
+    ValueError
+        The checkpoint holds no scene (build the Simulation and call ``load_checkpoint``).
+    FileNotFoundError
+        There is no file at ``path``.
+    """
+    from .io.checkpoint import restore
+
+    scene, header, state, pieces = _read_checkpoint_with_scene(path)
+    return restore(scene.build(), header, state, pieces)
 
 
 def _set_threads(scene):

@@ -41,7 +41,7 @@ def _continue_or_start(scene, run_dir):
     how, why = "started", None
     scene_file = run_dir / "scene.toml"
     if (run_dir / CHECKPOINT_FILE).exists() and scene_file.exists():
-        if scene_file.read_text() == scene.resolved_text():
+        if scene_file.read_text(encoding="utf-8") == scene.resolved_text():
             try:
                 return restart_run(run_dir, progress=False), "continued", None
             except Exception as error:  # e.g. an output file torn by the kill: the run starts again
@@ -111,9 +111,9 @@ def run_task(sweep_dir, base_text, base_source, run):
 
 def _is_stop_request(error):
     """Whether ``error`` is a run stopped by a signal (it left a checkpoint to continue from)."""
-    from .. import interrupt
+    from ..interrupt import RunInterrupted
 
-    return isinstance(error, interrupt.RunInterrupted)
+    return isinstance(error, RunInterrupted)
 
 
 @dataclass
