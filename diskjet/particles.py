@@ -150,10 +150,10 @@ class Particles:
                                  f"position {pos[a]} (code units); SPH needs distinct positions")
 
     @classmethod
-    def _view(cls, arrays, units):
-        """A Particles object that reads (and writes) an existing dict of code-unit arrays."""
+    def view(cls, arrays, units):
+        """A Particles object that reads (and writes) an existing dict of code-unit arrays (in ``units``)."""
         view = cls.__new__(cls)
-        view._arrays = arrays
+        view._arrays = arrays  # private: an instance of this class, made here
         view.units = units
         return view
 

@@ -425,10 +425,11 @@ def restart_run(outdir, progress=True, handle_signals=True):
     """
     from .interrupt import StopSignals
     from .io.checkpoint import restore
+    from .io.restart import read_checkpoint_with_scene
 
     started = time.perf_counter()
     outdir = Path(outdir)
-    scene, header, state, pieces = _read_checkpoint_with_scene(outdir / CHECKPOINT_FILE)
+    scene, header, state, pieces = read_checkpoint_with_scene(outdir / CHECKPOINT_FILE)
     _set_threads(scene)
     sim = restore(scene.build(), header, state, pieces)
     extra = header["extra"]
@@ -455,50 +456,6 @@ def restart_run(outdir, progress=True, handle_signals=True):
             diagnostics.close(sim, time.perf_counter() - started)
     return RunResult(outdir=outdir, snapshots=outdir / SNAPSHOT_FILE, simulation=sim,
                      time_unit=output_unit(scene, "time", sim.units), run_seconds=time.perf_counter() - started)
-
-
-def _read_checkpoint_with_scene(path):
-    """(scene, header, state, pieces) of a checkpoint that holds its scene."""
-    import tomllib
-
-    from .io.checkpoint import read_checkpoint
-    from .scenes import scene_from_document
-
-    header, state, pieces = read_checkpoint(path)
-    if not header.get("scene"):
-        raise ValueError(f"checkpoint {path} holds no scene; build the Simulation as before and call "
-                         "sim.load_checkpoint(path)")
-    scene = scene_from_document(tomllib.loads(header["scene"]), text=header["scene"], source=str(path))
-    return scene, header, state, pieces
-
-
-def simulation_from_checkpoint(path):
-    """Rebuild a simulation from a checkpoint that holds its scene (runs and ``save_checkpoint(scene_text=...)``).
-
-    The scene the checkpoint holds is built and the checkpoint's state put
-    into it; the simulation continues bitwise identically to the one that
-    wrote it.
-
-    Parameters
-    ----------
-    path : str or Path
-        A ``checkpoint.npz``.
-
-    Returns
-    -------
-    diskjet.Simulation
-
-    Raises
-    ------
-    ValueError
-        The checkpoint holds no scene (build the Simulation and call ``load_checkpoint``).
-    FileNotFoundError
-        There is no file at ``path``.
-    """
-    from .io.checkpoint import restore
-
-    scene, header, state, pieces = _read_checkpoint_with_scene(path)
-    return restore(scene.build(), header, state, pieces)
 
 
 def _set_threads(scene):

@@ -168,7 +168,7 @@ class Simulation:
     @property
     def particles(self):
         """The live particle state, with Quantity accessors (:class:`Particles`)."""
-        return Particles._view(self._state, self.units)
+        return Particles.view(self._state, self.units)
 
     @property
     def time(self):

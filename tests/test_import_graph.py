@@ -32,12 +32,7 @@ NAMEDTUPLE_API = {"_replace", "_asdict", "_fields", "_make", "_field_defaults"}
 REASON = re.compile(r"#\s*private:\s*\S")
 
 #: modules that still use other modules' private names, while the restructuring that removes them is under way
-PENDING = {
-    "diskjet.bench.orbits", "diskjet.bench.shock", "diskjet.blocksteps", "diskjet.diagnostics", "diskjet.interrupt",
-    "diskjet.io.checkpoint", "diskjet.io.runs", "diskjet.particles", "diskjet.physics.base",
-    "diskjet.physics.boundary", "diskjet.physics.fields", "diskjet.physics.gravity", "diskjet.simulation",
-    "diskjet.validation.rebound",
-}
+PENDING = {"diskjet.physics.fields"}
 
 
 def package_modules():

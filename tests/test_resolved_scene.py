@@ -98,13 +98,13 @@ def test_a_run_from_the_written_scene_file_repeats_the_run(tmp_path):
 
 def test_a_checkpoint_with_its_scene_rebuilds_the_simulation(tmp_path):
     # the checkpoint holds the resolved scene: the rebuilt simulation continues to the same bits
-    from diskjet.run import simulation_from_checkpoint
+    from diskjet import from_checkpoint
 
     scene = load_scene("shock_tube", overrides=["n_x=12", "n_yz=10", "gamma=1.6"])
     sim = scene.build()
     sim.step()
     sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())
-    restored = simulation_from_checkpoint(tmp_path / "c.npz")
+    restored = from_checkpoint(tmp_path / "c.npz")
     for s in (sim, restored):
         s.step()
         s.step()
@@ -113,4 +113,4 @@ def test_a_checkpoint_with_its_scene_rebuilds_the_simulation(tmp_path):
         assert np.array_equal(values, restored.state[name], equal_nan=True), name
     sim.save_checkpoint(tmp_path / "bare.npz")
     with pytest.raises(ValueError, match="holds no scene"):
-        simulation_from_checkpoint(tmp_path / "bare.npz")
+        from_checkpoint(tmp_path / "bare.npz")

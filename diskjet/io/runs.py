@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .snapshots import _load, quantity
+from .snapshots import load_dataset, quantity
 
 DIAGNOSTICS_FILE = "diagnostics.nc"
 
@@ -46,11 +46,11 @@ def open_run(path):
             f"{str(path)!r} does not exist"
         raise FileNotFoundError(f"open_run: {where} (expected a directory written by 'diskjet run' or a "
                                 f"{DIAGNOSTICS_FILE} file)")
-    ds = _load(target)
+    ds = load_dataset(target)
     finished = np.isfinite(ds["time"].values)
     if not finished.all():
         ds = ds.isel(time=np.nonzero(finished)[0])
-    # netCDF fill values stay NaN (floats); _load keeps them raw, so mask them here
+    # netCDF fill values stay NaN (floats); load_dataset keeps them raw, so mask them here
     for name, var in ds.data_vars.items():
         fill = var.attrs.pop("_FillValue", None)
         if fill is not None and np.issubdtype(var.dtype, np.floating) and np.isfinite(fill):

@@ -564,7 +564,19 @@ def _read_consistent_bytes(path: Path) -> bytes:
     return buf
 
 
-def _load(path, select=None) -> xr.Dataset:
+def load_dataset(path, select=None) -> xr.Dataset:
+    """A netCDF file read whole into memory as an xarray Dataset, raw (fill values kept, no unit handling).
+
+    The bytes are read until two reads agree, so a file that a running
+    simulation is appending to is never seen half-written.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``snapshots.nc`` or ``diagnostics.nc``.
+    select : optional
+        Snapshot selection passed on to the reader.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"snapshot file {str(path)!r} does not exist")
@@ -604,7 +616,7 @@ def open_snapshots(path) -> xr.Dataset:
     loaded into memory and the file is released, so this can be called on the
     file of a running simulation without blocking its writer.
     """
-    return _load(path)
+    return load_dataset(path)
 
 
 def quantity(data_array) -> u.Quantity:
@@ -660,7 +672,7 @@ def read_snapshot(path, index=-1) -> dict:
             raise IndexError(f"snapshot index {index} out of range for {str(path)!r} with {n} snapshots")
         return ds.isel({_SNAPSHOT_DIM: index})
 
-    snap = _load(path, select)
+    snap = load_dataset(path, select)
     names = [
         name
         for name, da in snap.data_vars.items()

@@ -116,37 +116,36 @@ class SinkView:
 
     def __init__(self, piece):
         self._piece = piece
-        self._units = piece._units
+        self._units = piece.units
 
-    def _q(self, values, kind):
-        return self._units.to_physical(np.array(values, dtype=np.float64), kind)
+    def _q(self, name, kind):
+        return self._units.to_physical(np.array(self._piece.code_state()[name], dtype=np.float64), kind)
 
     def __len__(self):
-        return self._piece._mass.size
+        return self._piece.mass_code.size
 
-    mass = property(lambda self: self._q(self._piece._mass, "mass"), doc="Masses, Quantity [mass] (S,).")
-    position = property(lambda self: self._q(self._piece._pos, "length"),
-                        doc="Positions, Quantity [length] (S, 3).")
-    velocity = property(lambda self: self._q(self._piece._vel, "velocity"),
+    mass = property(lambda self: self._q("mass", "mass"), doc="Masses, Quantity [mass] (S,).")
+    position = property(lambda self: self._q("position", "length"), doc="Positions, Quantity [length] (S, 3).")
+    velocity = property(lambda self: self._q("velocity", "velocity"),
                         doc="Velocities, Quantity [velocity] (S, 3).")
-    acceleration = property(lambda self: self._q(self._piece._acc, "acceleration"),
+    acceleration = property(lambda self: self._q("acceleration", "acceleration"),
                             doc="Accelerations at the last force evaluation, Quantity [acceleration] (S, 3).")
-    spin = property(lambda self: self._q(self._piece._spin, "angular_momentum"),
+    spin = property(lambda self: self._q("spin", "angular_momentum"),
                     doc="Spin angular momentum gained by accretion, Quantity [angular momentum] (S, 3).")
-    accreted_mass = property(lambda self: self._q(self._piece._accreted_mass, "mass"),
+    accreted_mass = property(lambda self: self._q("accreted_mass", "mass"),
                              doc="Mass accreted so far, Quantity [mass] (S,).")
-    accreted_number = property(lambda self: self._piece._accreted_number.copy(),
+    accreted_number = property(lambda self: self._piece.accreted_number.copy(),
                                doc="Number of particles accreted so far, int array (S,).")
-    accreted_momentum = property(lambda self: self._q(self._piece._accreted_momentum, "momentum"),
+    accreted_momentum = property(lambda self: self._q("accreted_momentum", "momentum"),
                                  doc="Linear momentum accreted so far, Quantity [momentum] (S, 3).")
     accreted_angular_momentum = property(
-        lambda self: self._q(self._piece._accreted_angular_momentum, "angular_momentum"),
+        lambda self: self._q("accreted_angular_momentum", "angular_momentum"),
         doc="Angular momentum (about the origin) accreted so far, Quantity [angular momentum] (S, 3).")
-    accretion_radius = property(lambda self: self._q(self._piece._racc, "length"),
+    accretion_radius = property(lambda self: self._q("accretion_radius", "length"),
                                 doc="Accretion radii, Quantity [length] (S,) (0: no accretion).")
-    softening_length = property(lambda self: self._q(self._piece._soft, "length"),
+    softening_length = property(lambda self: self._q("softening_length", "length"),
                                 doc="Softening lengths, Quantity [length] (S,) (0: point mass).")
-    fixed = property(lambda self: ~self._piece._moving.copy(), doc="Which sinks are held in place, bool (S,).")
+    fixed = property(lambda self: ~self._piece.moving.copy(), doc="Which sinks are held in place, bool (S,).")
 
     @property
     def kinetic_energy(self):
@@ -156,13 +155,12 @@ class SinkView:
     @property
     def momentum(self):
         """Total momentum of the sinks, Quantity [momentum] (3,)."""
-        p = self._piece
-        return self._q((p._mass[:, None] * p._vel).sum(axis=0), "momentum")
+        return self._units.to_physical(self._piece.momentum_code(), "momentum")
 
     @property
     def angular_momentum(self):
         """Orbital plus spin angular momentum of the sinks about the origin, Quantity [angular momentum] (3,)."""
-        return self._q(self._piece.angular_momentum_code(), "angular_momentum")
+        return self._units.to_physical(self._piece.angular_momentum_code(), "angular_momentum")
 
     def __repr__(self):
         return f"<SinkView: {len(self)} sink(s), masses {self.mass}>"
@@ -450,6 +448,20 @@ class CentralMass(PhysicsPiece):
         return self._energy
 
     # ---------------------------------------------------------- diagnostics
+    @property
+    def units(self):
+        """The UnitSystem of the Simulation this piece is bound to (None before binding)."""
+        return self._units
+
+    def code_state(self):
+        """The sinks' live arrays in code units, by name (mass, position, velocity, acceleration, spin,
+        accreted_mass, accreted_momentum, accreted_angular_momentum, accretion_radius, softening_length)."""
+        return {"mass": self._mass, "position": self._pos, "velocity": self._vel, "acceleration": self._acc,
+                "spin": self._spin, "accreted_mass": self._accreted_mass,
+                "accreted_momentum": self._accreted_momentum,
+                "accreted_angular_momentum": self._accreted_angular_momentum, "accretion_radius": self._racc,
+                "softening_length": self._soft}
+
     @property
     def mass_code(self):
         """Live masses of the sinks [code mass] (S,)."""
