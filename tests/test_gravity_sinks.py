@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import diskjet
-from diskjet.core import gravity as core_gravity
+from diskjet.core import softening as core_softening
 
 AU_MSUN = diskjet.UnitSystem(length=u.AU, mass=u.M_sun)
 
@@ -151,11 +151,11 @@ def test_sink_softening_is_kernel_inside_and_newtonian_outside(one_thread):
     sim._ensure_initialised()
     order = np.argsort(sim._state["ids"])
     ax = sim._state["acceleration"][order, 0]
-    gh3, _, _ = core_gravity.softening_table(0, r / 0.1)  # cubic spline, h = softening_length / 2
+    gh3, _, _ = core_softening.softening_table(0, r / 0.1)  # cubic spline, h = softening_length / 2
     assert np.allclose(ax, -gh3 / 0.1 ** 3 * r, rtol=1e-14)
     assert ax[-1] == pytest.approx(-1.0 / 0.3 ** 2, rel=1e-14) and ax[-2] == pytest.approx(-1.0 / 0.2 ** 2, rel=1e-14)
     # the potential energy is that of the same softened potential
-    _, ph, _ = core_gravity.softening_table(0, r / 0.1)
+    _, ph, _ = core_softening.softening_table(0, r / 0.1)
     assert sim.potential_energy.to_value(AU_MSUN.unit("energy")) == pytest.approx(1e-9 * ph.sum() / 0.1, rel=1e-12)
 
 

@@ -10,7 +10,7 @@ kernel's breakpoints so the quadrature is exact to round-off.
 import numpy as np
 import pytest
 
-from diskjet.core import gravity as g
+from diskjet.core import softening as g
 from diskjet.core.kernels import CUBIC, KERNEL_IDS, QUINTIC, SUPPORT, kernel_table
 
 BREAKS = {0: (0.0, 1.0, 2.0), 1: (0.0, 1.0, 2.0, 3.0), 2: (0.0, 2.0), 3: (0.0, 2.0)}

@@ -30,7 +30,8 @@ import math
 import numpy as np
 import pytest
 
-from diskjet.core import gravity as g
+from diskjet.core import gravity_direct, softening
+from diskjet.core import gravity_tree as g
 from diskjet.core.kernels import CUBIC
 from diskjet.core.tree import Tree, sort_order
 from diskjet.scenes.plummer import plummer_sphere
@@ -63,10 +64,10 @@ def sorted_set(pos):
     return np.ascontiguousarray(pos[order]), keys
 
 
-def tree_forces(pos, mass, keys, theta, quadrupole=True, mode=g.NEWTON, eps=0.0, soft=None, leaf_size=16):
+def tree_forces(pos, mass, keys, theta, quadrupole=True, mode=softening.NEWTON, eps=0.0, soft=None, leaf_size=16):
     n = pos.shape[0]
     soft = np.zeros(n) if soft is None else soft
-    radius = g.kernel_support(mode) * soft if mode >= 0 else np.zeros(n)
+    radius = softening.kernel_support(mode) * soft if mode >= 0 else np.zeros(n)
     tree = Tree(pos, radius, np.zeros(3), leaf_size=leaf_size, keys=keys)
     moments = g.node_moments(pos, mass, tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.leaves)
     node_box, node_data = g.pack_nodes(tree.lower, tree.upper, *moments, theta, quadrupole)
@@ -79,13 +80,13 @@ def tree_forces(pos, mass, keys, theta, quadrupole=True, mode=g.NEWTON, eps=0.0,
     return acc, pot, interactions
 
 
-def direct_forces(pos, mass, targets=None, mode=g.NEWTON, eps=0.0, soft=None):
+def direct_forces(pos, mass, targets=None, mode=softening.NEWTON, eps=0.0, soft=None):
     n = pos.shape[0]
     targets = np.arange(n, dtype=np.int64) if targets is None else targets
     soft = np.zeros(n) if soft is None else soft
     acc = np.zeros((n, 3))
     pot = np.zeros(n)
-    g.direct_gravity(targets, pos, mass, soft, mode, eps, 1.0, np.zeros(0), acc, pot)
+    gravity_direct.direct_gravity(targets, pos, mass, soft, mode, eps, 1.0, np.zeros(0), acc, pot)
     return acc, pot
 
 
@@ -140,7 +141,7 @@ def test_direct_summation_matches_numpy_oracle(case):
     mass = rng.random(n) + 0.5
     eps = 0.05 if case == "plummer" else 0.0
     h = (0.2 + 0.3 * rng.random(n)) if case == "cubic" else None
-    mode = {"newton": g.NEWTON, "plummer": g.PLUMMER, "cubic": CUBIC}[case]
+    mode = {"newton": softening.NEWTON, "plummer": softening.PLUMMER, "cubic": CUBIC}[case]
     acc, pot = direct_forces(pos, mass, mode=mode, eps=eps, soft=h)
     acc_ref, pot_ref = numpy_oracle(pos, mass, eps=eps, h=h)
     assert np.allclose(acc, acc_ref, rtol=1e-12, atol=1e-12 * np.abs(acc_ref).max())
@@ -249,12 +250,12 @@ def test_tree_potential_and_plummer_softening():
     rng = np.random.default_rng(9)
     pos, keys = sorted_set(plummer(10_000, rng))
     mass = np.full(pos.shape[0], 1.0 / pos.shape[0])
-    ref, pot_ref = direct_forces(pos, mass, mode=g.PLUMMER, eps=0.01)
-    acc, pot, _ = tree_forces(pos, mass, keys, 0.5, mode=g.PLUMMER, eps=0.01)
+    ref, pot_ref = direct_forces(pos, mass, mode=softening.PLUMMER, eps=0.01)
+    acc, pot, _ = tree_forces(pos, mass, keys, 0.5, mode=softening.PLUMMER, eps=0.01)
     assert np.percentile(relative_errors(acc, ref), 99) < 0.01
     assert np.percentile(np.abs(pot - pot_ref) / np.abs(pot_ref), 99) < 1e-3
     # potential energy of the virialised Plummer sphere: W = -3 pi/32 G M^2/a (softening lowers it slightly)
-    energy = g.potential_energy(mass, pot_ref)
+    energy = gravity_direct.potential_energy(mass, pot_ref)
     assert abs(energy / (-3.0 * math.pi / 32.0) - 1.0) < 0.03
 
 

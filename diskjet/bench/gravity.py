@@ -44,7 +44,7 @@ def diskjet_forces(pos, mass, theta):
     interactions : int
         Particle-node plus particle-particle interactions.
     """
-    from ..core import gravity as g
+    from ..core import gravity_tree as g
     from ..core.tree import Tree, sort_order
     from ..physics.gravity import GRAVITY_LEAF_SIZE
 
@@ -85,11 +85,12 @@ def direct_reference(pos, mass, targets):
     numpy.ndarray (len(targets), 3)
         Accelerations [code acceleration].
     """
-    from ..core import gravity as g
+    from ..core.gravity_direct import direct_gravity
+    from ..core.softening import NEWTON
 
     acc = np.zeros_like(pos)
     pot = np.zeros(pos.shape[0])
-    g.direct_gravity(targets, pos, mass, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), acc, pot)
+    direct_gravity(targets, pos, mass, np.zeros(1), NEWTON, 0.0, 1.0, np.zeros(0), acc, pot)
     return acc[targets]
 
 

@@ -20,7 +20,7 @@ Code units throughout.
 import numpy as np
 from numba import njit, prange
 
-from .gravity import dphi_dh_shape
+from .softening import dphi_dh_shape
 from .kernels import shape
 from .tree import gather, gather_leaf, min_image
 

@@ -31,7 +31,7 @@ what softening changes of each (the walk sums every pair as Newtonian)::
     dv_i/dt -= G sum_j m_j [ (g_ij - 1/r^3) + (zeta_i/Omega_i F_ij(h_i) + zeta_j/Omega_j F_ij(h_j)) / (2 r) ] r_ij
     phi_i   += G sum_j m_j (phi_ij + 1/r)
 
-with ``g_ij``, ``phi_ij`` the softened pair of :mod:`diskjet.core.gravity`.
+with ``g_ij``, ``phi_ij`` the softened pair of :mod:`diskjet.core.softening`.
 
 The pass also returns the largest signal velocity seen by each particle, for the
 Courant time step.  The acceleration is *added* to ``acc``, so other
@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit, prange
 
 from .density import LEAF_CHUNK
-from .gravity import pair_softening_minus_newton
+from .softening import pair_softening_minus_newton
 from .kernels import shape
 from .tree import gather_leaf
 

@@ -22,8 +22,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ..core import gravity as core_gravity
+from ..core import gravity_direct as core_direct
+from ..core import gravity_tree as core_tree
 from ..core import integrate as core_integrate
+from ..core import sinks as core_sinks
+from ..core import softening as core_softening
 from ..core.timebins import active_leaves
 from ..core.kernels import CUBIC, KERNEL_IDS, SUPPORT
 from ..core.tree import Tree
@@ -289,7 +292,7 @@ class CentralMass(PhysicsPiece):
                 self._racc[k] = units.to_code(sink.accretion_radius, "length", f"{label}.accretion_radius")
             self._moving[k] = not sink.fixed
         if self.softening == "plummer":
-            self._mode = core_gravity.PLUMMER
+            self._mode = core_softening.PLUMMER
             self._h = self._soft.copy()
         else:
             self._mode = CUBIC
@@ -325,10 +328,10 @@ class CentralMass(PhysicsPiece):
         if sim._block is not None:
             self._block_accelerate(sim)
             return
-        self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
-                                                         self._mass, self._h, self._moving, self._mode, self._G)
-        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
-                                                 self._G, self._acc)
+        self._acc, e_gas = core_sinks.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
+                                                       self._mass, self._h, self._moving, self._mode, self._G)
+        e_sinks = core_sinks.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                               self._G, self._acc)
         self._energy = e_gas + e_sinks
 
     def _block_accelerate(self, sim):
@@ -340,11 +343,11 @@ class CentralMass(PhysicsPiece):
         pull = s.get(PULL)
         if pull is None or pull.shape != (sim.n, 3 * n_sinks):
             pull = s[PULL] = np.zeros((sim.n, 3 * n_sinks))
-        core_gravity.sink_pulls(sim._active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
-                                self._mode, self._G, pull)
+        core_sinks.sink_pulls(sim._active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
+                              self._mode, self._G, pull)
         self._acc_bodies = np.zeros((n_sinks, 3))
-        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
-                                                 self._G, self._acc_bodies)
+        e_sinks = core_sinks.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                               self._G, self._acc_bodies)
         if sim._active_mask is not None and not np.any(self._moving & (self._soft > 0.0)):
             # in the middle of a cycle only a moving softened sink's step reads the particles' reflex (a
             # pass over every particle); the diagnostics read it, and the energy, at the cycle's end, when
@@ -352,9 +355,9 @@ class CentralMass(PhysicsPiece):
             return
         if self._nobody.size != sim.n:
             self._nobody = np.zeros(sim.n, dtype=np.bool_)
-        self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
-                                                         self._mass, self._h, self._moving, self._mode, self._G,
-                                                         update=self._nobody)
+        self._acc, e_gas = core_sinks.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
+                                                       self._mass, self._h, self._moving, self._mode, self._G,
+                                                       update=self._nobody)
         self._acc += self._acc_bodies
         self._energy = e_gas + e_sinks
 
@@ -375,8 +378,8 @@ class CentralMass(PhysicsPiece):
         """
         pull = sim._state.get(PULL)
         if pull is not None and group.size:
-            core_gravity.sink_reaction(group, sim._state["mass"], pull, self._mass, self._moving,
-                                       np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
+            core_sinks.sink_reaction(group, sim._state["mass"], pull, self._mass, self._moving,
+                                     np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
 
     def drift(self, sim, dt):
         """``x += v dt`` for the sinks that move."""
@@ -389,8 +392,8 @@ class CentralMass(PhysicsPiece):
         s = sim._state
         if self._target.size != sim.n:
             self._target = np.empty(sim.n, dtype=np.int64)
-        found = core_gravity.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
-                                               self._mass, self._racc, self._G, self._target)
+        found = core_sinks.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
+                                             self._mass, self._racc, self._G, self._target)
         if found == 0:
             return
         target = self._target
@@ -427,15 +430,15 @@ class CentralMass(PhysicsPiece):
         dt = np.inf
         s = sim._state
         if sim.n:
-            dt = core_gravity.sink_orbit_timestep(s["position"], self._pos, self._mass, self._soft, self._G,
-                                                  self.orbit_fraction)
+            dt = core_sinks.sink_orbit_timestep(s["position"], self._pos, self._mass, self._soft, self._G,
+                                                self.orbit_fraction)
         return min(dt, self.body_timestep(sim))
 
     def particle_timestep(self, sim, out):
         """Block steps: each active particle's fraction of its orbital period about every sink."""
         if sim._active.size:
-            core_gravity.sink_orbit_timestep_each(sim._active, sim._state["position"], self._pos, self._mass,
-                                                  self._soft, self._G, self.orbit_fraction, out)
+            core_sinks.sink_orbit_timestep_each(sim._active, sim._state["position"], self._pos, self._mass,
+                                                self._soft, self._G, self.orbit_fraction, out)
 
     def body_timestep(self, sim):
         """Orbits of the pairs of sinks and the softened sinks' force criterion (code time)."""
@@ -572,9 +575,9 @@ class SelfGravity(PhysicsPiece):
         else:
             length = sim.units.to_code(self.softening, "length", "SelfGravity.softening")
             if length == 0.0:
-                self._mode = core_gravity.NEWTON
+                self._mode = core_softening.NEWTON
             elif self.softening_kernel == "plummer":
-                self._mode = core_gravity.PLUMMER
+                self._mode = core_softening.PLUMMER
                 self._eps = length
             else:
                 self._mode = KERNEL_IDS[self.softening_kernel]
@@ -611,7 +614,7 @@ class SelfGravity(PhysicsPiece):
             else:
                 self._soft = np.zeros(n)
                 self._radius = np.zeros(n)
-            self._length = np.full(n, self._eps if self._mode == core_gravity.PLUMMER else self._h_fixed)
+            self._length = np.full(n, self._eps if self._mode == core_softening.PLUMMER else self._h_fixed)
 
     def hydro_pair_terms(self, sim):
         """``(G, zeta/Omega or an empty array, the pairs' potential array)`` for the hydro force pass.
@@ -638,8 +641,8 @@ class SelfGravity(PhysicsPiece):
         if self._correct:
             zeta = s["zeta_omega"]  # from this evaluation's density pass
         if self.method == "direct":
-            core_gravity.direct_gravity(sim._active, s["position"], s["mass"], soft, self._mode, self._eps,
-                                        self._G, zeta, s["acceleration"], self._pot)
+            core_direct.direct_gravity(sim._active, s["position"], s["mass"], soft, self._mode, self._eps,
+                                       self._G, zeta, s["acceleration"], self._pot)
             self.interactions = n * (n - 1)
         else:
             block = sim._block
@@ -654,11 +657,11 @@ class SelfGravity(PhysicsPiece):
                 keys = sim._reorder()
                 s = sim._state
                 tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
-            moments = core_gravity.node_moments(s["position"], s["mass"], tree.start, tree.count, tree.next,
-                                                tree.lower, tree.upper, tree.leaves)
-            node_box, node_data = core_gravity.pack_nodes(tree.lower, tree.upper, *moments, self.theta,
-                                                          self.quadrupole)
-            groups = core_gravity.walk_groups(tree.count, tree.next, core_gravity.GROUP_SIZE)
+            moments = core_tree.node_moments(s["position"], s["mass"], tree.start, tree.count, tree.next,
+                                             tree.lower, tree.upper, tree.leaves)
+            node_box, node_data = core_tree.pack_nodes(tree.lower, tree.upper, *moments, self.theta,
+                                                       self.quadrupole)
+            groups = core_tree.walk_groups(tree.count, tree.next, core_tree.GROUP_SIZE)
             min_reach = self._support * self._h_fixed
             acc = s["acceleration"]
             if mask is not None:
@@ -668,23 +671,23 @@ class SelfGravity(PhysicsPiece):
             # the hydro pass has added the softened part of the pairs inside a support when it ran for
             # these particles (the hydro tree is the one walked)
             pairs = self._pot_pairs if self._pairs_in_hydro and self._pot_pairs.size == n else self._no_array
-            self.interactions = core_gravity.tree_gravity(
+            self.interactions = core_tree.tree_gravity(
                 groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
                 tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot, pairs)
             if mask is not None:
                 s["acceleration"][sim._active] += acc[sim._active]
-        self._energy = core_gravity.potential_energy(s["mass"], self._pot)
+        self._energy = core_direct.potential_energy(s["mass"], self._pot)
 
     def particle_timestep(self, sim, out):
         """Block steps, gravity-only runs: ``C_f sqrt(softening / |a|)`` of each active particle."""
-        if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
+        if sim.hydro is not None or sim.n == 0 or self._mode == core_softening.NEWTON:
             return
         self._resize(sim.n)
         core_integrate.force_timestep(sim._active, self._length, sim._state["acceleration"], self.force_factor, out)
 
     def timestep(self, sim):
         """Gravity-only runs: ``C_f sqrt(softening / |a|)`` (with hydro the Simulation applies it with h)."""
-        if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
+        if sim.hydro is not None or sim.n == 0 or self._mode == core_softening.NEWTON:
             return np.inf
         self._resize(sim.n)
         self._dt.fill(np.inf)

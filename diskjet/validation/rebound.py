@@ -49,17 +49,17 @@ def _gravity_pieces(sim):
 
 def _rebound_softening(sim, sinks, gravity):
     """The Plummer length REBOUND must use, or an error when no single one reproduces diskjet."""
-    from ..core import gravity as core_gravity
+    from ..core import softening as core_softening
 
     lengths = set()
     notes = []
     if gravity is not None:
-        if gravity._mode == core_gravity.PLUMMER:
+        if gravity._mode == core_softening.PLUMMER:
             lengths.add(gravity._eps)
         elif gravity._mode >= 0:
             notes.append("self-gravity is kernel-softened: exact Newtonian beyond the kernel support")
     if sinks is not None and np.any(sinks._soft > 0.0):
-        if sinks._mode == core_gravity.PLUMMER:
+        if sinks._mode == core_softening.PLUMMER:
             for value in np.unique(sinks._soft[sinks._soft > 0.0]):
                 lengths.add(float(value))
             if np.any(sinks._soft == 0.0):
