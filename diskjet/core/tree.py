@@ -255,46 +255,11 @@ def min_image(dx, L):
     return dx
 
 
-@njit(cache=True)
-def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out_r2):
-    """Indices j (and squared distances) with ``|r_ij| < radius``, particle i included.
-
-    Writes at most ``out_idx.size`` entries and returns the total number found, so
-    a caller whose buffer was too small can grow it and call again.
-    """
-    x = pos[i, 0]
-    y = pos[i, 1]
-    z = pos[i, 2]
-    r2max = radius * radius
-    cap = out_idx.size
-    found = 0
-    n_nodes = start.size
-    node = 0
-    while node < n_nodes:
-        if box_distance2(x, y, z, lower, upper, node, period) < r2max:
-            if nxt[node] == node + 1:
-                for j in range(start[node], start[node] + count[node]):
-                    dx = min_image(pos[j, 0] - x, period[0])
-                    dy = min_image(pos[j, 1] - y, period[1])
-                    dz = min_image(pos[j, 2] - z, period[2])
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 < r2max:
-                        if found < cap:
-                            out_idx[found] = j
-                            out_r2[found] = r2
-                        found += 1
-                node = nxt[node]
-            else:
-                node += 1
-        else:
-            node = nxt[node]
-    return found
-
-
-@njit(cache=True)
-def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
-                     out_idx, out_r2):
-    """Indices j with ``|r_ij| < max(R_i, R_j)``, where R is each particle's support radius."""
+@njit(inline="always", cache=True)
+def _walk_point(i, radius_i, symmetric, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                out_idx, out_r2):
+    # indices j (and squared distances) with |r_ij| < radius_i, or < max(radius_i, support_radius[j]) if
+    # symmetric (support_radius and rmax are read only then); returns the number found
     x = pos[i, 0]
     y = pos[i, 1]
     z = pos[i, 2]
@@ -303,7 +268,7 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
     n_nodes = start.size
     node = 0
     while node < n_nodes:
-        reach = max(radius_i, rmax[node])
+        reach = max(radius_i, rmax[node]) if symmetric else radius_i
         if box_distance2(x, y, z, lower, upper, node, period) < reach * reach:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
@@ -311,7 +276,7 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
                     dy = min_image(pos[j, 1] - y, period[1])
                     dz = min_image(pos[j, 2] - z, period[2])
                     r2 = dx * dx + dy * dy + dz * dz
-                    rj = max(radius_i, support_radius[j])
+                    rj = max(radius_i, support_radius[j]) if symmetric else radius_i
                     if r2 < rj * rj:
                         if found < cap:
                             out_idx[found] = j
@@ -323,6 +288,26 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
         else:
             node = nxt[node]
     return found
+
+
+@njit(cache=True)
+def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out_r2):
+    """Indices j (and squared distances) with ``|r_ij| < radius``, particle i included.
+
+    Writes at most ``out_idx.size`` entries and returns the total number found, so
+    a caller whose buffer was too small can grow it and call again.
+    """
+    # out_r2 stands in for the radii the symmetric search alone reads
+    return _walk_point(i, radius, False, pos, out_r2, start, count, nxt, lower, upper, out_r2, period,
+                       out_idx, out_r2)
+
+
+@njit(cache=True)
+def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                     out_idx, out_r2):
+    """Indices j with ``|r_ij| < max(R_i, R_j)``, where R is each particle's support radius."""
+    return _walk_point(i, radius_i, True, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                       out_idx, out_r2)
 
 
 @njit(inline="always", cache=True)
