@@ -53,6 +53,46 @@ _FAST = {"reassoc", "contract", "arcp", "afn", "nsz"}
 
 
 # ----------------------------------------------------------------- tree moments
+#: the quadrupole of a point mass about itself (xx, yy, zz, xy, xz, yz)
+_POINT = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(inline="always", cache=True)
+def _add_mass(moment, m, x, y, z):
+    # (mass, m x, m y, m z) of a set of points with one more
+    return moment[0] + m, moment[1] + m * x, moment[2] + m * y, moment[3] + m * z
+
+
+@njit(inline="always", cache=True)
+def _centre_of_mass(moment):
+    m_tot = moment[0]
+    return m_tot, moment[1] / m_tot, moment[2] / m_tot, moment[3] / m_tot
+
+
+@njit(inline="always", cache=True)
+def _add_quadrupole(quad, own, m, dx, dy, dz):
+    # quad + (own + m (3 d_a d_b - d^2 delta_ab)): one more body of mass m at offset d from the centre of
+    # mass, with the quadrupole ``own`` about its own centre (_POINT for a particle: adding 0.0 first
+    # changes no sum, since quad starts at +0 and so is never -0)
+    d2 = dx * dx + dy * dy + dz * dz
+    return (quad[0] + (own[0] + m * (3.0 * dx * dx - d2)),
+            quad[1] + (own[1] + m * (3.0 * dy * dy - d2)),
+            quad[2] + (own[2] + m * (3.0 * dz * dz - d2)),
+            quad[3] + (own[3] + m * 3.0 * dx * dy),
+            quad[4] + (own[4] + m * 3.0 * dx * dz),
+            quad[5] + (own[5] + m * 3.0 * dy * dz))
+
+
+@njit(inline="always", cache=True)
+def _store_moments(node, m_tot, cx, cy, cz, quad, node_mass, node_com, node_quad):
+    node_mass[node] = m_tot
+    node_com[node, 0] = cx
+    node_com[node, 1] = cy
+    node_com[node, 2] = cz
+    for k in range(6):
+        node_quad[node, k] = quad[k]
+
+
 @njit(parallel=True, cache=True)
 def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
     """Mass, centre of mass, traceless quadrupole and size of every node, bottom-up.
@@ -67,105 +107,42 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
     node_com = np.empty((n_nodes, 3))
     node_quad = np.empty((n_nodes, 6))
     node_size = np.empty(n_nodes)
+    # running sums in tuples (registers), not small arrays: in a parallel function np.zeros becomes a
+    # parallel loop of its own, launched once per node
     # leaves from their particles, in parallel
     for li in prange(leaves.size):
         node = leaves[li]
         s = start[node]
         e = s + count[node]
-        m_tot = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
+        moment = (0.0, 0.0, 0.0, 0.0)
         for j in range(s, e):
-            m = mass[j]
-            m_tot += m
-            cx += m * pos[j, 0]
-            cy += m * pos[j, 1]
-            cz += m * pos[j, 2]
-        cx /= m_tot
-        cy /= m_tot
-        cz /= m_tot
-        qxx = 0.0
-        qyy = 0.0
-        qzz = 0.0
-        qxy = 0.0
-        qxz = 0.0
-        qyz = 0.0
+            moment = _add_mass(moment, mass[j], pos[j, 0], pos[j, 1], pos[j, 2])
+        m_tot, cx, cy, cz = _centre_of_mass(moment)
+        quad = _POINT
         for j in range(s, e):
-            m = mass[j]
-            dx = pos[j, 0] - cx
-            dy = pos[j, 1] - cy
-            dz = pos[j, 2] - cz
-            d2 = dx * dx + dy * dy + dz * dz
-            qxx += m * (3.0 * dx * dx - d2)
-            qyy += m * (3.0 * dy * dy - d2)
-            qzz += m * (3.0 * dz * dz - d2)
-            qxy += m * 3.0 * dx * dy
-            qxz += m * 3.0 * dx * dz
-            qyz += m * 3.0 * dy * dz
-        node_mass[node] = m_tot
-        node_com[node, 0] = cx
-        node_com[node, 1] = cy
-        node_com[node, 2] = cz
-        node_quad[node, 0] = qxx
-        node_quad[node, 1] = qyy
-        node_quad[node, 2] = qzz
-        node_quad[node, 3] = qxy
-        node_quad[node, 4] = qxz
-        node_quad[node, 5] = qyz
+            quad = _add_quadrupole(quad, _POINT, mass[j], pos[j, 0] - cx, pos[j, 1] - cy, pos[j, 2] - cz)
+        _store_moments(node, m_tot, cx, cy, cz, quad, node_mass, node_com, node_quad)
     # internal nodes from their children (children have larger ids: descending order)
     for node in range(n_nodes - 1, -1, -1):
         node_size[node] = max(upper[node, 0] - lower[node, 0],
                               max(upper[node, 1] - lower[node, 1], upper[node, 2] - lower[node, 2]))
         if nxt[node] == node + 1:
             continue
-        m_tot = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
+        moment = (0.0, 0.0, 0.0, 0.0)
         c = node + 1
         while c < nxt[node]:
-            m = node_mass[c]
-            m_tot += m
-            cx += m * node_com[c, 0]
-            cy += m * node_com[c, 1]
-            cz += m * node_com[c, 2]
+            moment = _add_mass(moment, node_mass[c], node_com[c, 0], node_com[c, 1], node_com[c, 2])
             c = nxt[c]
-        cx /= m_tot
-        cy /= m_tot
-        cz /= m_tot
-        # scalars, not a small array: in a parallel function np.zeros becomes a parallel loop of its own,
-        # launched once per node
-        qxx = 0.0
-        qyy = 0.0
-        qzz = 0.0
-        qxy = 0.0
-        qxz = 0.0
-        qyz = 0.0
+        m_tot, cx, cy, cz = _centre_of_mass(moment)
+        quad = _POINT
         c = node + 1
         while c < nxt[node]:
-            m = node_mass[c]
-            dx = node_com[c, 0] - cx
-            dy = node_com[c, 1] - cy
-            dz = node_com[c, 2] - cz
-            d2 = dx * dx + dy * dy + dz * dz
-            qxx += node_quad[c, 0] + m * (3.0 * dx * dx - d2)
-            qyy += node_quad[c, 1] + m * (3.0 * dy * dy - d2)
-            qzz += node_quad[c, 2] + m * (3.0 * dz * dz - d2)
-            qxy += node_quad[c, 3] + m * 3.0 * dx * dy
-            qxz += node_quad[c, 4] + m * 3.0 * dx * dz
-            qyz += node_quad[c, 5] + m * 3.0 * dy * dz
+            own = (node_quad[c, 0], node_quad[c, 1], node_quad[c, 2], node_quad[c, 3], node_quad[c, 4],
+                   node_quad[c, 5])
+            quad = _add_quadrupole(quad, own, node_mass[c], node_com[c, 0] - cx, node_com[c, 1] - cy,
+                                   node_com[c, 2] - cz)
             c = nxt[c]
-        node_mass[node] = m_tot
-        node_com[node, 0] = cx
-        node_com[node, 1] = cy
-        node_com[node, 2] = cz
-        node_quad[node, 0] = qxx
-        node_quad[node, 1] = qyy
-        node_quad[node, 2] = qzz
-        node_quad[node, 3] = qxy
-        node_quad[node, 4] = qxz
-        node_quad[node, 5] = qyz
+        _store_moments(node, m_tot, cx, cy, cz, quad, node_mass, node_com, node_quad)
     return node_mass, node_com, node_quad, node_size
 
 
