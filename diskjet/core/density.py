@@ -20,14 +20,16 @@ Code units throughout.
 import numpy as np
 from numba import njit, prange
 
-from .softening import dphi_dh_shape
 from .kernels import shape
-from .tree import gather, gather_leaf, min_image
+from .softening import dphi_dh_shape
+from .tree import candidate_buffers, gather, gather_leaf_grown, min_image, node_centre
 
 #: relative margin of the neighbour cache radius over the current support radius
 _CACHE_MARGIN = 1.05
 #: leaves per parallel chunk (one set of buffers per chunk)
 LEAF_CHUNK = 4
+#: initial capacity of the per-leaf candidate buffers (they grow as needed)
+LEAF_CANDIDATES = 512
 # columns of the per-leaf candidate table of density_pass (mass and velocity of each candidate)
 _C_MASS, _C_VX, _C_VY, _C_VZ = range(4)
 
@@ -136,6 +138,14 @@ def _zeta_omega(soft_mode, h, rho, omega, r2, nfound, masses, rows):
     return -h / (3.0 * rho) * total * inv_h * inv_h / omega
 
 
+@njit(inline="always", cache=True)
+def _leaf_buffers(cap):
+    # per-candidate work arrays of density_pass: neighbour ids, their rows of the leaf's table, squared
+    # distances (of the neighbours, of every candidate) and the table itself
+    return (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap), np.empty(cap),
+            np.empty((cap, 4)))
+
+
 @njit(cache=True)
 def _regather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2):
     # per-particle search when a smoothing length outgrows the leaf's candidate list
@@ -222,39 +232,24 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
     some = active.size == pos.shape[0]
     want_zeta = zeta_omega.size == pos.shape[0]
     for chunk in prange(n_chunks):
-        cap = 512
-        cand_idx = np.empty(cap, dtype=np.int64)
-        cand_dx = np.empty((3, cap))
-        idx = np.empty(cap, dtype=np.int64)
-        kidx = np.empty(cap, dtype=np.int64)
-        r2 = np.empty(cap)
-        d2 = np.empty(cap)
-        cand = np.empty((cap, 4))
+        cap = LEAF_CANDIDATES
+        cand_idx, cand_dx = candidate_buffers(cap)
+        idx, kidx, r2, d2, cand = _leaf_buffers(cap)
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
             reach = _CACHE_MARGIN * rmax[leaf]
-            n_cand = gather_leaf(leaf, reach, False, pos, h, start, count, nxt, lower, upper, rmax, period,
-                                 cand_idx, cand_dx)
-            if n_cand > cap:
-                cap = 2 * n_cand
-                cand_idx = np.empty(cap, dtype=np.int64)
-                cand_dx = np.empty((3, cap))
-                idx = np.empty(cap, dtype=np.int64)
-                kidx = np.empty(cap, dtype=np.int64)
-                r2 = np.empty(cap)
-                d2 = np.empty(cap)
-                cand = np.empty((cap, 4))
-                n_cand = gather_leaf(leaf, reach, False, pos, h, start, count, nxt, lower, upper, rmax, period,
-                                     cand_idx, cand_dx)
+            n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, reach, False, pos, h, start, count, nxt, lower, upper,
+                                                          rmax, period, cand_idx, cand_dx)
+            if cand_idx.size > cap:
+                cap = cand_idx.size
+                idx, kidx, r2, d2, cand = _leaf_buffers(cap)
             for k in range(n_cand):
                 j = cand_idx[k]
                 cand[k, _C_MASS] = mass[j]
                 cand[k, _C_VX] = vel[j, 0]
                 cand[k, _C_VY] = vel[j, 1]
                 cand[k, _C_VZ] = vel[j, 2]
-            cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
-            cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
-            cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+            cx, cy, cz = node_centre(lower, upper, leaf)
             for i in range(start[leaf], start[leaf] + count[leaf]):
                 if some and not active[i]:
                     continue

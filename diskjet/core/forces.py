@@ -40,15 +40,23 @@ force passes (gravity, ...) can share the array.  Code units throughout.
 import numpy as np
 from numba import njit, prange
 
-from .density import LEAF_CHUNK
-from .softening import pair_softening_minus_newton
+from .density import LEAF_CANDIDATES, LEAF_CHUNK
 from .kernels import shape
-from .tree import gather_leaf
+from .softening import pair_softening_minus_newton
+from .tree import candidate_buffers, gather_leaf_grown, node_centre
 
 # columns of the per-leaf candidate table of hydro_force_pass (one row of 80 bytes per candidate: a pair
 # reads one or two cache lines; the support radii, scanned by every particle, are kept apart)
 _INV_H, _INV_H4, _P_TERM, _MASS, _RHO, _SOUND, _ALPHA, _VX, _VY, _VZ = range(10)
 CANDIDATE_FIELDS = 10
+
+
+@njit(inline="always", cache=True)
+def _leaf_buffers(cap):
+    # per-candidate work arrays of hydro_force_pass: the table, the pairs of one particle, squared distances
+    # and reaches, and the candidates' support radii and zeta/Omega
+    return (np.empty((cap, CANDIDATE_FIELDS)), np.empty(cap, dtype=np.int64), np.empty(cap), np.empty(cap),
+            np.empty(cap), np.empty(cap))
 
 
 @njit(parallel=True, error_model="numpy", cache=True)
@@ -79,31 +87,16 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
     gravity = grav_G > 0.0
     grad_h = gravity and zeta_omega.size == pos.shape[0]
     for chunk in prange(n_chunks):
-        cap = 512
-        cand_idx = np.empty(cap, dtype=np.int64)
-        cand_dx = np.empty((3, cap))
-        cand = np.empty((cap, CANDIDATE_FIELDS))
-        pairs = np.empty(cap, dtype=np.int64)
-        d2 = np.empty(cap)
-        reach2 = np.empty(cap)
-        cand_radius = np.empty(cap)
-        cand_zeta = np.empty(cap)
+        cap = LEAF_CANDIDATES
+        cand_idx, cand_dx = candidate_buffers(cap)
+        cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
         for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
             leaf = leaves[li]
-            n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                                 cand_idx, cand_dx)
-            if n_cand > cap:
-                cap = max(2 * n_cand, 512)
-                cand_idx = np.empty(cap, dtype=np.int64)
-                cand_dx = np.empty((3, cap))
-                cand = np.empty((cap, CANDIDATE_FIELDS))
-                pairs = np.empty(cap, dtype=np.int64)
-                d2 = np.empty(cap)
-                reach2 = np.empty(cap)
-                cand_radius = np.empty(cap)
-                cand_zeta = np.empty(cap)
-                n_cand = gather_leaf(leaf, rmax[leaf], True, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                                     cand_idx, cand_dx)
+            n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, rmax[leaf], True, pos, radius, start, count, nxt,
+                                                          lower, upper, rmax, period, cand_idx, cand_dx)
+            if cand_idx.size > cap:
+                cap = cand_idx.size
+                cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
             # what every particle of the leaf needs of a candidate, computed once per leaf and stored
             # contiguously: the divisions leave the pair loop and its reads run along memory
             for k in range(n_cand):
@@ -123,9 +116,7 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pres
                 cand[k, _VZ] = vel[j, 2]
                 if grad_h:
                     cand_zeta[k] = zeta_omega[j]
-            cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
-            cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
-            cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+            cx, cy, cz = node_centre(lower, upper, leaf)
             for i in range(start[leaf], start[leaf] + count[leaf]):
                 if some and not active[i]:
                     continue

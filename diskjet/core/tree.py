@@ -324,6 +324,13 @@ def box_box_distance2(lower, upper, a, b, period):
     return d2
 
 
+@njit(inline="always", cache=True)
+def node_centre(lower, upper, node):
+    """Centre ``(x, y, z)`` of a node's box (code length)."""
+    return (0.5 * (lower[node, 0] + upper[node, 0]), 0.5 * (lower[node, 1] + upper[node, 1]),
+            0.5 * (lower[node, 2] + upper[node, 2]))
+
+
 @njit(cache=True)
 def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
                 out_idx, out_dx):
@@ -338,9 +345,7 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     most ``out_idx.size`` candidates and returns how many there are.
     """
     cap = out_idx.size
-    cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
-    cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
-    cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+    cx, cy, cz = node_centre(lower, upper, leaf)
     hx = 0.5 * (upper[leaf, 0] - lower[leaf, 0])
     hy = 0.5 * (upper[leaf, 1] - lower[leaf, 1])
     hz = 0.5 * (upper[leaf, 2] - lower[leaf, 2])
@@ -373,6 +378,31 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
         else:
             node = nxt[node]
     return found
+
+
+@njit(inline="always", cache=True)
+def candidate_buffers(cap):
+    """Empty ``(cand_idx, cand_dx)`` for ``cap`` candidates of :func:`gather_leaf` (int64 (cap,), float64 (3, cap))."""
+    return np.empty(cap, dtype=np.int64), np.empty((3, cap))
+
+
+@njit(inline="always", cache=True)
+def gather_leaf_grown(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                      cand_idx, cand_dx):
+    """:func:`gather_leaf` into buffers that hold every candidate: ``(n_cand, cand_idx, cand_dx)``.
+
+    The buffers given are returned when they were large enough; otherwise
+    new ones for twice the candidates found (so that the next leaves of a
+    chunk rarely need more), and the caller grows its own per-candidate
+    arrays to ``cand_idx.size`` as well.
+    """
+    n_cand = gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                         cand_idx, cand_dx)
+    if n_cand > cand_idx.size:
+        cand_idx, cand_dx = candidate_buffers(2 * n_cand)
+        n_cand = gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                             cand_idx, cand_dx)
+    return n_cand, cand_idx, cand_dx
 
 
 _NO_FLAGS = np.zeros(0, dtype=np.bool_)  # "every leaf" for node_radii
