@@ -448,6 +448,15 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, drift, dt_half, sc
         vel[i, 2] = vz + acc[i, 2] * h
 
 
+@njit(inline="always", cache=True)
+def _store_gyration(omega, i, q, bx, by, bz):
+    # omega[i] = (q/m) B; returns |omega[i]|
+    omega[i, 0] = q * bx
+    omega[i, 1] = q * by
+    omega[i, 2] = q * bz
+    return abs(q) * math.sqrt(bx * bx + by * by + bz * bz)
+
+
 @njit(parallel=True, cache=True)
 def gyration_vectors(active, pos, qm, kinds, params, omega):
     """``omega[i] = (q/m)_i B(x_i)`` for the active charged particles [code frequency].
@@ -476,10 +485,7 @@ def gyration_vectors(active, pos, qm, kinds, params, omega):
         if q == 0.0:
             continue
         bx, by, bz = preset_field(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params)
-        omega[i, 0] = q * bx
-        omega[i, 1] = q * by
-        omega[i, 2] = q * bz
-        largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
+        largest = max(largest, _store_gyration(omega, i, q, bx, by, bz))
     return largest
 
 
@@ -497,13 +503,10 @@ def drift_gyration_vectors(active, pos, qm, kinds, params, rotation, omega, drif
         if q == 0.0:
             continue
         bx, by, bz, ux, uy, uz = field_and_drift(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, rotation)
-        omega[i, 0] = q * bx
-        omega[i, 1] = q * by
-        omega[i, 2] = q * bz
         drift[i, 0] = ux
         drift[i, 1] = uy
         drift[i, 2] = uz
-        largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
+        largest = max(largest, _store_gyration(omega, i, q, bx, by, bz))
     return largest
 
 
@@ -611,10 +614,7 @@ def custom_kernels(functions):
             if q == 0.0:
                 continue
             bx, by, bz = field_at(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, scales)
-            omega[i, 0] = q * bx
-            omega[i, 1] = q * by
-            omega[i, 2] = q * bz
-            largest = max(largest, abs(q) * math.sqrt(bx * bx + by * by + bz * bz))
+            largest = max(largest, _store_gyration(omega, i, q, bx, by, bz))
         return largest
 
     @njit(parallel=True)
