@@ -19,6 +19,23 @@ SERIAL_BELOW = 2048
 
 
 @njit(inline="always", cache=True)
+def _offset(pos, i, sink_pos, s):
+    # x_i - x_s and its squared length
+    dx = pos[i, 0] - sink_pos[s, 0]
+    dy = pos[i, 1] - sink_pos[s, 1]
+    dz = pos[i, 2] - sink_pos[s, 2]
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@njit(inline="always", cache=True)
+def _sink_softened(mode, r2, h):
+    # (g, phi) at squared distance r2 > 0 from a sink softened by h (0: a point mass)
+    if h > 0.0:
+        return softened(mode, math.sqrt(r2), h)
+    return softened(NEWTON, math.sqrt(r2), 1.0)
+
+
+@njit(inline="always", cache=True)
 def _sink_gas_range(lo, hi, pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial):
     # particles lo..hi-1: pull of the sinks added to acc (rows with update set, or all if update is empty);
     # reflex sums and energy into partial (S, 4) from every particle
@@ -29,17 +46,10 @@ def _sink_gas_range(lo, hi, pos, mass, acc, update, sink_pos, sink_mass, sink_h,
         ay = 0.0
         az = 0.0
         for s in range(n_sinks):
-            dx = pos[i, 0] - sink_pos[s, 0]
-            dy = pos[i, 1] - sink_pos[s, 1]
-            dz = pos[i, 2] - sink_pos[s, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = _offset(pos, i, sink_pos, s)
             if r2 == 0.0:
                 continue
-            h = sink_h[s]
-            if h > 0.0:
-                g, p = softened(mode, math.sqrt(r2), h)
-            else:
-                g, p = softened(NEWTON, math.sqrt(r2), 1.0)
+            g, p = _sink_softened(mode, r2, sink_h[s])
             f = G * sink_mass[s] * g
             ax -= f * dx
             ay -= f * dy
@@ -123,15 +133,8 @@ def sink_sink_gravity(sink_pos, sink_mass, sink_h, sink_moving, mode, G, sink_ac
     energy = 0.0
     for a in range(n_sinks):
         for b in range(a + 1, n_sinks):
-            dx = sink_pos[a, 0] - sink_pos[b, 0]
-            dy = sink_pos[a, 1] - sink_pos[b, 1]
-            dz = sink_pos[a, 2] - sink_pos[b, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            h = max(sink_h[a], sink_h[b])
-            if h > 0.0:
-                g, p = softened(mode, math.sqrt(r2), h)
-            else:
-                g, p = softened(NEWTON, math.sqrt(r2), 1.0)
+            dx, dy, dz, r2 = _offset(sink_pos, a, sink_pos, b)
+            g, p = _sink_softened(mode, r2, max(sink_h[a], sink_h[b]))
             energy += G * sink_mass[a] * sink_mass[b] * p
             if sink_moving[a]:
                 sink_acc[a, 0] -= G * sink_mass[b] * g * dx
@@ -179,10 +182,7 @@ def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius
             ra = sink_radius[s]
             if ra <= 0.0:
                 continue
-            dx = pos[i, 0] - sink_pos[s, 0]
-            dy = pos[i, 1] - sink_pos[s, 1]
-            dz = pos[i, 2] - sink_pos[s, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = _offset(pos, i, sink_pos, s)
             if r2 >= ra * ra:
                 continue
             dvx = vel[i, 0] - sink_vel[s, 0]
@@ -205,10 +205,8 @@ def _orbit_range(lo, hi, pos, sink_pos, sink_mass, sink_h, G, fraction):
     dt_min = np.inf
     for i in range(lo, hi):
         for s in range(sink_mass.size):
-            dx = pos[i, 0] - sink_pos[s, 0]
-            dy = pos[i, 1] - sink_pos[s, 1]
-            dz = pos[i, 2] - sink_pos[s, 2]
-            r = max(math.sqrt(dx * dx + dy * dy + dz * dz), sink_h[s])
+            dx, dy, dz, r2 = _offset(pos, i, sink_pos, s)
+            r = max(math.sqrt(r2), sink_h[s])
             if r > 0.0 and sink_mass[s] > 0.0:
                 dt = fraction * 2.0 * math.pi * math.sqrt(r * r * r / (G * sink_mass[s]))
                 if dt < dt_min:
@@ -273,17 +271,10 @@ def sink_pulls(active, pos, acc, sink_pos, sink_mass, sink_h, mode, G, pull):
         ay = 0.0
         az = 0.0
         for s in range(n_sinks):
-            dx = pos[i, 0] - sink_pos[s, 0]
-            dy = pos[i, 1] - sink_pos[s, 1]
-            dz = pos[i, 2] - sink_pos[s, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = _offset(pos, i, sink_pos, s)
             f = 0.0
             if r2 > 0.0:
-                h = sink_h[s]
-                if h > 0.0:
-                    g, p = softened(mode, math.sqrt(r2), h)
-                else:
-                    g, p = softened(NEWTON, math.sqrt(r2), 1.0)
+                g, p = _sink_softened(mode, r2, sink_h[s])
                 f = G * sink_mass[s] * g
             pull[i, 3 * s] = -f * dx
             pull[i, 3 * s + 1] = -f * dy
