@@ -10,7 +10,7 @@ import math
 
 from numba import njit, prange
 
-from .softening import grad_h_pair, self_potential, softened_pair
+from .softening import add_pair, grad_h_pair, self_potential, softened_pair
 
 
 @njit(parallel=True, error_model="numpy", cache=True)
@@ -48,10 +48,7 @@ def direct_gravity(targets, pos, mass, soft, mode, eps, G, zeta_omega, acc, pot)
         zi = pos[i, 2]
         h_i = soft[i] if mode >= 0 else 0.0
         zo_i = zeta_omega[i] if correct else 0.0
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        phi = 0.0
+        sums = (0.0, 0.0, 0.0, 0.0)
         for j in range(n):
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
@@ -64,10 +61,8 @@ def direct_gravity(targets, pos, mass, soft, mode, eps, G, zeta_omega, acc, pot)
             m = mass[j]
             if correct:
                 g += grad_h_pair(mode, math.sqrt(r2), h_i, h_j, zo_i, zeta_omega[j])
-            ax -= m * g * dx
-            ay -= m * g * dy
-            az -= m * g * dz
-            phi += m * p
+            sums = add_pair(sums, m, g, p, dx, dy, dz)
+        ax, ay, az, phi = sums
         if correct:
             phi += mass[i] * self_potential(mode, h_i)
         acc[i, 0] += G * ax

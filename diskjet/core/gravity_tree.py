@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .softening import PLUMMER, grad_h_pair, kernel_support, pair_softening, self_potential
+from .softening import PLUMMER, add_pair, grad_h_pair, kernel_support, pair_softening, self_potential
 
 #: particles per group of the tree walk (one walk serves them all)
 GROUP_SIZE = 128
@@ -443,6 +443,7 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
                 sel[n_sel] = k
                 n_sel += 1 if near_r2[k] > 0.0 else 0
             inv_hi = 1.0 / h_i
+            sums = (ax, ay, az, phi)
             for t in range(n_sel):
                 k = sel[t]
                 dx = xi - pn[0, k]
@@ -453,11 +454,8 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
                 g, p = pair_softening(mode, r, inv, inv_hi, pn[6, k])
                 if correct:
                     g += grad_h_pair(mode, r, h_i, pn[4, k], zo_i, pn[5, k])
-                m = pn[3, k]
-                ax -= m * g * dx
-                ay -= m * g * dy
-                az -= m * g * dz
-                phi += m * p
+                sums = add_pair(sums, pn[3, k], g, p, dx, dy, dz)
+            ax, ay, az, phi = sums
         if correct:
             phi += mass[i] * self_potential(mode, h_i)
         acc[i, 0] += G * ax + far_acc * fx

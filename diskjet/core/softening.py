@@ -280,3 +280,13 @@ def grad_h_pair(mode, r, h_i, h_j, zo_i, zo_j):
     if r < s * h_j:
         f += zo_j * kernel_dwdr(mode, r, h_j)
     return 0.5 * f / r
+
+
+@njit(inline="always", cache=True)
+def add_pair(sums, m, g, p, dx, dy, dz):
+    """``(ax, ay, az, phi)`` of a particle with one more pair: ``a -= m g r_ij``, ``phi += m p``.
+
+    ``m`` the partner's mass, ``(g, p)`` the pair's force factor and potential
+    (:func:`softened_pair`), ``(dx, dy, dz) = r_ij``; per unit ``G``.
+    """
+    return sums[0] - m * g * dx, sums[1] - m * g * dy, sums[2] - m * g * dz, sums[3] + m * p
