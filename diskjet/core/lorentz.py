@@ -28,10 +28,13 @@ particle; :func:`rotation_half_kick` reads it, so one evaluation per step
 serves both half kicks at the same positions and the gyration step.
 """
 import math
+import textwrap
+from typing import NamedTuple
 
+import numpy as np
 from numba import njit, prange
 
-#: preset component ids (the rows of ``params`` are described in :func:`preset_field`)
+#: preset component ids (their rows of ``params``: :data:`PRESETS`)
 UNIFORM = 0
 TOROIDAL = 1
 VERTICAL = 2
@@ -63,6 +66,92 @@ _LIMIT_SCALE = math.tan(0.5 * EXACT_LIMIT) / EXACT_LIMIT
 N_PARAMS = 8
 
 
+class Preset(NamedTuple):
+    """The parameter row of one preset component: what :func:`preset_field` reads, slot by slot."""
+
+    #: the component id's name
+    name: str
+    #: names of the row's slots, in order (the rest of the row is unused)
+    slots: tuple
+    #: the component in terms of its slots, for the documentation
+    meaning: str
+
+
+#: the parameter row of each preset component id [code magnetic field, code length]; :func:`preset_row`
+#: builds rows from it, and the documentation of :func:`preset_field` is written from it
+PRESETS = {
+    UNIFORM: Preset("UNIFORM", ("Bx", "By", "Bz"), "the field vector."),
+    TOROIDAL: Preset("TOROIDAL", ("B0", "R0", "p", "z0", "profile", "R_in"),
+                     "``B_phi = B0 (R/R0)^-p f(z)``; ``f = tanh(z/z0)``, ``sign(z)`` or 1 (``profile`` = "
+                     "PROFILE_TANH, PROFILE_SIGN or PROFILE_CONSTANT); for ``R < R_in`` (``R_in > 0``) the "
+                     "amplitude falls linearly to 0 on the axis."),
+    VERTICAL: Preset("VERTICAL", ("B0", "R0", "p", "R_in"),
+                     "``B_z = B0 (R/R0)^-p``, constant inside ``R_in``."),
+    DIPOLE: Preset("DIPOLE", ("mu", "r_in"),
+                   "``B = mu (3 z r / r^5 - z_hat / r^3)`` (``mu = B_pole R0^3 / 2``), uniform "
+                   "``2 mu / r_in^3 z_hat`` inside ``r_in``."),
+    SPLIT_MONOPOLE: Preset("SPLIT_MONOPOLE", ("B0", "R0", "r_in", "z0"),
+                           "``B = B0 (R0/r)^2 g(z) r_hat``, ``g = sign(z)`` (``z0 = 0``) or ``tanh(z/z0)``; "
+                           "inside ``r_in`` the amplitude falls linearly to 0."),
+    HOURGLASS: Preset("HOURGLASS", ("B0", "z0", "k", "smooth"),
+                      "the poloidal field of the flux function ``psi = B0 R^2 / (2 g(z)^2)``, "
+                      "``g = 1 + k tanh(|z|/z0)`` (``smooth = 0``) or ``1 + k tanh(z/z0)^2`` (``smooth = 1``), "
+                      "i.e. ``B_z = B0 / g^2`` and ``B_R = B0 R g' / g^3``; its field lines are ``R = R_f g(z)`` "
+                      "(see :func:`footpoint_radius`)."),
+}
+assert all(len(preset.slots) <= N_PARAMS for preset in PRESETS.values())
+
+
+def preset_row(kind, **slots):
+    """The parameter row of one preset component, given slot by slot (code units).
+
+    Parameters
+    ----------
+    kind : int
+        Component id (UNIFORM, TOROIDAL, ...).
+    **slots : float
+        Every slot of ``PRESETS[kind].slots``, by name [code magnetic field, code length].
+
+    Returns
+    -------
+    float64 array (N_PARAMS,)
+        The row :func:`preset_field` reads (zeros after the last slot).
+
+    Raises
+    ------
+    ValueError
+        If a slot is missing or not one of the component's.
+
+    Examples
+    --------
+    >>> preset_row(VERTICAL, B0=2.0, R0=1.0, p=0.0, R_in=0.0)[:4]
+    array([2., 1., 0., 0.])
+    """
+    preset = PRESETS[kind]
+    if set(slots) != set(preset.slots):
+        raise ValueError(f"preset_row({preset.name}) takes the slots {', '.join(preset.slots)}; got "
+                         f"{', '.join(slots) or 'none'}")
+    row = np.zeros(N_PARAMS)
+    for k, name in enumerate(preset.slots):
+        row[k] = slots[name]
+    return row
+
+
+def _with_preset_rows(function):
+    # the docstring's list of parameter rows, written from PRESETS (the only place they are declared);
+    # lines break between words, never inside a ``literal``
+    indent = " " * 8
+    items = []
+    for preset in PRESETS.values():
+        text = f"- {preset.name}: ``{', '.join(preset.slots)}``: {preset.meaning}"
+        parts = text.split("``")
+        protected = "``".join(part.replace(" ", "\0") if k % 2 else part for k, part in enumerate(parts))
+        items.append(textwrap.fill(protected, width=110, initial_indent=indent, subsequent_indent=indent + "  ",
+                                   break_on_hyphens=False).replace("\0", " "))
+    function.__doc__ = function.__doc__.replace(indent + "{preset rows}", "\n".join(items))
+    return function
+
+
 @njit(cache=True)
 def _sign(x):
     if x > 0.0:
@@ -89,6 +178,7 @@ def _inverse_power(x, p):
 
 
 @njit(cache=True)
+@_with_preset_rows
 def preset_field(x, y, z, kinds, params):
     """Sum of the preset field components at one point (code units).
 
@@ -97,26 +187,11 @@ def preset_field(x, y, z, kinds, params):
     x, y, z : float
         Position [code length].
     kinds : int64 array (n_components,)
-        Component ids (UNIFORM, TOROIDAL, VERTICAL, DIPOLE, SPLIT_MONOPOLE).
+        Component ids (UNIFORM, TOROIDAL, VERTICAL, DIPOLE, SPLIT_MONOPOLE, HOURGLASS).
     params : float64 array (n_components, N_PARAMS)
-        One row per component, [code magnetic field] and [code length]:
+        One row per component (:data:`PRESETS`), [code magnetic field] and [code length]:
 
-        - UNIFORM: ``Bx, By, Bz``
-        - TOROIDAL: ``B0, R0, p, z0, profile, R_in`` with
-          ``B_phi = B0 (R/R0)^-p f(z)``; ``f = tanh(z/z0)``, ``sign(z)`` or 1;
-          for ``R < R_in`` (``R_in > 0``) the amplitude falls linearly to 0 on the axis.
-        - VERTICAL: ``B0, R0, p, R_in`` with ``B_z = B0 (R/R0)^-p``, constant
-          inside ``R_in``.
-        - DIPOLE: ``mu, r_in`` with ``B = mu (3 z r / r^5 - z_hat / r^3)``
-          (``mu = B_pole R0^3 / 2``), uniform ``2 mu / r_in^3 z_hat`` inside ``r_in``.
-        - SPLIT_MONOPOLE: ``B0, R0, r_in, z0`` with
-          ``B = B0 (R0/r)^2 g(z) r_hat``, ``g = sign(z)`` (``z0 = 0``) or
-          ``tanh(z/z0)``; inside ``r_in`` the amplitude falls linearly to 0.
-        - HOURGLASS: ``B0, z0, k, smooth``: the poloidal field of the flux function
-          ``psi = B0 R^2 / (2 g(z)^2)``, ``g = 1 + k tanh(|z|/z0)`` (``smooth = 0``)
-          or ``1 + k tanh(z/z0)^2`` (``smooth = 1``), i.e.
-          ``B_z = B0 / g^2`` and ``B_R = B0 R g' / g^3``; its field lines are
-          ``R = R_f g(z)`` (see :func:`footpoint_radius`).
+        {preset rows}
 
     Returns
     -------
