@@ -12,7 +12,7 @@ import pytest
 
 import diskjet
 from diskjet.core import lorentz as core_lorentz
-from diskjet.physics import fields as fields_module
+from diskjet.physics.fields import push as fields_push
 from diskjet.units import UnitError, gyro_frequency
 from helpers import one_thread  # noqa: F401 (applies to every test here)
 
@@ -291,7 +291,7 @@ def test_code_gyro_frequency_is_q_over_m_times_b():
     w = piece.max_gyrofrequency(sim)
     assert w == pytest.approx(gyro_frequency(qm, 1 * u.G).to_value(1 / u.s), rel=1e-12)
     assert w == pytest.approx(9.58e3, rel=1e-3)
-    assert sim.timestep.to_value(u.s) == pytest.approx(fields_module.DEFAULT_GYRATION_FACTOR / w, rel=1e-12)
+    assert sim.timestep.to_value(u.s) == pytest.approx(fields_push.DEFAULT_GYRATION_FACTOR / w, rel=1e-12)
 
 
 def test_gyration_step_criterion_can_be_switched_off():
@@ -378,7 +378,7 @@ def test_neutral_particles_in_a_charged_run_get_the_plain_kick():
     field = diskjet.UniformField(B=[0, 0, 3.0] * code("magnetic_field"))
     reference = _free_run(None, [0.0, 0.0])
     sim = _free_run(field, [0.0, 1.0])
-    assert fields_module.RESIDUAL in sim._state  # charged runs carry the round-off residual of |v|^2
+    assert fields_push.RESIDUAL in sim._state  # charged runs carry the round-off residual of |v|^2
     assert np.array_equal(sim._state["position"][0], reference._state["position"][0])
     assert not np.allclose(sim._state["position"][1], reference._state["position"][1])
 
@@ -428,7 +428,7 @@ def test_a_checkpoint_restarts_a_charged_run_bit_for_bit(tmp_path):
     again = build().load_checkpoint(tmp_path / "run.npz")
     for _ in range(30):
         again.step()
-    for name in ("position", "velocity", fields_module.RESIDUAL):
+    for name in ("position", "velocity", fields_push.RESIDUAL):
         assert np.array_equal(again._state[name], sim._state[name])
     assert again.time_code == sim.time_code
 
@@ -475,7 +475,7 @@ def test_charged_gas_with_hydro_runs_and_keeps_arrays_in_step():
         sim.step()
     s = sim._state
     close(s["charge_to_mass"], np.where(s["ids"] % 2 == 0, 30.0, 0.0))
-    assert np.all(s[fields_module.RESIDUAL][s["charge_to_mass"] == 0] == 0.0)
+    assert np.all(s[fields_push.RESIDUAL][s["charge_to_mass"] == 0] == 0.0)
     # the residual is a round-off of |v|^2: at most a few units in its last place
-    assert np.all(np.abs(s[fields_module.RESIDUAL]) <= 4 * np.finfo(float).eps * np.sum(s["velocity"] ** 2, axis=1))
+    assert np.all(np.abs(s[fields_push.RESIDUAL]) <= 4 * np.finfo(float).eps * np.sum(s["velocity"] ** 2, axis=1))
     assert np.all(np.isfinite(s["velocity"]))

@@ -705,6 +705,30 @@ def custom_kernels(functions):
     return kernels
 
 
+def field_kernels(customs):
+    """The compiled field loops of a field and the scales of its user functions.
+
+    Parameters
+    ----------
+    customs : list of (function, float, float)
+        Each user function with the factor from code length to its length
+        unit and the factor from its field unit to the code field (empty:
+        presets only).
+
+    Returns
+    -------
+    kernels : Kernels
+        :data:`PRESET_KERNELS`, or the loops of :func:`custom_kernels`.
+    scales : float64 array (n_custom, 2)
+        The factors, one row per function.
+    """
+    if not customs:
+        return PRESET_KERNELS, np.zeros((0, 2))
+    kernels = custom_kernels(tuple(f for f, _, _ in customs))
+    scales = np.array([[ls, fs] for _, ls, fs in customs], dtype=np.float64)
+    return kernels, scales
+
+
 @njit(parallel=True, cache=True)
 def gyration_timestep(active, qm, omega, factor, out):
     """``out[i] = min(out[i], factor / |omega_c,i|)`` for the active charged particles (block time steps).

@@ -1,65 +1,27 @@
-"""Background magnetic fields, charged particles and the Lorentz push.
-
-The field is prescribed (pseudo-MHD): it acts on charged particles through
-``a = (q/m) v x B`` and is not evolved.  Field objects carry astropy
-Quantities and compose with ``+``::
-
-    >>> import astropy.units as u, diskjet
-    >>> field = (diskjet.ToroidalField(B0=1 * u.mG, reference_radius=1 * u.AU, scale_height=0.05 * u.AU)
-    ...          + diskjet.VerticalField(B0=0.1 * u.mG))
-    >>> field.evaluate([1.0, 0.0, 1.0] * u.AU).round(6)
-    <Quantity [0.    , 0.001 , 0.0001] G>
-
-Any field object can be passed as ``Simulation(field=...)``: it then pushes
-the charged particles with the default settings of :class:`Lorentz`, which
-can be given explicitly to change them (``field=Lorentz(field, gyration_factor=0.05)``).
+"""Background magnetic field geometries: the presets, their sum and a field of the user's own.
 
 Every field is centred on the origin with its symmetry axis along z (where a
 disk scene puts the central mass).  Cylindrical radius ``R = sqrt(x^2 + y^2)``,
 spherical radius ``r = |x|``, azimuthal unit vector ``phi_hat = (-y, x, 0)/R``.
+Each preset converts its Quantities into one or two component rows of the
+compiled field (:data:`diskjet.core.lorentz.PRESETS`, built by
+:func:`diskjet.core.lorentz.preset_row` slot by slot).
 """
-import weakref
-
-import astropy.constants as const
 import astropy.units as u
 import numpy as np
 
-from ..core import lorentz as core_lorentz
-from ..parameters import Parameter
-from ..units import UnitError, UnitSystem, require_quantity
-from .base import PhysicsPiece
+from ...core import lorentz as core_lorentz
+from ...parameters import Parameter
+from ...units import UnitError, UnitSystem, require_quantity
+from .push import FieldPiece
 
-__all__ = [
-    "MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField", "SplitMonopoleField",
-    "HelicalField", "HourglassField", "RotatingField", "FieldSum", "CustomField", "Lorentz",
-    "charge_to_mass_for_magnetisation", "charge_to_mass_by_region", "DEFAULT_GYRATION_FACTOR",
-]
-
-#: state array of the charged runs: the round-off deficit of ``|v|^2`` that the last rotation of each
-#: particle left over, made up at its next rotation [code velocity^2] (see diskjet.core.lorentz.rotate)
-RESIDUAL = "lorentz_residual"
-#: state array of the gyration vectors (q/m) B with block time steps (each particle's own, reordered with it)
-OMEGA = "lorentz_omega"
-#: state array of the drift velocity E x B / B^2 of rotating field lines with block time steps
-DRIFT = "lorentz_drift"
-
-#: default C_g of the gyration step ``dt <= C_g / |omega_c|`` (radians of gyration per step)
-DEFAULT_GYRATION_FACTOR = 0.1
+__all__ = ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "DipoleField", "SplitMonopoleField",
+           "HelicalField", "HourglassField", "FieldSum", "CustomField"]
 
 _EVALUATION_UNITS = UnitSystem(u.AU, u.solMass)
 
-#: what the half kick passes for the arrays a push does not use
-_NO_DRIFT = np.zeros((0, 3))
-_NO_RESIDUAL = np.zeros(0)
 
-
-def _row(*values):
-    row = np.zeros(core_lorentz.N_PARAMS)
-    row[:len(values)] = values
-    return row
-
-
-class MagneticField(PhysicsPiece):
+class MagneticField(FieldPiece):
     """Base class of the background fields; also a Simulation ``field=`` piece with default push settings.
 
     Subclasses implement ``_components(units)`` (a list of ``(kind, row)`` of
@@ -132,8 +94,8 @@ class MagneticField(PhysicsPiece):
         -------
         kinds : int64 array (n_components,)
         params : float64 array (n_components, 8)
-            Preset components [code magnetic field, code length] (see
-            :func:`diskjet.core.lorentz.preset_field`).
+            Preset components [code magnetic field, code length], one row each
+            (:data:`diskjet.core.lorentz.PRESETS`).
         customs : list of (function, float, float)
             User functions with the factor from code length to their length
             unit and from their field unit to the code field.
@@ -147,7 +109,7 @@ class MagneticField(PhysicsPiece):
     def reference_strength(self):
         """Characteristic field strength at the reference radius, Quantity [magnetic field].
 
-        Used by :func:`charge_to_mass_for_magnetisation`.  Defined for the
+        Used by :func:`~diskjet.physics.fields.charges.charge_to_mass_for_magnetisation`.  Defined for the
         presets; a sum or a custom field has none (give the strength explicitly).
         """
         raise TypeError(f"{type(self).__name__} has no single reference strength; give field_strength as a "
@@ -181,7 +143,7 @@ class MagneticField(PhysicsPiece):
             units = _EVALUATION_UNITS
         pos = np.ascontiguousarray(np.atleast_2d(units.to_code(position, "length", "position")), dtype=np.float64)
         kinds, params, customs = self.code(units)
-        kernels, scales = _kernels(customs)
+        kernels, scales = core_lorentz.field_kernels(customs)
         out = np.empty_like(pos)
         kernels.field_values(pos, kinds, params, scales, out)
         if position.ndim == 1:
@@ -222,51 +184,14 @@ class MagneticField(PhysicsPiece):
             out = out[0]
         return units.to_physical(out, "velocity", unit)
 
-    # ------------------------------------------------ Simulation piece hooks
-    def _pusher(self):
-        pusher = self.__dict__.get("_default_pusher")
-        if pusher is None:
-            pusher = self.__dict__["_default_pusher"] = Lorentz(self)
-        return pusher
-
-    def bind(self, sim):
-        """Bind the default :class:`Lorentz` push of this field to ``sim``."""
-        self._pusher().bind(sim)
-
-    #: half_kick takes one half step per particle of the group too (see PhysicsPiece.kicks_each)
-    kicks_each = True
-
-    def half_kick(self, sim, dt_half):
-        """Magnetic half kick with the default settings (see :meth:`Lorentz.half_kick`)."""
-        return self._pusher().half_kick(sim, dt_half)
-
-    def timestep(self, sim):
-        """Gyration step with the default factor (see :meth:`Lorentz.timestep`) [code time]."""
-        return self._pusher().timestep(sim)
-
-    def drift(self, sim, dt):
-        """Marks the field at the particles for re-evaluation (see :meth:`Lorentz.drift`)."""
-        self._pusher().drift(sim, dt)
-
-    def after_forces(self, sim):
-        """Block steps: gyration vectors of the active particles (see :meth:`Lorentz.after_forces`)."""
-        self._pusher().after_forces(sim)
-
-    def particle_timestep(self, sim, out):
-        """Block steps: per-particle gyration step (see :meth:`Lorentz.particle_timestep`) [code time]."""
-        self._pusher().particle_timestep(sim, out)
-
-
-def _kernels(customs):
-    if not customs:
-        return core_lorentz.PRESET_KERNELS, np.zeros((0, 2))
-    kernels = core_lorentz.custom_kernels(tuple(f for f, _, _ in customs))
-    scales = np.array([[ls, fs] for _, ls, fs in customs], dtype=np.float64)
-    return kernels, scales
-
 
 def _to(units, value, kind, name):
     return units.to_code(value, kind, name)
+
+
+def _component(kind, **slots):
+    # (kind, row) of one preset component, its row given slot by slot (diskjet.core.lorentz.PRESETS)
+    return kind, core_lorentz.preset_row(kind, **slots)
 
 
 class UniformField(MagneticField):
@@ -293,7 +218,7 @@ class UniformField(MagneticField):
 
     def _components(self, units):
         b = _to(units, self.B, "magnetic_field", "UniformField.B")
-        return [(core_lorentz.UNIFORM, _row(*b))]
+        return [_component(core_lorentz.UNIFORM, Bx=b[0], By=b[1], Bz=b[2])]
 
     @property
     def reference_strength(self):
@@ -306,12 +231,13 @@ _PROFILES = {"tanh": core_lorentz.PROFILE_TANH, "sign": core_lorentz.PROFILE_SIG
 
 
 def _toroidal_row(units, owner, B0, R0, p, z0, profile, r_in):
-    return (core_lorentz.TOROIDAL, _row(
-        _to(units, B0, "magnetic_field", f"{owner}.B0" if owner == "ToroidalField" else f"{owner}.B_phi"),
-        _to(units, R0, "length", f"{owner}.reference_radius"), p,
-        _to(units, z0, "length", f"{owner}.scale_height") if z0 is not None else 1.0,
-        _PROFILES[profile],
-        _to(units, r_in, "length", f"{owner}.inner_radius") if r_in is not None else 0.0))
+    return _component(
+        core_lorentz.TOROIDAL,
+        B0=_to(units, B0, "magnetic_field", f"{owner}.B0" if owner == "ToroidalField" else f"{owner}.B_phi"),
+        R0=_to(units, R0, "length", f"{owner}.reference_radius"), p=p,
+        z0=_to(units, z0, "length", f"{owner}.scale_height") if z0 is not None else 1.0,
+        profile=_PROFILES[profile],
+        R_in=_to(units, r_in, "length", f"{owner}.inner_radius") if r_in is not None else 0.0)
 
 
 def _check_toroidal(owner, profile, scale_height):
@@ -380,10 +306,10 @@ class ToroidalField(MagneticField):
 
 
 def _vertical_row(units, owner, name, B0, R0, p, r_in):
-    return (core_lorentz.VERTICAL, _row(
-        _to(units, B0, "magnetic_field", f"{owner}.{name}"),
-        _to(units, R0, "length", f"{owner}.reference_radius") if R0 is not None else 1.0, p,
-        _to(units, r_in, "length", f"{owner}.inner_radius") if r_in is not None else 0.0))
+    return _component(
+        core_lorentz.VERTICAL, B0=_to(units, B0, "magnetic_field", f"{owner}.{name}"),
+        R0=_to(units, R0, "length", f"{owner}.reference_radius") if R0 is not None else 1.0, p=p,
+        R_in=_to(units, r_in, "length", f"{owner}.inner_radius") if r_in is not None else 0.0)
 
 
 def _check_vertical(owner, index_name, p, reference_radius, inner_radius):
@@ -478,7 +404,7 @@ class DipoleField(MagneticField):
         r0 = _to(units, self.reference_radius, "length", "DipoleField.reference_radius")
         r_in = _to(units, self.inner_radius, "length", "DipoleField.inner_radius") if self.inner_radius is not None \
             else 0.0
-        return [(core_lorentz.DIPOLE, _row(0.5 * b0 * r0 ** 3, r_in))]
+        return [_component(core_lorentz.DIPOLE, mu=0.5 * b0 * r0 ** 3, r_in=r_in)]
 
     @property
     def reference_strength(self):
@@ -522,11 +448,11 @@ class SplitMonopoleField(MagneticField):
 
     def _components(self, units):
         o = "SplitMonopoleField"
-        return [(core_lorentz.SPLIT_MONOPOLE, _row(
-            _to(units, self.B0, "magnetic_field", f"{o}.B0"),
-            _to(units, self.reference_radius, "length", f"{o}.reference_radius"),
-            _to(units, self.inner_radius, "length", f"{o}.inner_radius") if self.inner_radius is not None else 0.0,
-            _to(units, self.scale_height, "length", f"{o}.scale_height") if self.scale_height is not None else 0.0))]
+        return [_component(
+            core_lorentz.SPLIT_MONOPOLE, B0=_to(units, self.B0, "magnetic_field", f"{o}.B0"),
+            R0=_to(units, self.reference_radius, "length", f"{o}.reference_radius"),
+            r_in=_to(units, self.inner_radius, "length", f"{o}.inner_radius") if self.inner_radius is not None else 0.0,
+            z0=_to(units, self.scale_height, "length", f"{o}.scale_height") if self.scale_height is not None else 0.0)]
 
     @property
     def reference_strength(self):
@@ -672,9 +598,10 @@ class HourglassField(MagneticField):
 
     def _components(self, units):
         o = "HourglassField"
-        return [(core_lorentz.HOURGLASS, _row(_to(units, self.B0, "magnetic_field", f"{o}.B0"),
-                                              _to(units, self.scale_height, "length", f"{o}.scale_height"),
-                                              float(self.flare), float(self.profile == "smooth")))]
+        return [_component(
+            core_lorentz.HOURGLASS, B0=_to(units, self.B0, "magnetic_field", f"{o}.B0"),
+            z0=_to(units, self.scale_height, "length", f"{o}.scale_height"), k=float(self.flare),
+            smooth=float(self.profile == "smooth"))]
 
     def _rotations(self, units):
         o = "HourglassField"
@@ -692,79 +619,6 @@ class HourglassField(MagneticField):
     def reference_strength(self):
         """``|B0|``, Quantity [magnetic field]."""
         return abs(self.B0)
-
-
-class RotatingField(MagneticField):
-    """A preset field whose field lines rotate rigidly about the z axis at ``Omega_F``.
-
-    The rotation adds the electric field of ideal MHD,
-    ``E = -(Omega_F z_hat x r) x B``, static for an axisymmetric field; a
-    charged particle then feels ``q (v - Omega_F z_hat x r) x B`` (for its
-    motion across the field) and gains or loses energy, while ``E - Omega_F
-    L_z`` (the Jacobi constant, per unit mass) is conserved.  A toroidal
-    part carries no electric field.  A stellar magnetosphere is
-    ``RotatingField(DipoleField(...), angular_velocity=...)``.
-
-    Parameters
-    ----------
-    field : MagneticField
-        An axisymmetric preset field (a UniformField only along z; no CustomField).
-    angular_velocity : Quantity [frequency]
-        ``Omega_F`` (positive: counter-clockwise seen from +z).
-
-    Examples
-    --------
-    >>> import astropy.units as u, diskjet
-    >>> field = diskjet.RotatingField(diskjet.VerticalField(B0=1 * u.mG), angular_velocity=1 / u.yr)
-    >>> field.drift_velocity([1, 0, 0] * u.AU, unit=u.AU / u.yr)[1]    # the field line at 1 au moves at 1 au/yr
-    <Quantity 1. AU / yr>
-    """
-
-    parameters = (Parameter("angular_velocity", "frequency", required=True, doc="Omega_F of the field lines"),)
-
-    def __init__(self, field, **given):
-        if not isinstance(field, MagneticField):
-            raise TypeError(f"RotatingField.field must be a magnetic field, got {field!r}")
-        super().__init__(**given)
-        terms = field.terms if isinstance(field, FieldSum) else (field,)
-        for term in terms:
-            if isinstance(term, CustomField):
-                raise TypeError("RotatingField.field cannot include a CustomField (its axisymmetry is not known)")
-            if isinstance(term, UniformField) and np.any(term.B[:2].value != 0):
-                raise ValueError(f"RotatingField.field: a UniformField rotates only if it lies along z, got "
-                                 f"B = {term.B}")
-            if isinstance(term, RotatingField) or (isinstance(term, HourglassField)
-                                                   and (term.angular_velocity is not None
-                                                        or term.keplerian_mass is not None)):
-                raise ValueError(f"RotatingField.field rotates already: {term!r}")
-        self.field = field
-
-    def _components(self, units):
-        return self.field._components(units)
-
-    def _rotations(self, units):
-        spin = _to(units, self.angular_velocity, "frequency", "RotatingField.angular_velocity")
-        rows = []
-        for kind, _ in self._components(units):
-            row = np.zeros(core_lorentz.N_ROTATION)
-            if kind != core_lorentz.TOROIDAL:
-                row[:2] = core_lorentz.ROTATION_RIGID, spin
-            rows.append(row)
-        return rows
-
-    @property
-    def reference_strength(self):
-        """The wrapped field's reference strength, Quantity [magnetic field]."""
-        return self.field.reference_strength
-
-    def __repr__(self):
-        return f"RotatingField({self.field!r}, angular_velocity={self.angular_velocity!r})"
-
-    def to_dict(self):
-        """The rotation and the wrapped field (``{"type": ..., parameters ...}``)."""
-        out = super().to_dict()
-        out["field"] = dict(type=type(self.field).__name__, **self.field.to_dict())
-        return out
 
 
 class FieldSum(MagneticField):
@@ -882,330 +736,3 @@ def _unit(value, kind, name):
         raise UnitError(f"{name} must be a unit of {kind.replace('_', ' ')}, got {value!r}") from None
     require_quantity(1 * unit, kind, name)
     return unit
-
-
-class _Binding:
-    """What a Lorentz piece keeps per Simulation.
-
-    The code-unit field, the charged-particle flag, and ``omega`` (N, 3), the
-    gyration vectors ``(q/m) B`` at the current positions with the largest
-    ``|omega|``: positions change only in the drift, so the field is evaluated
-    once per step (at the second half kick) and serves the gyration step and
-    the first half kick of the next step as well.
-    """
-
-    __slots__ = ("kinds", "params", "scales", "kernels", "rotation", "drift", "qm", "charged", "omega", "largest",
-                 "fresh", "position")
-
-
-class Lorentz(PhysicsPiece):
-    """The Lorentz push of charged particles in a background field: the Simulation's ``field=`` piece.
-
-    Each half kick is Strang split, ``v += a dt/4; rotate v about B by
-    |omega_c| dt/2; v += a dt/4`` (``dt`` the full step, ``a`` every other
-    acceleration, ``omega_c = (q/m) B``), so that the magnetic force does no
-    work: in a pure field the speed is kept to round-off for any step and any
-    number of steps, and with gravity and hydro the step stays second order.
-    Neutral particles get the plain kick.  With no charged particle no
-    magnetic pass runs and nothing is allocated; with charged particles the
-    state holds one extra array, ``"lorentz_residual"`` (the round-off that
-    each particle's last rotation left in ``|v|^2``, made up at the next).
-
-    A field whose lines rotate (:class:`RotatingField`, a rotating
-    :class:`HourglassField`) carries the electric field
-    ``E = -(Omega_F z_hat x r) x B``; each half kick then rotates the velocity
-    relative to the field lines, ``v - u`` with ``u = E x B / |B|^2``, so the
-    speed in the frame of the lines is kept and the field does work on the
-    gas.  ``u`` is kept per particle (N, 3) next to ``omega_c``, and the
-    residual bookkeeping is not used.
-
-    Parameters
-    ----------
-    field : MagneticField
-        The background field.
-    gyration_factor : float or None
-        ``C_g`` of the step criterion ``dt <= C_g / max|omega_c|`` (radians of
-        gyration per step; default 0.1, which keeps the gyration radius of
-        the leapfrog within ``C_g^2 / 24 = 0.04%`` and the drift under a
-        constant force within ``C_g^2 / 48``).  None switches the criterion
-        off; the push stays stable (the rotation keeps the speed, and an
-        unresolved gyration, over 0.5 rad per half kick, turns by a Boris-like
-        angle that saturates below pi, so drifts keep their direction and stay
-        within 2% of guiding-centre theory) but the gyration phase is lost.
-    rotation : {"exact", "boris"}
-        Rotation angle ``|omega_c| dt/2`` per half kick (the exact gyration
-        phase in a uniform field, for half kicks of up to 0.5 rad; see
-        above for longer ones), or the Boris angle ``2 atan(|omega_c| dt/4)``,
-        whose phase lags but whose drift under a constant force is exact for
-        any step (a choice for long steps, ``gyration_factor=None``).
-
-    Notes
-    -----
-    The field is evaluated once per step, after the drift: the second half
-    kick, the gyration step and the next step's first half kick all act at
-    those positions and share it.
-
-    Examples
-    --------
-    >>> import astropy.units as u, diskjet
-    >>> piece = diskjet.Lorentz(diskjet.UniformField(B=[0, 0, 1] * u.mG), gyration_factor=0.05)
-    """
-
-    profile_name = "magnetic"
-
-    parameters = (
-        Parameter("gyration_factor", "number", DEFAULT_GYRATION_FACTOR, minimum=0, strict=True,
-                  doc="C_g of dt <= C_g / |omega_c| (None: off)"),
-        Parameter("rotation", "choice", "exact", choices=("exact", "boris"), doc="rotation angle of the push"),
-    )
-
-    def __init__(self, field, **given):
-        if not isinstance(field, MagneticField):
-            raise TypeError(f"Lorentz.field must be a magnetic field (UniformField, ToroidalField, ...), "
-                            f"got {field!r}")
-        super().__init__(**given)
-        self.field = field
-        self._scheme = core_lorentz.BORIS if self.rotation == "boris" else core_lorentz.EXACT
-        self._bindings = weakref.WeakKeyDictionary()
-
-    def __repr__(self):
-        return f"Lorentz({self.field!r}, gyration_factor={self.gyration_factor!r}, rotation={self.rotation!r})"
-
-    def to_dict(self):
-        """Push settings and the field (``{"type": ..., parameters ...}``), for files."""
-        out = super().to_dict()
-        out["field"] = dict(type=type(self.field).__name__, **self.field.to_dict())
-        return out
-
-    def bind(self, sim):
-        """Convert the field to the Simulation's code units (B in its magnetic-field unit)."""
-        b = _Binding()
-        kinds, params, customs = self.field.code(sim.units)
-        b.kinds, b.params = kinds, params
-        b.kernels, b.scales = _kernels(customs)
-        b.rotation = self.field.rotation_code(sim.units)
-        b.drift = None
-        b.qm = None
-        b.charged = False
-        b.omega = None
-        b.largest = 0.0
-        b.fresh = False
-        b.position = None
-        self._bindings[sim] = b
-        self._charged(sim, b)
-
-    def _binding(self, sim):
-        b = self._bindings.get(sim)
-        if b is None:
-            self.bind(sim)
-            b = self._bindings[sim]
-        return b
-
-    @staticmethod
-    def _charged(sim, b):
-        # q/m is in code units already (Particles converted it); the flag is re-read only when
-        # the array is replaced (particle removal, a checkpoint), since reordering permutes it in place
-        qm = sim._state.get("charge_to_mass")
-        if qm is not b.qm:
-            b.qm = qm
-            b.charged = qm is not None and core_lorentz.any_charged(qm)
-            b.fresh = False
-        return b.charged
-
-    def _gyration_vectors(self, sim, b):
-        # (q/m) B at the current positions; recomputed after a drift or when the state was replaced
-        s = sim._state
-        position = s["position"]
-        targets = sim._active
-        rotating = b.rotation is not None
-        if sim._block is not None:
-            # block steps: an inactive particle keeps the omega (and drift) of its step's start (its opening
-            # kick used it), so they are state arrays, reordered, removed and checkpointed with the particle
-            omega = s.get(OMEGA)
-            drift = s.get(DRIFT) if rotating else None
-            if omega is None or omega.shape[0] != position.shape[0] or (
-                    rotating and (drift is None or drift.shape[0] != position.shape[0])):
-                omega = s[OMEGA] = np.zeros((position.shape[0], 3))
-                if rotating:
-                    drift = s[DRIFT] = np.zeros((position.shape[0], 3))
-                b.fresh = False
-                targets = np.arange(position.shape[0])
-            b.omega = omega
-            b.drift = drift
-        if b.fresh and position is b.position and b.omega.shape[0] == position.shape[0]:
-            return
-        if b.omega is None or b.omega.shape[0] != position.shape[0]:
-            b.omega = np.zeros((position.shape[0], 3))
-        if rotating:
-            if b.drift is None or b.drift.shape[0] != position.shape[0]:
-                b.drift = np.zeros((position.shape[0], 3))
-            b.largest = float(core_lorentz.drift_gyration_vectors(targets, position, b.qm, b.kinds, b.params,
-                                                                  b.rotation, b.omega, b.drift))
-        else:
-            b.largest = float(b.kernels.gyration_vectors(targets, position, b.qm, b.kinds, b.params, b.scales,
-                                                         b.omega))
-        b.position = position
-        b.fresh = True
-
-    def charged(self, sim):
-        """Whether ``sim`` has a charged particle (the magnetic pass runs only then)."""
-        return self._charged(sim, self._binding(sim))
-
-    #: half_kick takes one half step per particle of the group too (see PhysicsPiece.kicks_each)
-    kicks_each = True
-
-    def half_kick(self, sim, dt_half):
-        """Half kick with the magnetic rotation (returns True), or nothing (False) when no particle is charged.
-
-        Parameters
-        ----------
-        sim : Simulation
-        dt_half : float or float64 array
-            Half step [code time]: one for every particle of ``sim._active``, or one per particle.
-        """
-        b = self._binding(sim)
-        if not self._charged(sim, b):
-            return False
-        s = sim._state
-        if b.rotation is None:
-            residual = s.get(RESIDUAL)
-            if residual is None or residual.shape != b.qm.shape:
-                residual = s[RESIDUAL] = np.zeros(b.qm.shape)
-        else:
-            residual = _NO_RESIDUAL  # a rotating push keeps no round-off residual (u changes every step)
-        self._gyration_vectors(sim, b)
-        drift = _NO_DRIFT if b.rotation is None else b.drift
-        core_lorentz.rotation_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
-                                        drift, np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._scheme)
-        return True
-
-    def drift(self, sim, dt):
-        """The particles have moved: the field at them is evaluated afresh at the next use."""
-        b = self._bindings.get(sim)
-        if b is not None:
-            b.fresh = False
-
-    def after_forces(self, sim):
-        """Block steps: the gyration vectors of the active particles at their new positions."""
-        b = self._binding(sim)
-        if self._charged(sim, b):
-            self._gyration_vectors(sim, b)
-
-    def particle_timestep(self, sim, out):
-        """Block steps: ``C_g / |omega_c|`` of each active charged particle (code time)."""
-        if self.gyration_factor is None:
-            return
-        b = self._binding(sim)
-        if not self._charged(sim, b):
-            return
-        self._gyration_vectors(sim, b)
-        core_lorentz.gyration_timestep(sim._active, b.qm, b.omega, self.gyration_factor, out)
-
-    def max_gyrofrequency(self, sim):
-        """Largest ``|omega_c|`` over the charged particles [code frequency] (0 if none)."""
-        b = self._binding(sim)
-        if not self._charged(sim, b):
-            return 0.0
-        self._gyration_vectors(sim, b)
-        return b.largest
-
-    def timestep(self, sim):
-        """``C_g / max|omega_c|`` [code time]; inf when the criterion is off or nothing is charged."""
-        if self.gyration_factor is None:
-            return np.inf
-        w = self.max_gyrofrequency(sim)
-        return self.gyration_factor / w if w > 0.0 else np.inf
-
-
-# --------------------------------------------------------------- charges
-def charge_to_mass_for_magnetisation(magnetisation, central_mass, reference_radius, field_strength):
-    """Charge-to-mass ratio that gives a dimensionless magnetisation ``omega_c / Omega_K`` at a radius.
-
-    ``q/m = (omega_c / Omega_K) Omega_K(R0) / B`` with
-    ``Omega_K(R0) = sqrt(G M / R0^3)``: a particle of this q/m at ``R0`` in a
-    field of strength ``B`` gyrates ``magnetisation`` times per orbital radian.
-
-    Parameters
-    ----------
-    magnetisation : float or array_like
-        ``omega_c / Omega_K`` (dimensionless); its sign is the sign of the
-        charge.  An array gives one ratio per entry (per particle or region).
-    central_mass : Quantity [mass]
-        ``M``.
-    reference_radius : Quantity [length]
-        ``R0``.
-    field_strength : Quantity [magnetic field] or MagneticField
-        ``B`` at ``R0``, or a preset field, whose ``reference_strength`` is used
-        (for a toroidal field, ``|B0|``: the amplitude away from the midplane).
-
-    Returns
-    -------
-    Quantity [C/kg]
-        Same shape as ``magnetisation``.
-
-    Examples
-    --------
-    >>> import astropy.units as u, diskjet
-    >>> field = diskjet.ToroidalField(B0=1 * u.mG, reference_radius=1 * u.AU, scale_height=0.05 * u.AU)
-    >>> qm = diskjet.charge_to_mass_for_magnetisation(100, 1 * u.M_sun, 1 * u.AU, field)
-    >>> round(float((qm * 1 * u.mG).to_value(1 / u.yr)), 1)   # 100 x 2 pi per year
-    628.3
-    """
-    m = np.asarray(require_quantity(magnetisation, "dimensionless", "magnetisation").to_value(
-        u.dimensionless_unscaled), dtype=np.float64)
-    mass = require_quantity(central_mass, "mass", "central_mass")
-    r0 = require_quantity(reference_radius, "length", "reference_radius")
-    if isinstance(field_strength, MagneticField):
-        b = field_strength.reference_strength
-    else:
-        b = require_quantity(field_strength, "magnetic_field", "field_strength")
-    if np.any(b.value == 0):
-        raise ValueError("field_strength must be non-zero")
-    omega_k = np.sqrt(const.G * mass / r0 ** 3)
-    return (m * omega_k / abs(b)).to(u.C / u.kg)
-
-
-def charge_to_mass_by_region(position, regions, default=0 * u.C / u.kg):
-    """Per-particle charge-to-mass ratios set region by region.
-
-    Parameters
-    ----------
-    position : Quantity [length], shape (N, 3)
-        Particle positions (passed to callable selectors).
-    regions : sequence of (selector, value)
-        ``selector`` is a boolean array (N,) or a callable
-        ``selector(position) -> bool array``; ``value`` a Quantity [C/kg],
-        scalar or (N,).  Later regions override earlier ones where they overlap.
-    default : Quantity [C/kg]
-        Value outside every region (default 0: neutral).
-
-    Returns
-    -------
-    Quantity [C/kg], shape (N,)
-
-    Examples
-    --------
-    Charge only the disk's upper half:
-
-    >>> import numpy as np, astropy.units as u, diskjet
-    >>> pos = [[1, 0, 0.1], [1, 0, -0.1]] * u.AU
-    >>> diskjet.charge_to_mass_by_region(pos, [(lambda p: p[:, 2] > 0, 1e-3 * u.C / u.kg)])
-    <Quantity [0.001, 0.   ] C / kg>
-    """
-    position = require_quantity(position, "length", "position")
-    if position.ndim != 2 or position.shape[1] != 3:
-        raise ValueError(f"position must have shape (N, 3), got {position.shape}")
-    n = position.shape[0]
-    out = np.broadcast_to(require_quantity(default, "charge_to_mass", "default").to_value(u.C / u.kg), (n,)).copy()
-    for k, entry in enumerate(regions):
-        try:
-            selector, value = entry
-        except (TypeError, ValueError):
-            raise ValueError(f"regions[{k}] must be a pair (selector, value), got {entry!r}") from None
-        mask = np.asarray(selector(position) if callable(selector) else selector, dtype=bool)
-        if mask.shape != (n,):
-            raise ValueError(f"regions[{k}]: the selector must give a boolean array of shape ({n},), "
-                             f"got shape {mask.shape}")
-        v = require_quantity(value, "charge_to_mass", f"regions[{k}] value").to_value(u.C / u.kg)
-        out[mask] = np.broadcast_to(v, (n,))[mask]
-    return out * (u.C / u.kg)
