@@ -198,7 +198,7 @@ class Lorentz(PhysicsPiece):
     def _charged(sim, b):
         # q/m is in code units already (Particles converted it); the flag is re-read only when
         # the array is replaced (particle removal, a checkpoint), since reordering permutes it in place
-        qm = sim._state.get("charge_to_mass")
+        qm = sim.state.get("charge_to_mass")
         if qm is not b.qm:
             b.qm = qm
             b.charged = qm is not None and core_lorentz.any_charged(qm)
@@ -207,11 +207,11 @@ class Lorentz(PhysicsPiece):
 
     def _gyration_vectors(self, sim, b):
         # (q/m) B at the current positions; recomputed after a drift or when the state was replaced
-        s = sim._state
+        s = sim.state
         position = s["position"]
-        targets = sim._active
+        targets = sim.active
         rotating = b.rotation is not None
-        if sim._block is not None:
+        if sim.timestepping.block:
             # block steps: an inactive particle keeps the omega (and drift) of its step's start (its opening
             # kick used it), so they are state arrays, reordered, removed and checkpointed with the particle
             omega = s.get(OMEGA)
@@ -254,12 +254,12 @@ class Lorentz(PhysicsPiece):
         ----------
         sim : Simulation
         dt_half : float or float64 array
-            Half step [code time]: one for every particle of ``sim._active``, or one per particle.
+            Half step [code time]: one for every particle of ``sim.active``, or one per particle.
         """
         b = self._binding(sim)
         if not self._charged(sim, b):
             return False
-        s = sim._state
+        s = sim.state
         if b.rotation is None:
             residual = s.get(RESIDUAL)
             if residual is None or residual.shape != b.qm.shape:
@@ -268,7 +268,7 @@ class Lorentz(PhysicsPiece):
             residual = _NO_RESIDUAL  # a rotating push keeps no round-off residual (u changes every step)
         self._gyration_vectors(sim, b)
         drift = _NO_DRIFT if b.rotation is None else b.drift
-        core_lorentz.rotation_half_kick(sim._active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
+        core_lorentz.rotation_half_kick(sim.active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
                                         drift, np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._scheme)
         return True
 
@@ -292,7 +292,7 @@ class Lorentz(PhysicsPiece):
         if not self._charged(sim, b):
             return
         self._gyration_vectors(sim, b)
-        core_lorentz.gyration_timestep(sim._active, b.qm, b.omega, self.gyration_factor, out)
+        core_lorentz.gyration_timestep(sim.active, b.qm, b.omega, self.gyration_factor, out)
 
     def max_gyrofrequency(self, sim):
         """Largest ``|omega_c|`` over the charged particles [code frequency] (0 if none)."""
