@@ -658,7 +658,7 @@ class FieldSum(MagneticField):
 
     def to_dict(self):
         """The terms' parameters, as ``{"terms": [{"type": ..., ...}, ...]}``."""
-        return {"terms": [dict(type=type(f).__name__, **f.to_dict()) for f in self.terms]}
+        return {"terms": [f.typed_dict() for f in self.terms]}
 
 
 class CustomField(MagneticField):

@@ -43,6 +43,10 @@ class FieldPiece(PhysicsPiece):
 
     profile_name = "magnetic"
 
+    def typed_dict(self):
+        """``{"type": class name, parameters ...}``: the field as files store it (inside a push or a sum)."""
+        return dict(type=type(self).__name__, **self.to_dict())
+
     def _pusher(self):
         pusher = self.__dict__.get("_default_pusher")
         if pusher is None:
@@ -167,7 +171,7 @@ class Lorentz(PhysicsPiece):
     def to_dict(self):
         """Push settings and the field (``{"type": ..., parameters ...}``), for files."""
         out = super().to_dict()
-        out["field"] = dict(type=type(self.field).__name__, **self.field.to_dict())
+        out["field"] = self.field.typed_dict()
         return out
 
     def bind(self, sim):

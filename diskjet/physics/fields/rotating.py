@@ -78,5 +78,5 @@ class RotatingField(MagneticField):
     def to_dict(self):
         """The rotation and the wrapped field (``{"type": ..., parameters ...}``)."""
         out = super().to_dict()
-        out["field"] = dict(type=type(self.field).__name__, **self.field.to_dict())
+        out["field"] = self.field.typed_dict()
         return out
