@@ -32,7 +32,7 @@ NAMEDTUPLE_API = {"_replace", "_asdict", "_fields", "_make", "_field_defaults"}
 REASON = re.compile(r"#\s*private:\s*\S")
 
 #: modules that still use other modules' private names, while the restructuring that removes them is under way
-PENDING = {"diskjet.physics.fields"}
+PENDING = set()
 
 
 def package_modules():
