@@ -44,11 +44,15 @@ class RunResult:
         return self.simulation.profile.table(total=self._total())
 
     def _total(self):
-        # the passes of earlier sessions (restarts) plus this call's wall time outside them
-        profile = self.simulation.profile
-        if self.run_seconds is None:
-            return None
-        return sum(profile.seconds.values()) - profile.session_start + self.run_seconds
+        return profile_total(self.simulation.profile, self.run_seconds)
+
+
+def profile_total(profile, run_seconds):
+    """Wall-clock seconds of a run [s]: this call's (``run_seconds``, passes included) plus the passes of
+    earlier sessions (a restarted run), or None without ``run_seconds``."""
+    if run_seconds is None:
+        return None
+    return profile.session_start + run_seconds
 
 
 def output_unit(scene, kind, units):
@@ -193,9 +197,7 @@ class DiagnosticsOutput:
         """
         if sim is not None:
             profile = sim.profile
-            total = None if run_seconds is None else (sum(profile.seconds.values()) - profile.session_start
-                                                      + run_seconds)
-            self.writer.set_attributes(profile.attributes(total))
+            self.writer.set_attributes(profile.attributes(profile_total(profile, run_seconds)))
         self.writer.close()
 
 

@@ -30,9 +30,11 @@ def test_timer_adds_laps_and_tabulates_them():
 @pytest.mark.parametrize("block", ["false", "true"])
 def test_run_prints_the_table_and_writes_it_into_the_diagnostics(tmp_path, capsys, block):
     out = tmp_path / "run"
+    started = time.perf_counter()
     assert main(["run", "-o", str(out), "-q", "--no-plots", "--set", "n_particles=300",
                  "--set", 'run.t_end="0.02 yr"', "--set", "run.n_snapshots=1", "--set",
                  f"run.block={block}"]) == 0
+    wall = time.perf_counter() - started
     printed = capsys.readouterr().out
     assert "time per pass:" in printed
     table = printed.split("time per pass:\n", 1)[1]
@@ -43,4 +45,12 @@ def test_run_prints_the_table_and_writes_it_into_the_diagnostics(tmp_path, capsy
         total = float(ds.getncattr("profile_total_seconds"))
         assert seconds["density"] > 0 and seconds["forces"] > 0 and seconds["io"] > 0
         assert sum(seconds.values()) <= total * (1 + 1e-9)
+        assert total <= wall  # the run's own wall time, within the call's
         assert ds.getncattr("profile").splitlines()[0].split() == ["pass", "seconds", "share"]
+    # the printed passes and "other" add up to the total, which is the run's wall time (each pass counted once)
+    lines = table.strip().splitlines()
+    end = next(k for k, line in enumerate(lines) if line.startswith("total"))
+    rows = [line.split() for line in lines[1:end + 1]]
+    printed_total = float(rows[-1][1])
+    assert rows[-1][0] == "total" and printed_total <= wall
+    assert sum(float(row[1]) for row in rows[:-1]) == pytest.approx(printed_total, abs=1e-3 * len(rows))
