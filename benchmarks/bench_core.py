@@ -55,19 +55,17 @@ def measure(sim, repeats):
 
     def density():
         core_density.density_pass(tree.leaves, every, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
-                                  hydro.kernel_id, hydro.support, hydro.h_fact, hydro.h_tolerance, 50,
-                                  tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
-                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
+                                  (hydro.kernel_id, hydro.support, hydro.h_fact, hydro.h_tolerance, 50),
+                                  tree.arrays, s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
                                   np.zeros(0))
 
     def forces():
         core_forces.hydro_force_pass(tree.leaves, every, s["position"], s["velocity"], s["mass"],
                                      s["smoothing_length"],
-                                     s["support_radius"], s["density"], s["omega"], s["pressure"],
-                                     s["sound_speed"], s["internal_energy"], s["alpha"], hydro.kernel_id, True,
-                                     1.0, 2.0, 0.0, True, False, tree.start, tree.count, tree.next, tree.lower,
-                                     tree.upper, tree.rmax, tree.period, s["acceleration"], s["du_dt"],
-                                     s["vsig_max"], 0.0, np.zeros(0), np.zeros(0))
+                                     s["support_radius"], (s["density"], s["omega"], s["pressure"],
+                                                           s["sound_speed"], s["internal_energy"], s["alpha"]),
+                                     (hydro.kernel_id, True, 1.0, 2.0, 0.0, True, False), tree.arrays,
+                                     (s["acceleration"], s["du_dt"], s["vsig_max"]), (0.0, np.zeros(0), np.zeros(0)))
 
     return {
         "tree": median_time(tree_build, repeats),

@@ -147,8 +147,9 @@ def _leaf_buffers(cap):
 
 
 @njit(cache=True)
-def _regather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2):
-    # per-particle search when a smoothing length outgrows the leaf's candidate list
+def _regather(i, radius, pos, tree, idx, r2):
+    # per-particle search when a smoothing length outgrows the leaf's candidate list (tree: Tree.arrays)
+    start, count, nxt, lower, upper, rmax, period = tree
     nfound = gather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2)
     if nfound > idx.size:
         idx = np.empty(2 * nfound, dtype=np.int64)
@@ -158,17 +159,18 @@ def _regather(i, radius, pos, start, count, nxt, lower, upper, period, idx, r2):
 
 
 @njit(cache=True)
-def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations, pos, mass,
-             start, count, nxt, lower, upper, period, idx, r2, nfound, cache_radius):
+def _solve_h(i, h_start, m_i, h_solve, pos, mass, tree, idx, r2, nfound, cache_radius):
     """Newton-Raphson (then bisection) for h_i.
 
-    Returns ``(h, converged, rho_sum, drho_dh, idx, r2, nfound)`` with the sums at the returned h.
+    ``h_solve`` and ``tree`` are those of :func:`density_pass`.  Returns
+    ``(h, converged, rho_sum, drho_dh, idx, r2, nfound)`` with the sums at the returned h.
     """
+    kernel, support, h_fact, tolerance, max_iterations = h_solve
     hi = h_start
     for it in range(max_iterations):
         if support * hi > cache_radius:
             cache_radius = _CACHE_MARGIN * support * hi
-            nfound, idx, r2 = _regather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
+            nfound, idx, r2 = _regather(i, cache_radius, pos, tree, idx, r2)
         rho_sum, drho_dh = _sums(kernel, hi, support, idx, r2, nfound, mass)
         rho_h = m_i * (h_fact / hi) ** 3
         f = rho_sum - rho_h
@@ -193,7 +195,7 @@ def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations
     for expand in range(200):
         if support * h_hi > cache_radius:
             cache_radius = _CACHE_MARGIN * support * h_hi
-            nfound, idx, r2 = _regather(i, cache_radius, pos, start, count, nxt, lower, upper, period, idx, r2)
+            nfound, idx, r2 = _regather(i, cache_radius, pos, tree, idx, r2)
         rho_sum, drho_dh = _sums(kernel, h_hi, support, idx, r2, nfound, mass)
         if rho_sum - m_i * (h_fact / h_hi) ** 3 > 0.0:
             break
@@ -213,11 +215,15 @@ def _solve_h(i, h_start, m_i, kernel, support, h_fact, tolerance, max_iterations
 
 
 @njit(parallel=True, error_model="numpy", cache=True)
-def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tolerance, max_iterations,
-                 start, count, nxt, lower, upper, rmax, period,
-                 rho, omega, div_v, n_neighbours, status, zeta_omega):
+def density_pass(leaves, active, pos, vel, mass, h, h_solve, tree, rho, omega, div_v, n_neighbours, status,
+                 zeta_omega):
     """Update ``h``, ``rho``, ``omega``, ``div_v`` and ``n_neighbours`` of the particles in ``leaves`` in place.
 
+    ``h_solve`` is ``(kernel, support, h_fact, tolerance, max_iterations)``:
+    the kernel id of :mod:`diskjet.core.kernels`, its support in units of
+    ``h``, the ``h_fact`` of ``rho = m (h_fact / h)^3``, the relative
+    tolerance on ``h`` and the Newton iterations before the bisection.
+    ``tree`` is :attr:`diskjet.core.tree.Tree.arrays`.
     ``active`` is a boolean array (N,) that picks the particles of those
     leaves to update (block time steps), or an empty array for all of them.
     The tree's ``rmax`` must hold the support radii of the current ``h``.
@@ -227,6 +233,8 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
     kernel softening with this kernel [length^3/mass] (self-gravity's grad-h
     term, from the same neighbours); size 0 skips it.
     """
+    kernel, support, h_fact, tolerance, max_iterations = h_solve
+    start, count, nxt, lower, upper, rmax, period = tree
     n_leaves = leaves.size
     n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     some = active.size == pos.shape[0]
@@ -294,8 +302,7 @@ def density_pass(leaves, active, pos, vel, mass, h, kernel, support, h_fact, tol
                     hi = h_new
                 if not converged:
                     hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(
-                        i, hi, mass[i], kernel, support, h_fact, tolerance, max_iterations, pos, mass, start, count,
-                        nxt, lower, upper, period, idx, r2, nfound, cache_radius)
+                        i, hi, mass[i], h_solve, pos, mass, tree, idx, r2, nfound, cache_radius)
                     rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
                                                                     pos, vel, period)
                     leaf_rows = False  # ... and now particles idx

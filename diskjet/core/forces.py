@@ -60,26 +60,52 @@ def _leaf_buffers(cap):
 
 
 @njit(parallel=True, error_model="numpy", cache=True)
-def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, rho, omega, pressure, sound_speed, u, alpha,
-                     kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs,
-                     start, count, nxt, lower, upper, rmax, period,
-                     acc, du_dt, vsig_max, grav_G, zeta_omega, grav_pot):
-    """Add to ``acc``; overwrite ``du_dt`` (if ``energy_on``) and ``vsig_max`` of the particles in ``leaves``.
+def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity):
+    """Add to the acceleration; overwrite ``du_dt`` (if energy is on) and ``vsig_max`` of the particles in ``leaves``.
 
-    ``active`` is a boolean array (N,) that picks the particles of those
-    leaves to update (block time steps), or an empty array for all of them.
-
-    With ``all_pairs`` the viscosity acts on receding pairs too (a shear
-    viscosity for disks, Lodato & Price 2010); it stays dissipative.
-    ``radius`` is each particle's support radius ``support * h`` (the tree's
-    ``rmax`` is built from it).  ``alpha`` holds per-particle viscosity parameters when a switch is used
-    (``alpha.size == pos.shape[0]``); otherwise ``alpha_constant`` applies to all.
-
-    With ``grav_G > 0`` the softened part of self-gravity is added too (see
-    the module docstring; ``kernel`` softens it): ``zeta_omega`` (size N, or
-    0 without the grad-h term) and ``grav_pot`` (size N), whose entries of
-    the updated particles are overwritten with the pairs' potential.
+    Parameters
+    ----------
+    leaves : int64 array
+        The leaves whose particles are updated.
+    active : bool array (N,) or (0,)
+        Picks the particles of those leaves to update (block time steps); empty: all of them.
+    pos, vel, mass, h : arrays (N, 3), (N, 3), (N,), (N,)
+        Positions [length], velocities [length/time], masses [mass], smoothing lengths [length].
+    radius : array (N,)
+        Each particle's support radius ``support * h`` [length] (the tree's ``rmax`` is built from it).
+    gas : tuple
+        ``(density, omega, pressure, sound_speed, u, alpha)``, arrays (N,):
+        density [mass/length^3], grad-h term Omega, pressure
+        [mass/(length time^2)], sound speed [length/time], specific internal
+        energy [length^2/time^2] (read with an energy equation only) and
+        per-particle viscosity parameters (read when ``alpha.size == N``, a
+        viscosity switch; otherwise the constant ``alpha`` of ``hydro`` applies to all).
+    hydro_constants : tuple
+        ``(kernel, viscosity_on, alpha, beta, conductivity_alpha, energy_on, all_pairs)``:
+        kernel id (:mod:`diskjet.core.kernels`), whether artificial viscosity
+        acts, its constant alpha and beta, the artificial conductivity's
+        alpha_u (0: none), whether an energy equation is evolved, and whether
+        the viscosity acts on receding pairs too (a shear viscosity for disks,
+        Lodato & Price 2010; it stays dissipative).
+    tree : tuple
+        :attr:`diskjet.core.tree.Tree.arrays`.
+    out : tuple
+        ``(acc, du_dt, vsig_max)``: acceleration (N, 3) [length/time^2],
+        *added* to; energy rate (N,) [length^2/time^3], overwritten with
+        ``energy_on``; largest signal velocity (N,) [length/time], overwritten.
+    self_gravity : tuple
+        ``(G, zeta_omega, potential)``: with ``G > 0`` (code units) the
+        softened part of self-gravity is added too (see the module docstring;
+        the hydro kernel softens it); ``zeta_omega`` (size N, or 0 without the
+        grad-h term) [length^3/mass] and ``potential`` (size N), whose entries
+        of the updated particles are overwritten with the pairs' potential
+        [length^2/time^2].
     """
+    rho, omega, pressure, sound_speed, u, alpha = gas
+    kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs = hydro_constants
+    start, count, nxt, lower, upper, rmax, period = tree
+    acc, du_dt, vsig_max = out
+    grav_G, zeta_omega, grav_pot = self_gravity
     n_leaves = leaves.size
     n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
     per_particle_alpha = alpha.size == pos.shape[0]

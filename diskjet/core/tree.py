@@ -442,7 +442,18 @@ class Tree:
 
     @property
     def arrays(self):
-        """The arrays a compiled walk takes, in order."""
+        """The tree as the one argument a compiled pass takes.
+
+        Returns
+        -------
+        tuple
+            ``(start, count, next, lower, upper, rmax, period)``: node particle
+            ranges (int64), next-sibling links (int64), node boxes [length]
+            (n_nodes, 3), largest support radius [length] and periods
+            [length] (3,).  The tuple holds the current array objects (made at
+            each call, so it follows :meth:`refit`, which assigns new boxes,
+            and :meth:`update_radii`, which writes ``rmax`` in place).
+        """
         return self.start, self.count, self.next, self.lower, self.upper, self.rmax, self.period
 
 

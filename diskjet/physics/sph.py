@@ -49,6 +49,9 @@ class SPHPasses:
         EOS id of :mod:`diskjet.core.eos`.
     eos_params : ndarray
         The EOS's code-unit parameters.
+    hydro_constants : tuple
+        ``(kernel id, viscosity on, alpha, beta, conductivity alpha_u, energy on, all pairs)``
+        of :func:`diskjet.core.forces.hydro_force_pass` (code units).
     no_energy : ndarray
         Stand-in (one zero) for the energy arrays of runs that do not evolve it.
     timesteps : ndarray (N,)
@@ -85,6 +88,8 @@ class SPHPasses:
         self.beta = visc.beta if visc is not None else 0.0
         self.all_pairs = bool(visc is not None and (visc.all_pairs or self.disk_viscosity))
         self.conductivity_alpha = hydro.conductivity.alpha_u if hydro.conductivity is not None else 0.0
+        self.hydro_constants = (hydro.kernel_id, self.viscosity_on, self.alpha_constant, self.beta,
+                                self.conductivity_alpha, self.energy_on, self.all_pairs)
         self.no_alpha = np.zeros(1)
         self.no_energy = np.zeros(1)
         self.no_zeta = np.zeros(0)  # no self-gravity grad-h term: the density pass skips it
@@ -144,10 +149,9 @@ class SPHPasses:
         clock = wallclock.perf_counter()
         if threads is not None:
             threads.heavy()
-        core_density.density_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
-                                  hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, H_ITERATIONS,
-                                  tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax, tree.period,
-                                  s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
+        h_solve = (hydro.kernel_id, support, hydro.h_fact, hydro.h_tolerance, H_ITERATIONS)
+        core_density.density_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"], h_solve,
+                                  tree.arrays, s["density"], s["omega"], s["div_v"], s["n_neighbours"], s["status"],
                                   s.get("zeta_omega", self.no_zeta))
         if threads is not None:
             threads.light()
@@ -175,13 +179,10 @@ class SPHPasses:
                 grav_G, zeta, grav_pot = terms
         if threads is not None:
             threads.heavy()
+        gas = (s["density"], s["omega"], s["pressure"], s["sound_speed"], internal_energy, alpha)
         core_forces.hydro_force_pass(leaves, mask, s["position"], velocity, s["mass"], s["smoothing_length"],
-                                     s["support_radius"], s["density"], s["omega"], s["pressure"],
-                                     s["sound_speed"], internal_energy, alpha, hydro.kernel_id,
-                                     self.viscosity_on, self.alpha_constant, self.beta,
-                                     self.conductivity_alpha, self.energy_on, self.all_pairs,
-                                     tree.start, tree.count, tree.next, tree.lower, tree.upper, tree.rmax,
-                                     tree.period, s["acceleration"], du_dt, s["vsig_max"], grav_G, zeta, grav_pot)
+                                     s["support_radius"], gas, self.hydro_constants, tree.arrays,
+                                     (s["acceleration"], du_dt, s["vsig_max"]), (grav_G, zeta, grav_pot))
         if threads is not None:
             threads.light()
         sim.profile.lap("forces", clock)
