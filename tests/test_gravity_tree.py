@@ -74,9 +74,8 @@ def tree_forces(pos, mass, keys, theta, quadrupole=True, mode=softening.NEWTON, 
     groups = g.walk_groups(tree.count, tree.next, g.GROUP_SIZE)
     acc = np.zeros((n, 3))
     pot = np.zeros(n)
-    interactions = g.tree_gravity(groups, pos, mass, soft, mode, eps, 1.0, np.zeros(0), 0.0, tree.start,
-                                  tree.count, tree.next, tree.rmax, node_box, node_data, acc, pot,
-                                  np.zeros(0))
+    interactions = g.tree_gravity(groups, pos, mass, soft, mode, eps, 1.0, np.zeros(0), 0.0, tree.arrays,
+                                  node_box, node_data, acc, pot, np.zeros(0))
     return acc, pot, interactions
 
 

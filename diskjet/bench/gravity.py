@@ -59,9 +59,8 @@ def diskjet_forces(pos, mass, theta):
     groups = g.walk_groups(tree.count, tree.next, g.GROUP_SIZE)
     acc = np.zeros((n, 3))
     pot = np.zeros(n)
-    interactions = g.tree_gravity(groups, p, m, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), 0.0, tree.start,
-                                  tree.count, tree.next, tree.rmax, node_box, node_data, acc, pot,
-                                  np.zeros(0))
+    interactions = g.tree_gravity(groups, p, m, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), 0.0, tree.arrays,
+                                  node_box, node_data, acc, pot, np.zeros(0))
     seconds = time.perf_counter() - started
     out = np.empty_like(acc)
     out[order] = acc

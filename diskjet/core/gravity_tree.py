@@ -192,10 +192,12 @@ def walk_groups(count, nxt, group_size):
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True)
-def _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count, nxt, rmax, node_box, node_data,
-                scale_length, scale_mass, nd, pd):
+def _walk_group(grp, reach_g, particles, mode, tree, node_box, node_data, far_scale, nd, pd):
     """Interaction lists of one group: accepted nodes into ``nd``, particles of opened leaves into ``pd``.
 
+    ``particles`` is ``(pos, mass, soft, zeta_omega)`` of :func:`tree_gravity`,
+    ``tree`` is :attr:`diskjet.core.tree.Tree.arrays` and ``far_scale`` is
+    ``(scale_length, scale_mass)``, the units of the single-precision lists.
     ``nd`` (float32) holds centres of mass relative to the group's centre in
     units of ``scale_length``, masses in units of ``scale_mass`` and
     quadrupoles in ``scale_mass scale_length^2``: single precision is ample
@@ -207,6 +209,9 @@ def _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count, n
     lists are never reallocated inside the walk: a reassigned array in the
     loop would cost reference counting at every visited node.
     """
+    pos, mass, soft, zeta_omega = particles
+    start, count, nxt, lower, upper, rmax, period = tree
+    scale_length, scale_mass = far_scale
     n_nodes = start.size
     correct = zeta_omega.size == pos.shape[0]
     node_cap = nd.shape[1]
@@ -347,10 +352,17 @@ def _point_masses(xi, yi, zi, pts, n, eps2):
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True)
-def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                  node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot, pairs_elsewhere,
-                  pot_pairs):
-    # forces on the particles of one group from its interaction lists
+def _group_forces(grp, n_list, p_list, particles, law, reach_g, tree, node_box, far_scale, lists, out,
+                  pairs_elsewhere, pot_pairs):
+    # forces on the particles of one group from its interaction lists; particles, tree and far_scale as in
+    # _walk_group, law = (mode, eps, G), lists = (nd, pd, pn, pf, sel, near_r2) (tree_gravity's buffers),
+    # out = (acc, pot)
+    pos, mass, soft, zeta_omega = particles
+    mode, eps, G = law
+    start, count, nxt, lower, upper, rmax, period = tree
+    scale_length, scale_mass = far_scale
+    nd, pd, pn, pf, sel, near_r2 = lists
+    acc, pot = out
     correct = zeta_omega.size == pos.shape[0]
     eps2 = eps * eps if mode == PLUMMER else 0.0
     support = kernel_support(mode)
@@ -465,8 +477,8 @@ def _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega
 
 
 @njit(parallel=True, cache=True)
-def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, start, count, nxt, rmax,
-                 node_box, node_data, acc, pot, pot_pairs):
+def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, tree, node_box, node_data, acc, pot,
+                 pot_pairs):
     """Barnes-Hut self-gravity of all particles (monopole + quadrupole), walked per group.
 
     Parameters
@@ -486,7 +498,8 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
     min_reach : float
         Softened interactions reach at least this far [length] (the tree's ``rmax``
         may come from another set of radii).
-    start, count, nxt, rmax : tree arrays (:class:`diskjet.core.tree.Tree`)
+    tree : tuple
+        :attr:`diskjet.core.tree.Tree.arrays` (its ``start``, ``count``, ``next`` and ``rmax`` are read).
     node_box, node_data : from :func:`pack_nodes` (the opening angle and moments)
     acc : (N, 3) array
         ``a`` is *added* [length/time^2].
@@ -505,6 +518,10 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
     interactions : int
         Number of particle-node plus particle-particle interactions evaluated.
     """
+    start, count, nxt, lower, upper, rmax, period = tree
+    particles = (pos, mass, soft, zeta_omega)
+    law = (mode, eps, G)
+    out = (acc, pot)
     total = 0
     # units of the single-precision far field: the root's size and mass
     scale_length = max(node_box[0, 3] - node_box[0, 0], node_box[0, 4] - node_box[0, 1],
@@ -512,6 +529,7 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
     if scale_length <= 0.0:
         scale_length = 1.0
     scale_mass = node_data[0, 3]
+    far_scale = (scale_length, scale_mass)
     pairs_elsewhere = mode >= 0 and pot_pairs.size == pos.shape[0]
     n_chunks = (groups.size + _GROUP_CHUNK - 1) // _GROUP_CHUNK
     for chunk in prange(n_chunks):
@@ -525,8 +543,7 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
         for gi in range(chunk * _GROUP_CHUNK, min((chunk + 1) * _GROUP_CHUNK, groups.size)):
             grp = groups[gi]
             reach_g = max(rmax[grp], min_reach)
-            n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count, nxt,
-                                         rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
+            n_list, p_list = _walk_group(grp, reach_g, particles, mode, tree, node_box, node_data, far_scale, nd, pd)
             while n_list < 0:
                 nd = np.empty((10, 2 * nd.shape[1]), dtype=np.float32)
                 pd = np.empty((6, 2 * pd.shape[1]))
@@ -534,11 +551,10 @@ def tree_gravity(groups, pos, mass, soft, mode, eps, G, zeta_omega, min_reach, s
                 sel = np.empty(pd.shape[1], dtype=np.int64)
                 near_r2 = np.empty(pd.shape[1])
                 pf = np.empty((4, pd.shape[1]), dtype=np.float32)
-                n_list, p_list = _walk_group(grp, reach_g, pos, mass, soft, mode, zeta_omega, start, count,
-                                             nxt, rmax, node_box, node_data, scale_length, scale_mass, nd, pd)
-            _group_forces(grp, n_list, p_list, pos, mass, soft, mode, eps, G, zeta_omega, reach_g, start, count,
-                          node_box, scale_length, scale_mass, nd, pd, pn, pf, sel, near_r2, acc, pot,
-                          pairs_elsewhere, pot_pairs)
+                n_list, p_list = _walk_group(grp, reach_g, particles, mode, tree, node_box, node_data, far_scale,
+                                             nd, pd)
+            _group_forces(grp, n_list, p_list, particles, law, reach_g, tree, node_box, far_scale,
+                          (nd, pd, pn, pf, sel, near_r2), out, pairs_elsewhere, pot_pairs)
             total += count[grp] * (n_list + p_list)
     return total
 

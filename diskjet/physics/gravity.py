@@ -721,7 +721,7 @@ class SelfGravity(PhysicsPiece):
             pairs = self._pot_pairs if self._pairs_in_hydro and self._pot_pairs.size == n else self._no_array
             self.interactions = core_tree.tree_gravity(
                 groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
-                tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot, pairs)
+                tree.arrays, node_box, node_data, acc, self._pot, pairs)
             if mask is not None:
                 s["acceleration"][sim.active] += acc[sim.active]
         self._energy = core_direct.potential_energy(s["mass"], self._pot)
