@@ -90,8 +90,7 @@ def test_limiter_wakes_the_neighbours_of_a_short_step():
                                   (no_flags, active_leaves)):
         b, s, e = bins.copy(), start.copy(), end.copy()
         woken_end = np.full(n, -1, dtype=np.int64)
-        woken = timebins.limiter(tree.leaves, active, now, levels, 2, pos, radius, tree.start, tree.count,
-                                 tree.next, tree.lower, tree.upper, tree.rmax, tree.period, b, s, e, woken_end,
+        woken = timebins.limiter(tree.leaves, active, now, levels, 2, pos, radius, tree.arrays, b, s, e, woken_end,
                                  within_reach, sources)
         assert woken == near.sum() > 0
         assert np.all(b[near] == 4) and np.all(b[~near & (np.arange(n) != centre)] == 0)

@@ -105,9 +105,16 @@ def cap_desired(dt, bins, dt_top):
 
 
 @njit(parallel=True, cache=True)
-def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, radius, vel, acc, tick_start,
-                      tick_end, vel_out, energy, u, du_dt, u_out):
+def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, radius, tick_start, tick_end, velocity,
+                      energy):
     """Bring the particles ``idx`` to tick ``now``: what an active particle reads of its neighbours.
+
+    ``velocity`` is ``(vel, acc, vel_out)`` (velocity [length/time],
+    acceleration [length/time^2], predicted velocity, written) and ``energy``
+    is ``(energy_on, u, du_dt, u_out)`` (whether there is an energy equation,
+    specific internal energy [length^2/time^2], its rate, predicted energy,
+    written; the arrays are read only with ``energy_on``); ``tick`` is the
+    code time of one tick.
 
     - ``h *= exp(div_v dt / 3)`` and ``rho`` with it (continuity, ``rho h^3``
       kept), ``dt`` the time since ``tick_predicted``, which is set to ``now``;
@@ -119,9 +126,11 @@ def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, ra
       the half-kicked velocity of the particle's current step, so for a
       particle whose step ends at ``now`` this is the KDK prediction
       ``v_1/2 + a dt/2``, for the others the velocity at ``now`` to first
-      order; ``u_out`` from ``u`` and ``du_dt`` alike (only with ``energy``,
+      order; ``u_out`` from ``u`` and ``du_dt`` alike (only with ``energy_on``,
       an energy equation).
     """
+    vel, acc, vel_out = velocity
+    energy_on, u, du_dt, u_out = energy
     for a in prange(idx.size):
         i = idx[a]
         d = div_v[i] * ((now - tick_predicted[i]) * tick)
@@ -134,7 +143,7 @@ def predict_particles(idx, now, tick, support, h, rho, div_v, tick_predicted, ra
         f = ((now - tick_start[i]) - 0.5 * (tick_end[i] - tick_start[i])) * tick
         for k in range(3):
             vel_out[i, k] = vel[i, k] + acc[i, k] * f
-        if energy:
+        if energy_on:
             u_out[i] = u[i] + du_dt[i] * f
 
 
@@ -347,9 +356,10 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
 
 
 @njit(inline="always", cache=True)
-def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start, count, lower, upper, rmax,
-                 period):
+def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree):
     # the bins that the sources (mask) of leaf ``node`` ask of the particles s .. s + c - 1 within reach
+    # (tree: Tree.arrays)
+    start, count, nxt, lower, upper, rmax, period = tree
     for k in range(c):
         j = s + k
         if required <= need[k]:
@@ -370,8 +380,8 @@ def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, rad
 
 
 @njit(parallel=True, cache=True)
-def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count, nxt, lower, upper, rmax, period,
-            bins, tick_start, tick_end, woken_end, within_reach, sources):
+def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, tick_start, tick_end, woken_end,
+            within_reach, sources):
     """Saitoh & Makino (2009) limiter: no particle more than ``levels_apart`` bins above a neighbour's.
 
     The particles that start a step now are the sources: a neighbour of one of
@@ -392,7 +402,8 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
         Current tick, number of levels, largest allowed difference of bins.
     pos, radius : arrays
         Positions [length] and support radii [length] (the tree's ``rmax`` is built from them).
-    start, count, nxt, lower, upper, rmax, period : tree arrays
+    tree : tuple
+        :attr:`diskjet.core.tree.Tree.arrays`.
     bins, tick_start, tick_end : int64 arrays (N,)
         Updated: an inactive particle that must wake gets the required bin
         and a step that ends at the next step of the bin that woke it.
@@ -414,6 +425,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
     int
         Number of particles woken.
     """
+    start, count, nxt, lower, upper, rmax, period = tree
     top = np.int64(1) << np.int64(n_levels - 1)
     n_nodes = start.size
     # the pass reads the bins as they were (``given``) and writes the raised ones: no cascade within a pass, and
@@ -480,8 +492,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
                     required = node_max[node] - levels_apart
                     reach = max(rmax[leaf], rmax[node])
                     if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
-                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start,
-                                     count, lower, upper, rmax, period)
+                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree)
         else:
             node = 0
             while node < n_nodes:
@@ -489,8 +500,7 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, start, count
                 reach = max(rmax[leaf], rmax[node])
                 if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
                     if nxt[node] == node + 1:
-                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, start,
-                                     count, lower, upper, rmax, period)
+                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree)
                         node = nxt[node]
                     else:
                         node += 1

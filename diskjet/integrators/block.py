@@ -296,8 +296,7 @@ class BlockSteps(Integrator):
             self._woken_end = np.full(sim.n, -1, dtype=np.int64)  # kept at -1 between calls
         flags = self._no_flags if within_reach is None else within_reach
         n_woken = core_timebins.limiter(tree.leaves, mask, now, self.levels, self.apart, s["position"],
-                                        s["support_radius"], tree.start, tree.count, tree.next, tree.lower,
-                                        tree.upper, tree.rmax, tree.period, s["time_bin"], s["tick_start"],
+                                        s["support_radius"], tree.arrays, s["time_bin"], s["tick_start"],
                                         s["tick_end"], self._woken_end, flags,
                                         sources if sources is not None and sources.size <= LIMITER_LIST_MAX
                                         else self._no_leaves)
@@ -471,9 +470,9 @@ class BlockSteps(Integrator):
                 none = hydro.passes.no_energy
                 u_base, du_dt, u_eval = none, none, s.get("internal_energy", none)
             core_timebins.predict_particles(read, now, tick, hydro.support, s["smoothing_length"], s["density"],
-                                            s["div_v"], s["tick_predicted"], s["support_radius"], s["velocity"],
-                                            s["acceleration"], s["tick_start"], s["tick_end"],
-                                            s["velocity_predicted"], energy_on, u_base, du_dt, u_eval)
+                                            s["div_v"], s["tick_predicted"], s["support_radius"], s["tick_start"],
+                                            s["tick_end"], (s["velocity"], s["acceleration"], s["velocity_predicted"]),
+                                            (energy_on, u_base, du_dt, u_eval))
             tree.update_radii(s["support_radius"], flags)  # the radii of the particles read (every one: None)
             velocity = s["velocity_predicted"]
             sim.profile.lap("drift", clock)
