@@ -38,6 +38,10 @@ from .io.snapshots import open_snapshots  # noqa: E402
 
 __all__ += ["open_run", "open_snapshots"]
 
+from .io.views import to_yt  # noqa: E402  (yt itself is imported only when it is called)
+
+__all__ += ["to_yt"]
+
 from .sweep.combine import open_sweep  # noqa: E402  (Dask itself is imported only when a sweep runs)
 
 __all__ += ["open_sweep"]

@@ -13,6 +13,7 @@ imported (``import diskjet`` does it)::
     ds.diskjet.quantity("mass_jet_north")     # Quantity in solMass, one value per row
     ds.mass_disk.diskjet.quantity()           # the same for one DataArray
     ds.diskjet.time                           # the time coordinate as a Quantity
+    snapshots.diskjet.to_sarracen(-1)         # a snapshot as a sarracen data frame (diskjet[phantom])
 """
 from pathlib import Path
 
@@ -75,6 +76,24 @@ class DatasetQuantities:
     def time(self):
         """The ``time`` coordinate as a Quantity."""
         return self.quantity("time")
+
+    def to_sarracen(self, snapshot=-1):
+        """One snapshot of a snapshot Dataset as a sarracen data frame (:func:`diskjet.io.views.to_sarracen`).
+
+        Parameters
+        ----------
+        snapshot : int
+            Snapshot index (default the last).
+
+        Returns
+        -------
+        SarracenDataFrame
+            Phantom's layout and code units, with ``params`` (mass, hfact,
+            udist, umass, utime ...), so that ``sdf.render("rho")`` works.
+        """
+        from .views import to_sarracen  # sarracen is imported only here
+
+        return to_sarracen(self._ds, snapshot)
 
 
 @xr.register_dataarray_accessor("diskjet")
