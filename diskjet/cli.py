@@ -12,13 +12,21 @@ def _cmd_run(args):
     from .scenes import load_scene
 
     if args.restart:
-        if args.scene or args.set or args.output:
+        if args.scene or args.set or args.output or args.from_phantom:
             raise ValueError("--restart OUTDIR continues a run as it was set up; give no scene, -o or --set with it")
         result = restart_run(args.restart, progress=not args.quiet)
         name = result.simulation.__class__.__name__
     else:
+        overrides = list(args.set or [])
+        if args.from_phantom:
+            from .io.phantom import run_overrides
+
+            if args.scene:
+                raise ValueError("--from-phantom DUMP runs the accretion_disk scene from the dump; give no scene "
+                                 "with it (its parameters go with --set)")
+            overrides = run_overrides(args.from_phantom) + overrides  # the user's --set come last and win
         # the default scene is the disk and its jet
-        scene = load_scene(args.scene or "accretion_disk", overrides=args.set or [])
+        scene = load_scene(args.scene or "accretion_disk", overrides=overrides)
         outdir = args.output or "diskjet-run"
         result = run_scene(scene, outdir, overwrite=args.overwrite, progress=not args.quiet)
         name = scene.name
@@ -132,6 +140,10 @@ def build_parser():
     run.add_argument("scene", nargs="?", help="scene file (.toml) or built-in scene name (see 'diskjet scenes'); "
                                               "default: accretion_disk")
     run.add_argument("--restart", metavar="OUTDIR", help="continue the run in OUTDIR from its checkpoint")
+    run.add_argument("--from-phantom", metavar="DUMP",
+                     help="run the accretion_disk scene from a Phantom dump's gas, sinks and equation of state "
+                          "(its radii set inner_radius, outer_radius and escape_radius unless --set; needs "
+                          "pip install \"diskjet[phantom]\")")
     run.add_argument("-o", "--output", help="output directory (default: ./diskjet-run)")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a parameter, e.g. --set n_x=128 --set 'run.t_end=\"0.1 s\"'")
@@ -202,7 +214,7 @@ def main(argv=None):
         print(f"diskjet: {stop}", file=sys.stderr)
         return stop.status
     except (ValueError, FileExistsError, FileNotFoundError, TypeError, PermissionError, NotADirectoryError,
-            IsADirectoryError) as error:
+            IsADirectoryError, ImportError) as error:  # ImportError: an optional extra is not installed
         print(f"diskjet: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -19,7 +19,10 @@ The scene (and the default of ``diskjet run``):
   anchored in the disk (:class:`~diskjet.HourglassField`, each line turning
   at the Keplerian rate of its footpoint), which launches and collimates a
   magnetocentrifugal jet;
-- an open boundary at ``escape_radius``.
+- an open boundary at ``escape_radius``;
+- or, with ``initial_conditions`` (a Phantom dump), the dump's gas, sinks and
+  equation of state in place of the disk, star and infall ring
+  (:mod:`diskjet.io.phantom`), under the same field, charges and boundary.
 
 The launching mechanism of the toroidal field alone is the guiding-centre
 drift ``v_d = F x omega_c / omega_c^2``: sub-Keplerian gas (the infall ring)
@@ -92,6 +95,10 @@ PARAMETERS = (
     Parameter("escape_radius", "length", "20 AU", minimum=0, strict=True, doc="gas beyond this is removed"),
     Parameter("n_radial_bins", "integer", 24, minimum=2, doc="radius bins of the surface-density profile"),
     Parameter("seed", "integer", 1, doc="seed of the particle placement"),
+    Parameter("initial_conditions", "string", None,
+              doc="a Phantom dump to start from: its gas, sinks (star mass, accretion radius) and equation of state "
+                  "replace the scene's disk, star and infall ring (needs sarracen; a relative path is from the "
+                  "working directory)"),
 )
 
 
@@ -140,7 +147,13 @@ def disk_setup(values, units):
           default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state))
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
-    pos, vel, mass, c0 = disk_setup(values, units)
+    dump = None
+    if values["initial_conditions"] is not None:
+        dump = _read_initial_conditions(values, units)
+        values = {**values, "star_mass": dump.star_mass, "accretion_radius": dump.accretion_radius}
+        mass = dump.particles.mass
+    else:
+        pos, vel, mass, c0 = disk_setup(values, units)
     L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
     field = None
     charge = None
@@ -162,15 +175,36 @@ def build_accretion_disk(values, units, timestepping=None):
         qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"],
                                               values["reference_radius"], parts[0])
         charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
-    particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
     viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
                  if values["alpha_ss"] > 0 else None)
-    hydro = Hydro(eos=LocallyIsothermal(sound_speed=c0 * V, reference_radius=values["reference_radius"],
-                                        power_law_index=values["sound_speed_index"]),
-                  viscosity=viscosity)
-    sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping,
-                     central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
+    if dump is None:
+        particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge, units=units)
+        eos = LocallyIsothermal(sound_speed=c0 * V, reference_radius=values["reference_radius"],
+                                power_law_index=values["sound_speed_index"])
+        central_mass = CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"])
+    else:
+        particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
+    hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
+    sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping, central_mass=central_mass,
                      field=Lorentz(field, gyration_factor=values["gyration_factor"]) if field is not None else None,
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
                      boundary=OpenBoundary(escape_radius=values["escape_radius"]))
     return sim
+
+
+def _read_initial_conditions(values, units):
+    """The Phantom dump of ``initial_conditions``, checked against the scene's escape radius."""
+    from ..io.phantom import read_phantom
+
+    dump = read_phantom(values["initial_conditions"])
+    if not dump.sinks:
+        raise ValueError(f"accretion_disk.initial_conditions: {values['initial_conditions']!r} has no sink; the "
+                         f"scene needs the central star as a sink particle")
+    escape = units.to_code(values["escape_radius"], "length", "escape_radius")
+    distance = np.linalg.norm(units.to_code(dump.particles.position, "length", "position"), axis=1)
+    if np.any(distance > escape):
+        farthest = units.to_physical(float(distance.max()), "length").to(values["escape_radius"].unit)
+        raise ValueError(f"accretion_disk.escape_radius ({values['escape_radius']}) is inside the gas of "
+                         f"{values['initial_conditions']!r} ({int((distance > escape).sum())} particles beyond it, "
+                         f"the farthest at {farthest:.4g}); set escape_radius above that")
+    return dump
