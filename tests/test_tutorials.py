@@ -27,7 +27,13 @@ SHRINK = {
     "quickstart.md": [("```bash\ndiskjet run\n```",
                        "```bash\ndiskjet run -q --set n_particles=600 --set 'run.t_end=\"0.3 yr\"' "
                        "--set run.n_snapshots=2\n```")],
+    # the repository's dump, wherever the test runs
+    "tutorials/phantom_disc_to_jet.md": [('Path("tests/data/phantom/disc_ic_1e4")',
+                                          f"Path({str(DOCS.parent / 'tests/data/phantom/disc_ic_1e4')!r})")],
 }
+
+#: pages that need optional extras: page -> modules (the page's test skips without them)
+REQUIRES = {"tutorials/phantom_disc_to_jet.md": ("sarracen", "yt")}
 
 #: pages and whether they are slow (run with ``-m slow``)
 PAGES = {
@@ -37,6 +43,7 @@ PAGES = {
     "tutorials/shock_tube_and_sedov.md": False,
     "tutorials/orbits_with_rebound.md": False,
     "tutorials/parameter_study.md": False,
+    "tutorials/phantom_disc_to_jet.md": False,
 }
 
 
@@ -81,6 +88,8 @@ def one_thread(tmp_path, monkeypatch):
 @pytest.mark.parametrize("page", [pytest.param(p, marks=[pytest.mark.slow] if slow else [])
                                   for p, slow in PAGES.items()])
 def test_tutorial_runs(page):
+    for module in REQUIRES.get(page, ()):
+        pytest.importorskip(module, reason=f'{page} needs the optional extras: pip install -e ".[phantom,yt]"')
     run_page(page)
 
 
