@@ -334,7 +334,8 @@ def read_phantom(path, units=None):
     eos = _eos(header, dump_units, gas.columns, where, dropped)
     sinks = _sinks(sink_frame, dump_units, where, dropped)
     L, V, M = (dump_units.unit(kind) for kind in ("length", "velocity", "mass"))
-    column = {name: gas[name].to_numpy(dtype=np.float64) for name in gas.columns if name in _READ - {"iorig"}}
+    column = {name: gas[name].to_numpy(dtype=np.float64) for name in gas.columns
+              if name in _READ - {"iorig", "itype"}}
     mass = column["mass"] if "mass" in column else float(header.get("mass", header.get("massoftype")))
     ids = None
     if "iorig" in gas.columns:
