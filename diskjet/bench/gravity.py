@@ -45,6 +45,7 @@ def diskjet_forces(pos, mass, theta):
         Particle-node plus particle-particle interactions.
     """
     from ..core import gravity_tree as g
+    from ..core.softening import NEWTON
     from ..core.tree import Tree, sort_order
     from ..physics.gravity import GRAVITY_LEAF_SIZE
 
@@ -59,7 +60,7 @@ def diskjet_forces(pos, mass, theta):
     groups = g.walk_groups(tree.count, tree.next, g.GROUP_SIZE)
     acc = np.zeros((n, 3))
     pot = np.zeros(n)
-    interactions = g.tree_gravity(groups, p, m, np.zeros(1), g.NEWTON, 0.0, 1.0, np.zeros(0), 0.0, tree.arrays,
+    interactions = g.tree_gravity(groups, p, m, np.zeros(1), NEWTON, 0.0, 1.0, np.zeros(0), 0.0, tree.arrays,
                                   node_box, node_data, acc, pot, np.zeros(0))
     seconds = time.perf_counter() - started
     out = np.empty_like(acc)

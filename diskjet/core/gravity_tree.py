@@ -53,8 +53,8 @@ _FAST = {"reassoc", "contract", "arcp", "afn", "nsz"}
 
 
 # ----------------------------------------------------------------- tree moments
-#: the quadrupole of a point mass about itself (xx, yy, zz, xy, xz, yz)
-_POINT = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+#: no quadrupole yet (xx, yy, zz, xy, xz, yz)
+_NO_QUADRUPOLE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @njit(inline="always", cache=True)
@@ -70,17 +70,17 @@ def _centre_of_mass(moment):
 
 
 @njit(inline="always", cache=True)
-def _add_quadrupole(quad, own, m, dx, dy, dz):
-    # quad + (own + m (3 d_a d_b - d^2 delta_ab)): one more body of mass m at offset d from the centre of
-    # mass, with the quadrupole ``own`` about its own centre (_POINT for a particle: adding 0.0 first
-    # changes no sum, since quad starts at +0 and so is never -0)
+def _point_quadrupole(m, dx, dy, dz):
+    # m (3 d_a d_b - d^2 delta_ab) of a point mass m at offset d from the centre of mass
     d2 = dx * dx + dy * dy + dz * dz
-    return (quad[0] + (own[0] + m * (3.0 * dx * dx - d2)),
-            quad[1] + (own[1] + m * (3.0 * dy * dy - d2)),
-            quad[2] + (own[2] + m * (3.0 * dz * dz - d2)),
-            quad[3] + (own[3] + m * 3.0 * dx * dy),
-            quad[4] + (own[4] + m * 3.0 * dx * dz),
-            quad[5] + (own[5] + m * 3.0 * dy * dz))
+    return (m * (3.0 * dx * dx - d2), m * (3.0 * dy * dy - d2), m * (3.0 * dz * dz - d2),
+            m * 3.0 * dx * dy, m * 3.0 * dx * dz, m * 3.0 * dy * dz)
+
+
+@njit(inline="always", cache=True)
+def _sum6(a, b):
+    # two quadrupoles (6-tuples) added component by component
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5]
 
 
 @njit(inline="always", cache=True)
@@ -108,8 +108,7 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
     node_quad = np.empty((n_nodes, 6))
     node_size = np.empty(n_nodes)
     # running sums in tuples (registers), not small arrays: in a parallel function np.zeros becomes a
-    # parallel loop of its own, launched once per node
-    # leaves from their particles, in parallel
+    # parallel loop of its own, launched once per node.  Leaves from their particles, in parallel:
     for li in prange(leaves.size):
         node = leaves[li]
         s = start[node]
@@ -118,9 +117,9 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
         for j in range(s, e):
             moment = _add_mass(moment, mass[j], pos[j, 0], pos[j, 1], pos[j, 2])
         m_tot, cx, cy, cz = _centre_of_mass(moment)
-        quad = _POINT
+        quad = _NO_QUADRUPOLE
         for j in range(s, e):
-            quad = _add_quadrupole(quad, _POINT, mass[j], pos[j, 0] - cx, pos[j, 1] - cy, pos[j, 2] - cz)
+            quad = _sum6(quad, _point_quadrupole(mass[j], pos[j, 0] - cx, pos[j, 1] - cy, pos[j, 2] - cz))
         _store_moments(node, m_tot, cx, cy, cz, quad, node_mass, node_com, node_quad)
     # internal nodes from their children (children have larger ids: descending order)
     for node in range(n_nodes - 1, -1, -1):
@@ -134,13 +133,14 @@ def node_moments(pos, mass, start, count, nxt, lower, upper, leaves):
             moment = _add_mass(moment, node_mass[c], node_com[c, 0], node_com[c, 1], node_com[c, 2])
             c = nxt[c]
         m_tot, cx, cy, cz = _centre_of_mass(moment)
-        quad = _POINT
+        quad = _NO_QUADRUPOLE
         c = node + 1
         while c < nxt[node]:
+            # a child: its own quadrupole about its centre of mass, shifted to the node's
             own = (node_quad[c, 0], node_quad[c, 1], node_quad[c, 2], node_quad[c, 3], node_quad[c, 4],
                    node_quad[c, 5])
-            quad = _add_quadrupole(quad, own, node_mass[c], node_com[c, 0] - cx, node_com[c, 1] - cy,
-                                   node_com[c, 2] - cz)
+            shift = _point_quadrupole(node_mass[c], node_com[c, 0] - cx, node_com[c, 1] - cy, node_com[c, 2] - cz)
+            quad = _sum6(quad, _sum6(own, shift))
             c = nxt[c]
         _store_moments(node, m_tot, cx, cy, cz, quad, node_mass, node_com, node_quad)
     return node_mass, node_com, node_quad, node_size
