@@ -19,6 +19,8 @@ and the step counters.  The protocol, in the order the Simulation calls it:
     the step the next call should take [code time];
 ``set_next_step(dt)``, ``added_particles(k)``
     checkpoints and pieces that add particles.
+
+Inside a step an integrator moves the particles with its :meth:`Integrator.drift`.
 """
 import time as wallclock
 
@@ -65,6 +67,14 @@ class Integrator:
 
     def added_particles(self, k):
         """``k`` particles were appended to the state (:meth:`diskjet.Simulation.add_particles`)."""
+
+    def drift(self, dt):
+        """The drift of every particle and of the pieces' bodies over ``dt`` [code time]; returns the clock.
+
+        ``x += v dt`` here (:func:`drift_all`); an integrator with another
+        drift (the Kepler drift about a central mass) overrides it.
+        """
+        return drift_all(self.sim, dt)
 
 
 def drift_all(sim, dt):

@@ -57,7 +57,7 @@ from ..core import timebins as core_timebins
 from ..core.tree import Tree
 from ..errors import SimulationError
 from ..physics.base import ForceRequest, PhysicsPiece
-from .base import Integrator, after_drift, drift_all, take_over_kick
+from .base import Integrator, after_drift, take_over_kick
 
 #: the tree is rebuilt (sort and topology) when the particle updates since the last rebuild reach this
 #: fraction of N, and at the start of every cycle; in between it is refit to the drifted positions
@@ -435,7 +435,7 @@ class BlockSteps(Integrator):
         sim.profile.lap("timesteps", clock)
         self.light()
         self._body_kick(0.5 * dt_sub)
-        clock = drift_all(sim, dt_sub)
+        clock = self.drift(dt_sub)
         self.now = now = end
         sim.set_time(t0 + now * tick)
         clock = after_drift(sim, clock)

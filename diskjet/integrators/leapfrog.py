@@ -20,7 +20,7 @@ from .. import guards
 from ..core import integrate as core_integrate
 from ..errors import SimulationError
 from ..physics.base import ForceRequest
-from .base import Integrator, after_drift, drift_all, record_step, take_over_kick
+from .base import Integrator, after_drift, record_step, take_over_kick
 
 
 class GlobalLeapfrog(Integrator):
@@ -38,7 +38,7 @@ class GlobalLeapfrog(Integrator):
         sim = self.sim
         half = 0.5 * dt
         self._half_kick(half)
-        clock = drift_all(sim, dt)
+        clock = self.drift(dt)
         clock = after_drift(sim, clock)
         s = sim.state  # pieces may have removed particles
         active = sim.active

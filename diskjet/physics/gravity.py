@@ -24,6 +24,7 @@ from numba import njit
 
 from ..core import gravity as core_gravity
 from ..core import integrate as core_integrate
+from ..core import kepler as core_kepler
 from ..core.timebins import active_leaves
 from ..core.kernels import CUBIC, KERNEL_IDS, SUPPORT
 from ..core.tree import Tree
@@ -36,6 +37,9 @@ __all__ = ["Sink", "CentralMass", "SelfGravity", "SinkView"]
 GRAVITY_LEAF_SIZE = 16
 #: block steps: state array (N, 3 S) of each particle's acceleration towards each sink at its last force evaluation
 PULL = "sink_pull"
+#: block steps under a Kepler split (:meth:`CentralMass.split_centre`) with a softened centre: state array (N, 3) of
+#: each particle's softened pull towards the centre less its point-mass pull, at its last force evaluation
+PULL_CENTRE = "sink_pull_centre"
 
 
 def _refuse_periodic(sim, name):
@@ -295,6 +299,10 @@ class CentralMass(PhysicsPiece):
         self._energy = 0.0
         self._acc_bodies = np.zeros((n_sinks, 3))
         self._nobody = np.zeros(0, dtype=np.bool_)
+        self._centre = None  # the sink an integrator drifts every other body about (split_centre)
+        self._centre_fraction = self.orbit_fraction
+        self._others = np.arange(n_sinks)
+        self._difference = np.zeros((0, 3))
 
     @property
     def sinks(self):
@@ -312,6 +320,9 @@ class CentralMass(PhysicsPiece):
     def accelerate(self, sim, velocity):
         """Sink pull on the particles (added to the state's acceleration), reflex and sink-sink pulls."""
         s = sim.state
+        if self._centre is not None:
+            self._split_accelerate(sim)
+            return
         if sim.timestepping.block:
             self._block_accelerate(sim)
             return
@@ -349,8 +360,8 @@ class CentralMass(PhysicsPiece):
         self._energy = e_gas + e_sinks
 
     def kick(self, sim, dt_half):
-        """``v += a dt/2`` for the sinks that move (block steps: their mutual pull only)."""
-        if sim.timestepping.block:
+        """``v += a dt/2`` for the sinks that move (block steps: their mutual pull only; see also split_centre)."""
+        if sim.timestepping.block or self._centre is not None:
             _advance(self._vel, self._acc_bodies, self._moving, dt_half)
         else:
             _advance(self._vel, self._acc, self._moving, dt_half)
@@ -363,14 +374,18 @@ class CentralMass(PhysicsPiece):
 
         ``dt_half`` [code time]: a float, or one half step per particle of ``group``.
         """
+        if self._centre is not None:
+            self._split_reaction(sim, group, dt_half)
+            return
         pull = sim.state.get(PULL)
         if pull is not None and group.size:
             core_gravity.sink_reaction(group, sim.state["mass"], pull, self._mass, self._moving,
                                        np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
 
     def drift(self, sim, dt):
-        """``x += v dt`` for the sinks that move."""
-        _advance(self._pos, self._vel, self._moving, dt)
+        """``x += v dt`` for the sinks that move (nothing under a Kepler split: the integrator's drift moves them)."""
+        if self._centre is None:
+            _advance(self._pos, self._vel, self._moving, dt)
 
     def after_drift(self, sim):
         """Accrete the bound particles inside the accretion radii (exact bookkeeping)."""
@@ -417,15 +432,26 @@ class CentralMass(PhysicsPiece):
         dt = np.inf
         s = sim.state
         if sim.n:
-            dt = core_gravity.sink_orbit_timestep(s["position"], self._pos, self._mass, self._soft, self._G,
-                                                  self.orbit_fraction)
+            for pos, mass, soft, fraction in self._orbit_groups():
+                dt = min(dt, core_gravity.sink_orbit_timestep(s["position"], pos, mass, soft, self._G, fraction))
         return min(dt, self.body_timestep(sim))
 
     def particle_timestep(self, sim, out):
         """Block steps: each active particle's fraction of its orbital period about every sink."""
         if sim.active.size:
-            core_gravity.sink_orbit_timestep_each(sim.active, sim.state["position"], self._pos, self._mass,
-                                                  self._soft, self._G, self.orbit_fraction, out)
+            for pos, mass, soft, fraction in self._orbit_groups():
+                core_gravity.sink_orbit_timestep_each(sim.active, sim.state["position"], pos, mass, soft, self._G,
+                                                      fraction, out)
+
+    def _orbit_groups(self):
+        # (positions, masses, softening lengths, orbit fraction) of the sinks by the fraction of their criterion
+        if self._centre is None:
+            return [(self._pos, self._mass, self._soft, self.orbit_fraction)]
+        c, others = [self._centre], self._others
+        groups = [(self._pos[c], self._mass[c], self._soft[c], self._centre_fraction)]
+        if others.size:
+            groups.append((self._pos[others], self._mass[others], self._soft[others], self.orbit_fraction))
+        return groups
 
     def body_timestep(self, sim):
         """Orbits of the pairs of sinks and the softened sinks' force criterion (code time)."""
@@ -436,7 +462,8 @@ class CentralMass(PhysicsPiece):
                 r = max(float(np.linalg.norm(self._pos[a] - self._pos[b])), self._soft[a], self._soft[b])
                 if r > 0.0:
                     period = 2.0 * math.pi * math.sqrt(r ** 3 / (self._G * (self._mass[a] + self._mass[b])))
-                    dt = min(dt, self.orbit_fraction * period)
+                    fraction = self._centre_fraction if self._centre in (a, b) else self.orbit_fraction
+                    dt = min(dt, fraction * period)
         for k in range(n_sinks):
             if not (self._moving[k] and self._soft[k] > 0.0):
                 continue
@@ -448,6 +475,102 @@ class CentralMass(PhysicsPiece):
     def potential_energy(self, sim):
         """Sink-particle and sink-sink potential energy at the last force evaluation (code units)."""
         return self._energy
+
+    # ------------------------------------------------------- Kepler split
+    def split_centre(self, orbit_fraction=None):
+        """Hand the pull of the most massive sink to an integrator that drifts every other body on its Kepler orbit.
+
+        From then on :meth:`accelerate` leaves out the centre's point-mass
+        pull on the particles and the pull between it and the other moving
+        sinks (the drift carries both ways of each), and the sinks move only
+        in that drift (:meth:`drift` does nothing).  The kicks keep everything
+        else: the other sinks' pulls and their reactions, and a softened
+        centre's pull less the point-mass pull (zero beyond a kernel's
+        support).  The energy and ``sinks.acceleration`` stay those of every
+        pull.  Call it after the Simulation has bound the piece.
+
+        Parameters
+        ----------
+        orbit_fraction : float or None
+            The orbit criterion's fraction for the orbits about the centre
+            (None: ``orbit_fraction``); the other sinks keep ``orbit_fraction``.
+
+        Returns
+        -------
+        int
+            Index of the centre among the sinks.
+        """
+        if self._units is None:
+            raise RuntimeError("CentralMass.split_centre: the piece is not bound to a Simulation yet")
+        self._centre = int(np.argmax(self._mass))
+        self._centre_fraction = self.orbit_fraction if orbit_fraction is None else float(orbit_fraction)
+        self._others = np.flatnonzero(np.arange(self._mass.size) != self._centre)
+        return self._centre
+
+    @property
+    def centre(self):
+        """Index of the sink an integrator drifts every other body about (None: no Kepler split)."""
+        return self._centre
+
+    def _split_accelerate(self, sim):
+        # the pulls of a Kepler split: the other sinks' as usual, a softened centre's difference from a point
+        # mass; _acc_bodies is what the sinks' kicks take (the others' reflex with global steps, every sink-sink
+        # pair but the centre's point-mass pairs); _acc and the energy those of every pull (diagnostics)
+        s = sim.state
+        c, others = self._centre, self._others
+        block = sim.timestepping.block
+        pos, mass, acc = s["position"], s["mass"], s["acceleration"]
+        kick = np.zeros((self._mass.size, 3))
+        if block:
+            pull = s.get(PULL)
+            if pull is None or pull.shape != (sim.n, 3 * others.size):
+                pull = s[PULL] = np.zeros((sim.n, 3 * others.size))
+            if others.size:
+                core_gravity.sink_pulls(sim.active, pos, acc, self._pos[others], self._mass[others],
+                                        self._h[others], self._mode, self._G, pull)
+        elif others.size:
+            kick[others], _ = core_gravity.sink_gas_gravity(pos, mass, acc, self._pos[others], self._mass[others],
+                                                            self._h[others], self._moving[others], self._mode,
+                                                            self._G)
+        if self._h[c] > 0.0:
+            if block:
+                difference = s.get(PULL_CENTRE)
+                if difference is None or difference.shape[0] != sim.n:
+                    difference = s[PULL_CENTRE] = np.zeros((sim.n, 3))
+            else:
+                if self._difference.shape[0] != sim.n:
+                    self._difference = np.zeros((sim.n, 3))
+                difference = self._difference
+            core_kepler.softening_difference(sim.active, pos, mass, acc, self._pos[c], self._mass[c], self._h[c],
+                                             self._mode, self._G, difference)
+            if not block and self._moving[c]:
+                kick[c] -= (mass[:, None] * difference).sum(axis=0) / self._mass[c]
+        pairs = np.zeros((self._mass.size, 3))
+        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode, self._G,
+                                                 pairs)
+        self._acc_bodies = pairs.copy()
+        core_kepler.remove_centre_pairs(self._pos, self._mass, self._moving, c, self._G, self._acc_bodies)
+        self._acc_bodies += kick
+        if block and sim.active_mask is not None and not np.any(self._moving & (self._soft > 0.0)):
+            return  # as _block_accelerate: the diagnostics' pass over every particle only where it is read
+        if self._nobody.size != sim.n:
+            self._nobody = np.zeros(sim.n, dtype=np.bool_)
+        self._acc, e_gas = core_gravity.sink_gas_gravity(pos, mass, acc, self._pos, self._mass, self._h,
+                                                         self._moving, self._mode, self._G, update=self._nobody)
+        self._acc += pairs
+        self._energy = e_gas + e_sinks
+
+    def _split_reaction(self, sim, group, dt_half):
+        # block steps under a Kepler split: the other sinks' reactions, and a softened centre's to its difference
+        if group.size == 0:
+            return
+        s = sim.state
+        dt = np.atleast_1d(np.asarray(dt_half, dtype=np.float64))
+        for rows, pull in ((self._others, s.get(PULL)), (np.array([self._centre]), s.get(PULL_CENTRE))):
+            if rows.size and pull is not None and pull.shape[1] == 3 * rows.size:
+                vel = self._vel[rows]
+                core_gravity.sink_reaction(group, s["mass"], pull, self._mass[rows], self._moving[rows], dt, vel)
+                self._vel[rows] = vel
 
     # ---------------------------------------------------------- diagnostics
     @property
@@ -514,7 +637,7 @@ class CentralMass(PhysicsPiece):
                 "accreted_number": self._accreted_number, "accreted_momentum": self._accreted_momentum,
                 "accreted_angular_momentum": self._accreted_angular_momentum,
                 "energy": np.array(self._energy)}
-        if sim.timestepping.block:
+        if sim.timestepping.block or self._centre is not None:
             state["acceleration_bodies"] = self._acc_bodies
         return state
 

@@ -47,6 +47,11 @@ RUN_PARAMETERS = (
               doc="block time steps: each particle in a power-of-two bin of its own step (false: one global step)"),
     Parameter("max_levels", "integer", 12, minimum=1, doc="block steps: number of bins (longest / shortest step = "
                                                           "2**(max_levels - 1)), at most 40"),
+    Parameter("integrator", "choice", "leapfrog", choices=("leapfrog", "kepler"),
+              doc="leapfrog: straight-line drifts; kepler: drifts along the Kepler orbits about the central sink"),
+    Parameter("kepler_orbit_fraction", "number", None, minimum=0.0, strict=True,
+              doc="kepler integrator: largest fraction of the orbital period about the central sink per step "
+                  "(default: the sink's orbit_fraction)"),
     Parameter("threads", "integer", None, minimum=1, doc="Numba threads (default: all cores)"),
     Parameter("diagnostics_per_snapshot", "integer", 5, minimum=1,
               doc="rows of the diagnostics time series per snapshot interval (scenes with diagnostics)"),
@@ -150,7 +155,9 @@ class Scene:
 
         timestepping = TimeStepping(courant=self.run["courant"], force=self.run["force_factor"],
                                     max_step=self.run["max_step"], fixed_step=self.run["fixed_step"],
-                                    block=self.run["block_steps"], max_levels=self.run["max_levels"])
+                                    block=self.run["block_steps"], max_levels=self.run["max_levels"],
+                                    integrator=self.run["integrator"],
+                                    kepler_orbit_fraction=self.run["kepler_orbit_fraction"])
         return self.spec.build(self.parameters, self.units, timestepping)
 
 

@@ -1,0 +1,393 @@
+"""Kepler drifts: every body moved exactly along its two-body orbit about a central mass (code units).
+
+The drift of a Wisdom-Holman splitting (Wisdom & Holman 1991): the flow of
+the Hamiltonian of independent Kepler orbits about the central mass, solved in
+universal variables (Stiefel & Scheifele 1971; Danby 1988), so that one
+formula serves elliptic, near-parabolic, parabolic, hyperbolic and radial
+orbits.  With ``r0, v0`` the position and velocity relative to the centre,
+``mu = G M``, ``eta0 = r0 . v0``, ``beta = 2 mu / |r0| - |v0|^2`` and the
+functions ``G_n(X) = X^n c_n(beta X^2)`` of the Stumpff functions
+``c_n(z) = sum_k (-z)^k / (2k + n)!``, the universal anomaly ``X`` of a step
+``dt`` solves Kepler's equation
+
+    dt = |r0| X + eta0 G_2 + zeta0 G_3,     zeta0 = mu - beta |r0|,
+
+whose derivative ``r(X) = |r0| + eta0 G_1 + zeta0 G_2 > 0`` is the new
+distance, so the root is unique; it is found by Halley iterations kept inside
+a bracket (a bisection where a step would leave it).  Bound orbits first
+drop whole periods from ``dt`` (the identity).  Then, with Gauss's f and g
+functions,
+
+    r = (1 - mu G_2/|r0|) r0 + (|r0| G_1 + eta0 G_2) v0,
+    v = -mu G_1/(|r0| r) r0 + (1 - mu G_2/r) v0.
+
+The increments are formed directly (``f - 1``, ``g``, ``g' - 1``), so a
+short step loses no digits to cancellation.
+
+A central mass that moves
+-------------------------
+The bodies then drift in democratic heliocentric coordinates (Duncan, Levison
+& Lee 1998): heliocentric positions ``Q_b = x_b - x_c`` and barycentric
+velocities ``u_b = v_b - V_cm``.  The Hamiltonian splits into the Kepler part,
+the "jump" of the central mass and the free drift of the centre of mass, all
+three solved exactly.  In the reduced-mass form (Hernandez & Dehnen 2017,
+"WHDS") body ``b`` orbits with ``mu_b = G (M_c + m_b)`` in the variable
+``w_b = u_b (1 + m_b/M_c)`` and the jump moves it by the momentum of the
+*other* bodies, so a lone body is the exact two-body problem:
+
+    jump(dt/2):   Q_b += dt/2 (S - m_b u_b) / M_c,        S = sum_b m_b u_b = M_c (V_cm - v_c)
+    Kepler(dt):   (Q_b, w_b) along the orbit of mu_b
+    jump(dt/2)    with the new S
+    centre:       X_cm += V_cm dt,  x_c = X_cm - sum_b m_b Q_b / M,  v_c = V_cm - S / M_c
+
+The plain form (``reduced = False``) orbits with ``mu = G M_c`` in ``u_b`` and
+jumps by ``S / M_c``.  Every sum is made per chunk of rows in a fixed order,
+so the result does not depend on the thread count, and the total momentum
+``M V_cm`` is kept to round-off.  A fixed (anchored) centre has no jump: each
+body orbits it with ``mu = G M_c``.
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .gravity import NEWTON, softened
+
+#: Halley iterations at most (a few suffice; the bracket guarantees progress)
+MAX_ITERATIONS = 64
+
+#: the sums of a drift are made in this many chunks of rows (fixed, so that no result depends on the threads)
+CHUNKS = 64
+
+#: below this many rows the passes run in one chunk (starting threads costs more)
+SERIAL_BELOW = 2048
+
+
+#: coefficients 1/(2k + 2)! and 1/(2k + 3)! of the series of c2 and c3 (k = 0 ... 9; the next term is below 1e-19)
+_C2 = np.array([1.0 / math.factorial(2 * k + 2) for k in range(10)])
+_C3 = np.array([1.0 / math.factorial(2 * k + 3) for k in range(10)])
+
+
+@njit(inline="always", cache=True)
+def stumpff(z):
+    """Stumpff functions ``(c0, c1, c2, c3)`` of ``z`` (series below ``|z| < 1``, closed forms above)."""
+    a = abs(z)
+    if a < 1.0:
+        # c_n = sum_k (-z)^k / (2k + n)!, and c0 = 1 - z c2, c1 = 1 - z c3; the terms up to a first one below
+        # 1e-17 (most steps of a resolved orbit have |z| = (Omega dt)^2 below 0.01)
+        top = 4 if a < 0.01 else (6 if a < 0.1 else 8)
+        c2 = _C2[top]
+        c3 = _C3[top]
+        for k in range(top - 1, -1, -1):
+            c2 = _C2[k] - z * c2
+            c3 = _C3[k] - z * c3
+        return 1.0 - z * c2, 1.0 - z * c3, c2, c3
+    if z > 0.0:
+        s = math.sqrt(z)
+        c0 = math.cos(s)
+        c1 = math.sin(s) / s
+        half = math.sin(0.5 * s)
+        return c0, c1, 2.0 * half * half / z, (1.0 - c1) / z
+    s = math.sqrt(-z)
+    c0 = math.cosh(s)
+    c1 = math.sinh(s) / s
+    half = math.sinh(0.5 * s)
+    return c0, c1, 2.0 * half * half / (-z), (c1 - 1.0) / (-z)
+
+
+@njit(inline="always", cache=True)
+def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
+    """Change of position and velocity ``(dx, dy, dz, dvx, dvy, dvz)`` along the Kepler orbit of ``mu`` over ``dt``.
+
+    ``(x, y, z)`` and ``(vx, vy, vz)`` are relative to the centre; ``dt`` may
+    be negative (the orbit backwards).  A body at the centre, or a centre of
+    no mass, moves in a straight line.
+    """
+    r0 = math.sqrt(x * x + y * y + z * z)
+    if r0 == 0.0 or mu <= 0.0 or dt == 0.0:
+        return vx * dt, vy * dt, vz * dt, 0.0, 0.0, 0.0
+    v2 = vx * vx + vy * vy + vz * vz
+    eta0 = x * vx + y * vy + z * vz
+    beta = 2.0 * mu / r0 - v2
+    zeta0 = mu - beta * r0
+    t = dt
+    guess = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)  # the Taylor series of X(t)
+    # a bracket [lo, hi] of X with F(lo) <= 0 <= F(hi); F is increasing (F' = r > 0)
+    if beta > 0.0:
+        period = 2.0 * math.pi * mu / (beta * math.sqrt(beta))
+        if abs(t) >= period:
+            t = t - period * math.trunc(t / period)  # whole periods are the identity
+            guess = t * beta / mu  # the mean motion
+        x_period = 2.0 * math.pi / math.sqrt(beta)
+        lo, hi = (0.0, x_period) if t >= 0.0 else (-x_period, 0.0)
+    else:
+        # unbound: X grows like log(t) once the body recedes, so the bracket starts below exp overflow and doubles
+        edge = abs(t) / r0
+        if beta < 0.0:
+            edge = min(edge, 30.0 / math.sqrt(-beta))
+        lo, hi = (0.0, edge) if t > 0.0 else (-edge, 0.0)
+        for _ in range(1100):
+            edge = hi if t > 0.0 else lo
+            c0, c1, c2, c3 = stumpff(beta * edge * edge)
+            f = r0 * edge + eta0 * edge * edge * c2 + zeta0 * edge * edge * edge * c3 - t
+            if (f >= 0.0) == (t > 0.0):
+                break
+            if t > 0.0:
+                lo, hi = hi, 2.0 * hi
+            else:
+                lo, hi = 2.0 * lo, lo
+    X = guess if lo < guess < hi else 0.5 * (lo + hi)
+    last = hi - lo  # the step before the previous one (a bisection when Halley does not halve it)
+    g1 = 0.0
+    g2 = 0.0
+    fresh = False  # whether g1, g2 are those of X
+    for _ in range(MAX_ITERATIONS):
+        X2 = X * X
+        c0, c1, c2, c3 = stumpff(beta * X2)
+        g0 = c0
+        g1 = X * c1
+        g2 = X2 * c2
+        fresh = True
+        f = r0 * X + eta0 * g2 + zeta0 * X2 * X * c3 - t
+        if f == 0.0:
+            break
+        if f < 0.0:
+            lo = X
+        else:
+            hi = X
+        fp = r0 + eta0 * g1 + zeta0 * g2
+        fpp = eta0 * g0 + zeta0 * g1
+        step = f / fp
+        step = f / (fp - 0.5 * step * fpp)  # Halley
+        new = X - step
+        if lo <= new <= hi and abs(step) <= 0.5 * last:
+            if abs(step) <= 1e-7 * abs(new):
+                # Halley converges cubically: the root is within round-off of new, and so are G1, G2 at new from
+                # their Taylor series about X (dG1/dX = G0, dG2/dX = G1, dG0/dX = -beta G1)
+                g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
+                X = new
+                break
+        else:
+            new = 0.5 * (lo + hi)  # a bisection: the iteration stays inside the bracket and the bracket shrinks
+        last = abs(new - X)
+        X = new
+        fresh = False
+        if last <= 2.2e-16 * abs(X):
+            break
+    if not fresh:
+        c0, c1, c2, c3 = stumpff(beta * X * X)
+        g1 = X * c1
+        g2 = X * X * c2
+    r = r0 + eta0 * g1 + zeta0 * g2
+    f_m1 = -mu * g2 / r0
+    g = r0 * g1 + eta0 * g2
+    fdot = -mu * g1 / (r0 * r)
+    gdot_m1 = -mu * g2 / r
+    return (f_m1 * x + g * vx, f_m1 * y + g * vy, f_m1 * z + g * vz,
+            fdot * x + gdot_m1 * vx, fdot * y + gdot_m1 * vy, fdot * z + gdot_m1 * vz)
+
+
+@njit(parallel=True, cache=True)
+def drift_about_fixed(pos, vel, centre, mu, dt):
+    """Move every row of ``pos, vel`` along its Kepler orbit of ``mu`` about the anchored point ``centre`` (3,)."""
+    for i in prange(pos.shape[0]):
+        dx, dy, dz, dvx, dvy, dvz = kepler_increments(pos[i, 0] - centre[0], pos[i, 1] - centre[1],
+                                                      pos[i, 2] - centre[2], vel[i, 0], vel[i, 1], vel[i, 2],
+                                                      mu, dt)
+        pos[i, 0] += dx
+        pos[i, 1] += dy
+        pos[i, 2] += dz
+        vel[i, 0] += dvx
+        vel[i, 1] += dvy
+        vel[i, 2] += dvz
+
+
+def _chunks(n):
+    return 1 if n < SERIAL_BELOW else CHUNKS
+
+
+@njit(parallel=True, cache=True)
+def _mass_sums(pos, vel, mass, partial):
+    # partial[c] = (sum m, sum m x (3), sum m v (3)) of the rows of chunk c
+    n = pos.shape[0]
+    n_chunks = partial.shape[0]
+    per_chunk = (n + n_chunks - 1) // n_chunks
+    for c in prange(n_chunks):
+        for i in range(c * per_chunk, min(n, (c + 1) * per_chunk)):
+            m = mass[i]
+            partial[c, 0] += m
+            for k in range(3):
+                partial[c, 1 + k] += m * pos[i, k]
+                partial[c, 4 + k] += m * vel[i, k]
+
+
+@njit(parallel=True, cache=True)
+def _kepler_heliocentric(pos, vel, mass, centre, v_cm, jump, m_c, G, dt, reduced, partial):
+    # inertial -> (Q, u); jump(dt/2); Kepler(dt); kept as (Q, u) in pos, vel.  partial[c] = (sum m u (3),
+    # sum m Q (3), sum m^2 u (3)) after the Kepler step, for the second jump and the centre
+    n = pos.shape[0]
+    n_chunks = partial.shape[0]
+    per_chunk = (n + n_chunks - 1) // n_chunks
+    half = 0.5 * dt
+    for c in prange(n_chunks):
+        for i in range(c * per_chunk, min(n, (c + 1) * per_chunk)):
+            m = mass[i]
+            own = m / m_c if reduced else 0.0  # the reduced-mass form leaves the body's own momentum out
+            ux = vel[i, 0] - v_cm[0]
+            uy = vel[i, 1] - v_cm[1]
+            uz = vel[i, 2] - v_cm[2]
+            qx = pos[i, 0] - centre[0] + half * (jump[0] - own * ux)
+            qy = pos[i, 1] - centre[1] + half * (jump[1] - own * uy)
+            qz = pos[i, 2] - centre[2] + half * (jump[2] - own * uz)
+            scale = 1.0 + own
+            wx = ux * scale
+            wy = uy * scale
+            wz = uz * scale
+            dx, dy, dz, dwx, dwy, dwz = kepler_increments(qx, qy, qz, wx, wy, wz, G * m_c * scale, dt)
+            qx += dx
+            qy += dy
+            qz += dz
+            ux = (wx + dwx) / scale
+            uy = (wy + dwy) / scale
+            uz = (wz + dwz) / scale
+            pos[i, 0] = qx
+            pos[i, 1] = qy
+            pos[i, 2] = qz
+            vel[i, 0] = ux
+            vel[i, 1] = uy
+            vel[i, 2] = uz
+            partial[c, 0] += m * ux
+            partial[c, 1] += m * uy
+            partial[c, 2] += m * uz
+            partial[c, 3] += m * qx
+            partial[c, 4] += m * qy
+            partial[c, 5] += m * qz
+            partial[c, 6] += m * m * ux
+            partial[c, 7] += m * m * uy
+            partial[c, 8] += m * m * uz
+
+
+@njit(parallel=True, cache=True)
+def _to_inertial(pos, vel, mass, centre, v_cm, jump, m_c, dt, reduced):
+    # the second jump(dt/2), then (Q, u) -> inertial about the new centre
+    half = 0.5 * dt
+    for i in prange(pos.shape[0]):
+        own = mass[i] / m_c if reduced else 0.0
+        for k in range(3):
+            pos[i, k] += half * (jump[k] - own * vel[i, k]) + centre[k]
+            vel[i, k] += v_cm[k]
+
+
+def drift_about_centre(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_moving, centre, G, dt, reduced=True):
+    """The Kepler drift of every particle and moving sink about the sink ``centre``, and the sinks' own motion.
+
+    Parameters
+    ----------
+    pos, vel : ndarray (N, 3)
+        Particles' positions and velocities [code length, code velocity], updated in place.
+    mass : ndarray (N,)
+        Particles' masses [code mass].
+    sink_pos, sink_vel : ndarray (S, 3)
+        Sinks' positions and velocities, updated in place (the fixed ones keep theirs).
+    sink_mass : ndarray (S,)
+        Sinks' masses [code mass].
+    sink_moving : ndarray (S,) bool
+        Which sinks move.
+    centre : int
+        The sink every other body orbits.
+    G : float
+        Gravitational constant in code units.
+    dt : float
+        Step [code time].
+    reduced : bool
+        Reduced-mass (two-body exact) form of the democratic heliocentric drift; False: the plain form.
+
+    Notes
+    -----
+    Fixed sinks other than the centre do not move.  With a fixed centre every
+    other body orbits it with ``mu = G M_c`` and nothing else moves.
+    """
+    m_c = float(sink_mass[centre])
+    bodies = np.flatnonzero(sink_moving & (np.arange(sink_mass.size) != centre))
+    body_pos, body_vel, body_mass = sink_pos[bodies], sink_vel[bodies], sink_mass[bodies]
+    if not sink_moving[centre]:
+        anchor = sink_pos[centre].copy()
+        drift_about_fixed(pos, vel, anchor, G * m_c, dt)
+        drift_about_fixed(body_pos, body_vel, anchor, G * m_c, dt)
+        sink_pos[bodies], sink_vel[bodies] = body_pos, body_vel
+        return
+    sums = np.zeros((_chunks(pos.shape[0]), 7))
+    _mass_sums(pos, vel, mass, sums)
+    body_sums = np.zeros((1, 7))
+    _mass_sums(body_pos, body_vel, body_mass, body_sums)
+    sums = sums.sum(axis=0) + body_sums[0]
+    m_total = m_c + sums[0]
+    x_cm = (m_c * sink_pos[centre] + sums[1:4]) / m_total
+    v_cm = (m_c * sink_vel[centre] + sums[4:7]) / m_total
+    jump = v_cm - sink_vel[centre]  # S / M_c
+    after = np.zeros((_chunks(pos.shape[0]), 9))
+    x_c = sink_pos[centre].copy()
+    _kepler_heliocentric(pos, vel, mass, x_c, v_cm, jump, m_c, G, dt, reduced, after)
+    body_after = np.zeros((1, 9))
+    _kepler_heliocentric(body_pos, body_vel, body_mass, x_c, v_cm, jump, m_c, G, dt, reduced, body_after)
+    after = after.sum(axis=0) + body_after[0]
+    jump = after[0:3] / m_c
+    # sum m Q after the second jump, from the sums after the Kepler step
+    moved = 0.5 * dt * (jump * (m_total - m_c) - (after[6:9] / m_c if reduced else 0.0))
+    x_c = x_cm + v_cm * dt - (after[3:6] + moved) / m_total
+    _to_inertial(pos, vel, mass, x_c, v_cm, jump, m_c, dt, reduced)
+    _to_inertial(body_pos, body_vel, body_mass, x_c, v_cm, jump, m_c, dt, reduced)
+    sink_pos[bodies], sink_vel[bodies] = body_pos, body_vel
+    sink_pos[centre] = x_c
+    sink_vel[centre] = v_cm - jump
+
+
+@njit(parallel=True, cache=True)
+def softening_difference(rows, pos, mass, acc, centre, m_c, h_c, mode, G, pull):
+    """Add the softened pull of the centre less its point-mass pull to ``acc`` of ``rows``; store it in ``pull``.
+
+    What a softened centre adds to the Kepler drift (zero beyond a kernel's
+    support).  ``pull`` (N, 3) receives the same difference, for the centre's
+    reaction.  Code units.
+    """
+    for a in prange(rows.size):
+        i = rows[a]
+        dx = pos[i, 0] - centre[0]
+        dy = pos[i, 1] - centre[1]
+        dz = pos[i, 2] - centre[2]
+        r2 = dx * dx + dy * dy + dz * dz
+        f = 0.0
+        if r2 > 0.0:
+            r = math.sqrt(r2)
+            g, p = softened(mode, r, h_c)
+            newton, p0 = softened(NEWTON, r, 1.0)
+            f = G * m_c * (g - newton)
+        pull[i, 0] = -f * dx
+        pull[i, 1] = -f * dy
+        pull[i, 2] = -f * dz
+        acc[i, 0] -= f * dx
+        acc[i, 1] -= f * dy
+        acc[i, 2] -= f * dz
+
+
+@njit(cache=True)
+def remove_centre_pairs(sink_pos, sink_mass, sink_moving, centre, G, sink_acc):
+    """Take the point-mass pull between the centre and each moving sink out of ``sink_acc`` (the drift's part)."""
+    c = centre
+    for b in range(sink_mass.size):
+        if b == c or not sink_moving[b]:
+            continue
+        dx = sink_pos[b, 0] - sink_pos[c, 0]
+        dy = sink_pos[b, 1] - sink_pos[c, 1]
+        dz = sink_pos[b, 2] - sink_pos[c, 2]
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 == 0.0:
+            continue
+        g = 1.0 / (r2 * math.sqrt(r2))
+        sink_acc[b, 0] += G * sink_mass[c] * g * dx
+        sink_acc[b, 1] += G * sink_mass[c] * g * dy
+        sink_acc[b, 2] += G * sink_mass[c] * g * dz
+        if sink_moving[c]:
+            sink_acc[c, 0] -= G * sink_mass[b] * g * dx
+            sink_acc[c, 1] -= G * sink_mass[b] * g * dy
+            sink_acc[c, 2] -= G * sink_mass[b] * g * dz
