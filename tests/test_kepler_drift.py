@@ -282,6 +282,49 @@ def test_sun_jupiter_saturn_10_jupiter_orbits_against_ias15(block):
     assert float(ds.angular_momentum_error_diskjet.max()) < (1e-5 if block else 1e-12)
 
 
+@pytest.mark.parametrize("block", [False, True])
+def test_jupiter_as_a_second_sink_against_ias15(block):
+    # Jupiter a sink of its own, Saturn a particle: the pull between the centre and Jupiter is the drift's, the
+    # Jupiter-Saturn pull and Jupiter's reflex are kicked; 10 Jupiter orbits at the default steps
+    from diskjet.validation.rebound import compare_with_rebound
+    from test_gravity_rebound import sun_jupiter_saturn
+
+    masses, xyz, v = sun_jupiter_saturn()
+    sinks = [diskjet.Sink(mass=m * u.M_sun, position=x * u.AU, velocity=w * UNITS.unit("velocity"))
+             for m, x, w in zip(masses[:2], xyz[:2], v[:2])]
+    saturn = diskjet.Particles(position=xyz[2:] * u.AU, velocity=v[2:] * UNITS.unit("velocity"),
+                               mass=masses[2:] * u.M_sun, units=UNITS)
+    sim = diskjet.Simulation(saturn, units=UNITS, central_mass=diskjet.CentralMass(sinks=sinks),
+                             timestepping=diskjet.TimeStepping(integrator="kepler", block=block))
+    assert sim.central_mass.centre == 0
+    period = 2 * math.pi * math.sqrt(5.20336 ** 3 / (1 + 9.547919e-4))
+    ds = compare_with_rebound(sim, 10 * period * UNITS.unit("time"), n_outputs=5)
+    dx = ds.position_difference.isel(time=-1).values
+    print(f"\nblock {block}: |dx| Sun, Jupiter, Saturn {dx} AU")
+    assert dx.max() < 1e-3 * 5.20336  # as with Jupiter a particle (3e-4 AU measured)
+    assert float(ds.angular_momentum_error_diskjet.max()) < (1e-5 if block else 1e-12)
+
+
+def test_drift_does_not_depend_on_the_threads():
+    # the sums of the moving centre's drift are made per chunk of rows in a fixed order
+    import numba
+
+    rng = np.random.default_rng(7)
+    n = 5000  # above the serial threshold: 64 chunks
+    pos = rng.normal(size=(n, 3))
+    vel = rng.normal(size=(n, 3)) * 0.7
+    mass = rng.uniform(0.5, 1.5, n) * 1e-6
+    results = []
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        arrays = [pos.copy(), vel.copy(), mass, np.zeros((1, 3)), np.array([[0.01, 0.0, 0.0]]), np.ones(1)]
+        drift_about_centre(*arrays, np.array([True]), 0, 1.0, 0.3)
+        results.append(arrays)
+    numba.set_num_threads(1)
+    for a, b in zip(*results):
+        assert np.array_equal(a, b)
+
+
 def test_moving_centre_keeps_momentum_and_angular_momentum():
     # eight heavy bodies (1e-3 of the sink each) on inclined eccentric orbits pull the sink about: the drift
     # keeps the total momentum (zero) and angular momentum to round-off, the kicks have nothing to add
