@@ -8,6 +8,7 @@ generate the scene-file reference and ``diskjet scenes``.
 import difflib
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import astropy.units as u
 
@@ -15,6 +16,27 @@ from .units import UnitError, require_quantity
 
 #: kinds that are not physical quantities
 PLAIN_KINDS = ("number", "integer", "boolean", "string", "choice", "vector")
+
+
+def quantity_text(quantity):
+    """A Quantity as the text that parses back to it: ``"0.3 AU"``, ``"[1.0, 2.0] km / s"``.
+
+    The number is written with :func:`repr` (the shortest text that reads back
+    as the same float) and the unit with astropy's own spelling, so
+    ``astropy.units.Quantity(quantity_text(q))`` has the same value and unit as ``q``.
+
+    Parameters
+    ----------
+    quantity : astropy.units.Quantity
+        A scalar or an array (written as a list).
+
+    Returns
+    -------
+    str
+    """
+    # plain floats: repr() of a numpy scalar would write "np.float64(...)"
+    number = quantity.value.tolist() if quantity.ndim else float(quantity.value)
+    return f"{number!r} {quantity.unit.to_string()}".rstrip()
 
 
 @dataclass(frozen=True)
@@ -146,6 +168,48 @@ def resolve(parameters, given, owner):
     return values
 
 
+def to_code_values(parameters, values, units):
+    """Every declared value in code units, converted in one call with the declared kinds and names.
+
+    Parameters
+    ----------
+    parameters : sequence of Parameter
+        The declarations (a scene's ``PARAMETERS``).
+    values : mapping
+        Validated values by name (from :func:`resolve`): Quantities for the
+        physical kinds, plain values for the others.
+    units : diskjet.UnitSystem
+        The code units.
+
+    Returns
+    -------
+    types.SimpleNamespace
+        One attribute per declared parameter: a float (or float64 array) in
+        code units for a physical kind, the value as given for the plain kinds
+        (:data:`PLAIN_KINDS`) and for None.
+
+    Raises
+    ------
+    diskjet.UnitError
+        If a physical value has the wrong dimension (naming the parameter).
+
+    Examples
+    --------
+    >>> import astropy.units as u
+    >>> from diskjet import UnitSystem
+    >>> declared = (Parameter("radius", "length", "1 AU"), Parameter("n", "integer", 3))
+    >>> code = to_code_values(declared, {"radius": 2 * u.AU, "n": 3}, UnitSystem(u.AU, u.solMass))
+    >>> code.radius, code.n
+    (2.0, 3)
+    """
+    code = {}
+    for p in parameters:
+        value = values[p.name]
+        plain = p.kind in PLAIN_KINDS or value is None
+        code[p.name] = value if plain else units.to_code(value, p.kind, p.name)
+    return SimpleNamespace(**code)
+
+
 class Piece:
     """Base of the physics pieces: declared parameters become validated attributes.
 
@@ -171,8 +235,6 @@ class Piece:
         for p in self.parameters:
             value = getattr(self, p.name)
             if isinstance(value, u.Quantity):
-                # plain floats: repr() of a numpy scalar would write "np.float64(...)"
-                number = value.value.tolist() if value.ndim else float(value.value)
-                value = f"{number!r} {value.unit.to_string()}"
+                value = quantity_text(value)
             out[p.name] = value
         return out

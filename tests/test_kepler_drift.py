@@ -234,7 +234,7 @@ def test_particle_about_a_fixed_central_mass_keeps_its_orbit_at_the_defaults():
 @pytest.mark.parametrize("block", [False, True])
 def test_kepler_scene_e05_100_orbits(fixed, block):
     scene = load_scene("kepler", overrides=["eccentricity=0.5", f"fixed_sink={str(fixed).lower()}",
-                                            "run.integrator=kepler", f"run.block_steps={str(block).lower()}"])
+                                            "run.integrator=kepler", f"run.block={str(block).lower()}"])
     sim = scene.build()
     cm, s = sim.central_mass, sim.state
     rel_pos = s["position"][0] - cm.position_code[0]
@@ -504,7 +504,7 @@ def test_neutral_disk_keeps_momentum(block):
     # round-off with global steps (3e-16 of sum m|v|); block steps kick a pair of different bins with each one's
     # own step, which does not keep it exactly with either drift (leapfrog 1.8e-7, Kepler 4.6e-8)
     scene = load_scene("accretion_disk", overrides=["n_particles=400", 'field_strength="0 G"',
-                                                    "run.integrator=kepler", f"run.block_steps={str(block).lower()}"])
+                                                    "run.integrator=kepler", f"run.block={str(block).lower()}"])
     sim = scene.build()
     cm = sim.central_mass
 
@@ -539,7 +539,7 @@ def test_the_split_stays_with_its_simulation():
 @pytest.mark.parametrize("block", [False, True])
 def test_restart_is_bitwise_identical(tmp_path, block):
     scene = load_scene("kepler", overrides=["n_particles=3", "eccentricity=0.4", "outer_semi_major_axis=\"3 AU\"",
-                                            "run.integrator=kepler", f"run.block_steps={str(block).lower()}"])
+                                            "run.integrator=kepler", f"run.block={str(block).lower()}"])
     sim = scene.build()
     sim.evolve(2 * u.yr)
     sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())

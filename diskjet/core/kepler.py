@@ -51,7 +51,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .gravity import NEWTON, softened
+from .softening import NEWTON, softened
 
 #: Halley iterations at most (a few suffice; the bracket guarantees progress)
 MAX_ITERATIONS = 64

@@ -255,46 +255,11 @@ def min_image(dx, L):
     return dx
 
 
-@njit(cache=True)
-def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out_r2):
-    """Indices j (and squared distances) with ``|r_ij| < radius``, particle i included.
-
-    Writes at most ``out_idx.size`` entries and returns the total number found, so
-    a caller whose buffer was too small can grow it and call again.
-    """
-    x = pos[i, 0]
-    y = pos[i, 1]
-    z = pos[i, 2]
-    r2max = radius * radius
-    cap = out_idx.size
-    found = 0
-    n_nodes = start.size
-    node = 0
-    while node < n_nodes:
-        if box_distance2(x, y, z, lower, upper, node, period) < r2max:
-            if nxt[node] == node + 1:
-                for j in range(start[node], start[node] + count[node]):
-                    dx = min_image(pos[j, 0] - x, period[0])
-                    dy = min_image(pos[j, 1] - y, period[1])
-                    dz = min_image(pos[j, 2] - z, period[2])
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 < r2max:
-                        if found < cap:
-                            out_idx[found] = j
-                            out_r2[found] = r2
-                        found += 1
-                node = nxt[node]
-            else:
-                node += 1
-        else:
-            node = nxt[node]
-    return found
-
-
-@njit(cache=True)
-def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
-                     out_idx, out_r2):
-    """Indices j with ``|r_ij| < max(R_i, R_j)``, where R is each particle's support radius."""
+@njit(inline="always", cache=True)
+def _walk_point(i, radius_i, symmetric, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                out_idx, out_r2):
+    # indices j (and squared distances) with |r_ij| < radius_i, or < max(radius_i, support_radius[j]) if
+    # symmetric (support_radius and rmax are read only then); returns the number found
     x = pos[i, 0]
     y = pos[i, 1]
     z = pos[i, 2]
@@ -303,7 +268,7 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
     n_nodes = start.size
     node = 0
     while node < n_nodes:
-        reach = max(radius_i, rmax[node])
+        reach = max(radius_i, rmax[node]) if symmetric else radius_i
         if box_distance2(x, y, z, lower, upper, node, period) < reach * reach:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
@@ -311,7 +276,7 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
                     dy = min_image(pos[j, 1] - y, period[1])
                     dz = min_image(pos[j, 2] - z, period[2])
                     r2 = dx * dx + dy * dy + dz * dz
-                    rj = max(radius_i, support_radius[j])
+                    rj = max(radius_i, support_radius[j]) if symmetric else radius_i
                     if r2 < rj * rj:
                         if found < cap:
                             out_idx[found] = j
@@ -323,6 +288,26 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
         else:
             node = nxt[node]
     return found
+
+
+@njit(cache=True)
+def gather(i, radius, pos, start, count, nxt, lower, upper, period, out_idx, out_r2):
+    """Indices j (and squared distances) with ``|r_ij| < radius``, particle i included.
+
+    Writes at most ``out_idx.size`` entries and returns the total number found, so
+    a caller whose buffer was too small can grow it and call again.
+    """
+    # out_r2 stands in for the radii the symmetric search alone reads
+    return _walk_point(i, radius, False, pos, out_r2, start, count, nxt, lower, upper, out_r2, period,
+                       out_idx, out_r2)
+
+
+@njit(cache=True)
+def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                     out_idx, out_r2):
+    """Indices j with ``|r_ij| < max(R_i, R_j)``, where R is each particle's support radius."""
+    return _walk_point(i, radius_i, True, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
+                       out_idx, out_r2)
 
 
 @njit(inline="always", cache=True)
@@ -339,6 +324,13 @@ def box_box_distance2(lower, upper, a, b, period):
     return d2
 
 
+@njit(inline="always", cache=True)
+def node_centre(lower, upper, node):
+    """Centre ``(x, y, z)`` of a node's box (code length)."""
+    return (0.5 * (lower[node, 0] + upper[node, 0]), 0.5 * (lower[node, 1] + upper[node, 1]),
+            0.5 * (lower[node, 2] + upper[node, 2]))
+
+
 @njit(cache=True)
 def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
                 out_idx, out_dx):
@@ -353,9 +345,7 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     most ``out_idx.size`` candidates and returns how many there are.
     """
     cap = out_idx.size
-    cx = 0.5 * (lower[leaf, 0] + upper[leaf, 0])
-    cy = 0.5 * (lower[leaf, 1] + upper[leaf, 1])
-    cz = 0.5 * (lower[leaf, 2] + upper[leaf, 2])
+    cx, cy, cz = node_centre(lower, upper, leaf)
     hx = 0.5 * (upper[leaf, 0] - lower[leaf, 0])
     hy = 0.5 * (upper[leaf, 1] - lower[leaf, 1])
     hz = 0.5 * (upper[leaf, 2] - lower[leaf, 2])
@@ -388,6 +378,31 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
         else:
             node = nxt[node]
     return found
+
+
+@njit(inline="always", cache=True)
+def candidate_buffers(cap):
+    """Empty ``(cand_idx, cand_dx)`` for ``cap`` candidates of :func:`gather_leaf` (int64 (cap,), float64 (3, cap))."""
+    return np.empty(cap, dtype=np.int64), np.empty((3, cap))
+
+
+@njit(inline="always", cache=True)
+def gather_leaf_grown(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                      cand_idx, cand_dx):
+    """:func:`gather_leaf` into buffers that hold every candidate: ``(n_cand, cand_idx, cand_dx)``.
+
+    The buffers given are returned when they were large enough; otherwise
+    new ones for twice the candidates found (so that the next leaves of a
+    chunk rarely need more), and the caller grows its own per-candidate
+    arrays to ``cand_idx.size`` as well.
+    """
+    n_cand = gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                         cand_idx, cand_dx)
+    if n_cand > cand_idx.size:
+        cand_idx, cand_dx = candidate_buffers(2 * n_cand)
+        n_cand = gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                             cand_idx, cand_dx)
+    return n_cand, cand_idx, cand_dx
 
 
 _NO_FLAGS = np.zeros(0, dtype=np.bool_)  # "every leaf" for node_radii

@@ -12,7 +12,7 @@ the totals over particles plus sinks stay the same to round-off.
 :class:`SelfGravity` is the mutual gravity of the particles: a Barnes-Hut tree
 (monopole and quadrupole) or direct summation, softened by the SPH kernel with
 each particle's smoothing length, or by a fixed length for gravity-only
-particles.  See :mod:`diskjet.core.gravity` for the equations.
+particles.  See :mod:`diskjet.core.softening`, :mod:`diskjet.core.gravity_tree` and :mod:`diskjet.core.sinks` for the equations.
 
 Both work in the code units of the Simulation with ``G = units.G`` (1 unless
 the unit system was given a time unit).
@@ -22,9 +22,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ..core import gravity as core_gravity
+from ..core import gravity_direct as core_direct
+from ..core import gravity_tree as core_tree
 from ..core import integrate as core_integrate
 from ..core import kepler as core_kepler
+from ..core import sinks as core_sinks
+from ..core import softening as core_softening
 from ..core.timebins import active_leaves
 from ..core.kernels import CUBIC, KERNEL_IDS, SUPPORT
 from ..core.tree import Tree
@@ -120,37 +123,36 @@ class SinkView:
 
     def __init__(self, piece):
         self._piece = piece
-        self._units = piece._units
+        self._units = piece.units
 
-    def _q(self, values, kind):
-        return self._units.to_physical(np.array(values, dtype=np.float64), kind)
+    def _q(self, name, kind):
+        return self._units.to_physical(np.array(self._piece.code_state()[name], dtype=np.float64), kind)
 
     def __len__(self):
-        return self._piece._mass.size
+        return self._piece.mass_code.size
 
-    mass = property(lambda self: self._q(self._piece._mass, "mass"), doc="Masses, Quantity [mass] (S,).")
-    position = property(lambda self: self._q(self._piece._pos, "length"),
-                        doc="Positions, Quantity [length] (S, 3).")
-    velocity = property(lambda self: self._q(self._piece._vel, "velocity"),
+    mass = property(lambda self: self._q("mass", "mass"), doc="Masses, Quantity [mass] (S,).")
+    position = property(lambda self: self._q("position", "length"), doc="Positions, Quantity [length] (S, 3).")
+    velocity = property(lambda self: self._q("velocity", "velocity"),
                         doc="Velocities, Quantity [velocity] (S, 3).")
-    acceleration = property(lambda self: self._q(self._piece._acc, "acceleration"),
+    acceleration = property(lambda self: self._q("acceleration", "acceleration"),
                             doc="Accelerations at the last force evaluation, Quantity [acceleration] (S, 3).")
-    spin = property(lambda self: self._q(self._piece._spin, "angular_momentum"),
+    spin = property(lambda self: self._q("spin", "angular_momentum"),
                     doc="Spin angular momentum gained by accretion, Quantity [angular momentum] (S, 3).")
-    accreted_mass = property(lambda self: self._q(self._piece._accreted_mass, "mass"),
+    accreted_mass = property(lambda self: self._q("accreted_mass", "mass"),
                              doc="Mass accreted so far, Quantity [mass] (S,).")
-    accreted_number = property(lambda self: self._piece._accreted_number.copy(),
+    accreted_number = property(lambda self: self._piece.accreted_number.copy(),
                                doc="Number of particles accreted so far, int array (S,).")
-    accreted_momentum = property(lambda self: self._q(self._piece._accreted_momentum, "momentum"),
+    accreted_momentum = property(lambda self: self._q("accreted_momentum", "momentum"),
                                  doc="Linear momentum accreted so far, Quantity [momentum] (S, 3).")
     accreted_angular_momentum = property(
-        lambda self: self._q(self._piece._accreted_angular_momentum, "angular_momentum"),
+        lambda self: self._q("accreted_angular_momentum", "angular_momentum"),
         doc="Angular momentum (about the origin) accreted so far, Quantity [angular momentum] (S, 3).")
-    accretion_radius = property(lambda self: self._q(self._piece._racc, "length"),
+    accretion_radius = property(lambda self: self._q("accretion_radius", "length"),
                                 doc="Accretion radii, Quantity [length] (S,) (0: no accretion).")
-    softening_length = property(lambda self: self._q(self._piece._soft, "length"),
+    softening_length = property(lambda self: self._q("softening_length", "length"),
                                 doc="Softening lengths, Quantity [length] (S,) (0: point mass).")
-    fixed = property(lambda self: ~self._piece._moving.copy(), doc="Which sinks are held in place, bool (S,).")
+    fixed = property(lambda self: ~self._piece.moving.copy(), doc="Which sinks are held in place, bool (S,).")
 
     @property
     def kinetic_energy(self):
@@ -160,13 +162,12 @@ class SinkView:
     @property
     def momentum(self):
         """Total momentum of the sinks, Quantity [momentum] (3,)."""
-        p = self._piece
-        return self._q((p._mass[:, None] * p._vel).sum(axis=0), "momentum")
+        return self._units.to_physical(self._piece.momentum_code(), "momentum")
 
     @property
     def angular_momentum(self):
         """Orbital plus spin angular momentum of the sinks about the origin, Quantity [angular momentum] (3,)."""
-        return self._q(self._piece.angular_momentum_code(), "angular_momentum")
+        return self._units.to_physical(self._piece.angular_momentum_code(), "angular_momentum")
 
     def __repr__(self):
         return f"<SinkView: {len(self)} sink(s), masses {self.mass}>"
@@ -283,7 +284,7 @@ class CentralMass(PhysicsPiece):
                 self._racc[k] = units.to_code(sink.accretion_radius, "length", f"{label}.accretion_radius")
             self._moving[k] = not sink.fixed
         if self.softening == "plummer":
-            self._mode = core_gravity.PLUMMER
+            self._mode = core_softening.PLUMMER
             self._h = self._soft.copy()
         else:
             self._mode = CUBIC
@@ -326,10 +327,10 @@ class CentralMass(PhysicsPiece):
         if sim.timestepping.block:
             self._block_accelerate(sim)
             return
-        self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
-                                                         self._mass, self._h, self._moving, self._mode, self._G)
-        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
-                                                 self._G, self._acc)
+        self._acc, e_gas = core_sinks.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
+                                                       self._mass, self._h, self._moving, self._mode, self._G)
+        e_sinks = core_sinks.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                               self._G, self._acc)
         self._energy = e_gas + e_sinks
 
     def _block_accelerate(self, sim):
@@ -341,11 +342,11 @@ class CentralMass(PhysicsPiece):
         pull = s.get(PULL)
         if pull is None or pull.shape != (sim.n, 3 * n_sinks):
             pull = s[PULL] = np.zeros((sim.n, 3 * n_sinks))
-        core_gravity.sink_pulls(sim.active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
-                                self._mode, self._G, pull)
+        core_sinks.sink_pulls(sim.active, s["position"], s["acceleration"], self._pos, self._mass, self._h,
+                              self._mode, self._G, pull)
         self._acc_bodies = np.zeros((n_sinks, 3))
-        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
-                                                 self._G, self._acc_bodies)
+        e_sinks = core_sinks.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode,
+                                               self._G, self._acc_bodies)
         if sim.active_mask is not None and not np.any(self._moving & (self._soft > 0.0)):
             # in the middle of a cycle only a moving softened sink's step reads the particles' reflex (a
             # pass over every particle); the diagnostics read it, and the energy, at the cycle's end, when
@@ -353,9 +354,9 @@ class CentralMass(PhysicsPiece):
             return
         if self._nobody.size != sim.n:
             self._nobody = np.zeros(sim.n, dtype=np.bool_)
-        self._acc, e_gas = core_gravity.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
-                                                         self._mass, self._h, self._moving, self._mode, self._G,
-                                                         update=self._nobody)
+        self._acc, e_gas = core_sinks.sink_gas_gravity(s["position"], s["mass"], s["acceleration"], self._pos,
+                                                       self._mass, self._h, self._moving, self._mode, self._G,
+                                                       update=self._nobody)
         self._acc += self._acc_bodies
         self._energy = e_gas + e_sinks
 
@@ -379,8 +380,8 @@ class CentralMass(PhysicsPiece):
             return
         pull = sim.state.get(PULL)
         if pull is not None and group.size:
-            core_gravity.sink_reaction(group, sim.state["mass"], pull, self._mass, self._moving,
-                                       np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
+            core_sinks.sink_reaction(group, sim.state["mass"], pull, self._mass, self._moving,
+                                     np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._vel)
 
     def drift(self, sim, dt):
         """``x += v dt`` for the sinks that move (nothing under a Kepler split: the integrator's drift moves them)."""
@@ -394,8 +395,8 @@ class CentralMass(PhysicsPiece):
         s = sim.state
         if self._target.size != sim.n:
             self._target = np.empty(sim.n, dtype=np.int64)
-        found = core_gravity.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
-                                               self._mass, self._racc, self._G, self._target)
+        found = core_sinks.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
+                                             self._mass, self._racc, self._G, self._target)
         if found == 0:
             return
         target = self._target
@@ -433,15 +434,15 @@ class CentralMass(PhysicsPiece):
         s = sim.state
         if sim.n:
             for pos, mass, soft, fraction in self._orbit_groups():
-                dt = min(dt, core_gravity.sink_orbit_timestep(s["position"], pos, mass, soft, self._G, fraction))
+                dt = min(dt, core_sinks.sink_orbit_timestep(s["position"], pos, mass, soft, self._G, fraction))
         return min(dt, self.body_timestep(sim))
 
     def particle_timestep(self, sim, out):
         """Block steps: each active particle's fraction of its orbital period about every sink."""
         if sim.active.size:
             for pos, mass, soft, fraction in self._orbit_groups():
-                core_gravity.sink_orbit_timestep_each(sim.active, sim.state["position"], pos, mass, soft, self._G,
-                                                      fraction, out)
+                core_sinks.sink_orbit_timestep_each(sim.active, sim.state["position"], pos, mass, soft, self._G,
+                                                    fraction, out)
 
     def _orbit_groups(self):
         # (positions, masses, softening lengths, orbit fraction) of the sinks by the fraction of their criterion
@@ -526,12 +527,12 @@ class CentralMass(PhysicsPiece):
             if pull is None or pull.shape != (sim.n, 3 * others.size):
                 pull = s[PULL] = np.zeros((sim.n, 3 * others.size))
             if others.size:
-                core_gravity.sink_pulls(sim.active, pos, acc, self._pos[others], self._mass[others],
-                                        self._h[others], self._mode, self._G, pull)
+                core_sinks.sink_pulls(sim.active, pos, acc, self._pos[others], self._mass[others],
+                                      self._h[others], self._mode, self._G, pull)
         elif others.size:
-            kick[others], _ = core_gravity.sink_gas_gravity(pos, mass, acc, self._pos[others], self._mass[others],
-                                                            self._h[others], self._moving[others], self._mode,
-                                                            self._G)
+            kick[others], _ = core_sinks.sink_gas_gravity(pos, mass, acc, self._pos[others], self._mass[others],
+                                                          self._h[others], self._moving[others], self._mode,
+                                                          self._G)
         if self._h[c] > 0.0:
             if block:
                 difference = s.get(PULL_CENTRE)
@@ -546,8 +547,8 @@ class CentralMass(PhysicsPiece):
             if not block and self._moving[c]:
                 kick[c] -= (mass[:, None] * difference).sum(axis=0) / self._mass[c]
         pairs = np.zeros((self._mass.size, 3))
-        e_sinks = core_gravity.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode, self._G,
-                                                 pairs)
+        e_sinks = core_sinks.sink_sink_gravity(self._pos, self._mass, self._h, self._moving, self._mode, self._G,
+                                               pairs)
         self._acc_bodies = pairs.copy()
         core_kepler.remove_centre_pairs(self._pos, self._mass, self._moving, c, self._G, self._acc_bodies)
         self._acc_bodies += kick
@@ -555,8 +556,8 @@ class CentralMass(PhysicsPiece):
             return  # as _block_accelerate: the diagnostics' pass over every particle only where it is read
         if self._nobody.size != sim.n:
             self._nobody = np.zeros(sim.n, dtype=np.bool_)
-        self._acc, e_gas = core_gravity.sink_gas_gravity(pos, mass, acc, self._pos, self._mass, self._h,
-                                                         self._moving, self._mode, self._G, update=self._nobody)
+        self._acc, e_gas = core_sinks.sink_gas_gravity(pos, mass, acc, self._pos, self._mass, self._h,
+                                                       self._moving, self._mode, self._G, update=self._nobody)
         self._acc += pairs
         self._energy = e_gas + e_sinks
 
@@ -569,10 +570,24 @@ class CentralMass(PhysicsPiece):
         for rows, pull in ((self._others, s.get(PULL)), (np.array([self._centre]), s.get(PULL_CENTRE))):
             if rows.size and pull is not None and pull.shape[1] == 3 * rows.size:
                 vel = self._vel[rows]
-                core_gravity.sink_reaction(group, s["mass"], pull, self._mass[rows], self._moving[rows], dt, vel)
+                core_sinks.sink_reaction(group, s["mass"], pull, self._mass[rows], self._moving[rows], dt, vel)
                 self._vel[rows] = vel
 
     # ---------------------------------------------------------- diagnostics
+    @property
+    def units(self):
+        """The UnitSystem of the Simulation this piece is bound to (None before binding)."""
+        return self._units
+
+    def code_state(self):
+        """The sinks' live arrays in code units, by name (mass, position, velocity, acceleration, spin,
+        accreted_mass, accreted_momentum, accreted_angular_momentum, accretion_radius, softening_length)."""
+        return {"mass": self._mass, "position": self._pos, "velocity": self._vel, "acceleration": self._acc,
+                "spin": self._spin, "accreted_mass": self._accreted_mass,
+                "accreted_momentum": self._accreted_momentum,
+                "accreted_angular_momentum": self._accreted_angular_momentum, "accretion_radius": self._racc,
+                "softening_length": self._soft}
+
     @property
     def mass_code(self):
         """Live masses of the sinks [code mass] (S,)."""
@@ -664,7 +679,7 @@ class SelfGravity(PhysicsPiece):
     ----------
     theta : float
         Opening angle of the Barnes-Hut tree (a node of size l is used whole
-        when l < theta d; see :mod:`diskjet.core.gravity`).
+        when l < theta d; see :mod:`diskjet.core.gravity_tree`).
     method : {"tree", "direct"}
         Barnes-Hut tree (O(N log N)) or direct summation (exact, O(N^2): small N
         and reference runs).
@@ -730,9 +745,9 @@ class SelfGravity(PhysicsPiece):
         else:
             length = sim.units.to_code(self.softening, "length", "SelfGravity.softening")
             if length == 0.0:
-                self._mode = core_gravity.NEWTON
+                self._mode = core_softening.NEWTON
             elif self.softening_kernel == "plummer":
-                self._mode = core_gravity.PLUMMER
+                self._mode = core_softening.PLUMMER
                 self._eps = length
             else:
                 self._mode = KERNEL_IDS[self.softening_kernel]
@@ -766,7 +781,7 @@ class SelfGravity(PhysicsPiece):
             else:
                 self._soft = np.zeros(n)
                 self._radius = np.zeros(n)
-            self._length = np.full(n, self._eps if self._mode == core_gravity.PLUMMER else self._h_fixed)
+            self._length = np.full(n, self._eps if self._mode == core_softening.PLUMMER else self._h_fixed)
 
     #: the tree walk is a neighbour pass (block steps run it on every thread)
     heavy_pass = True
@@ -798,8 +813,8 @@ class SelfGravity(PhysicsPiece):
         if self._correct:
             zeta = s["zeta_omega"]  # from this evaluation's density pass
         if self.method == "direct":
-            core_gravity.direct_gravity(sim.active, s["position"], s["mass"], soft, self._mode, self._eps,
-                                        self._G, zeta, s["acceleration"], self._pot)
+            core_direct.direct_gravity(sim.active, s["position"], s["mass"], soft, self._mode, self._eps,
+                                       self._G, zeta, s["acceleration"], self._pot)
             self.interactions = n * (n - 1)
         else:
             keys = sim.sort_keys
@@ -813,11 +828,11 @@ class SelfGravity(PhysicsPiece):
                 keys = sim.reorder()
                 s = sim.state
                 tree = Tree(s["position"], self._radius, np.zeros(3), leaf_size=GRAVITY_LEAF_SIZE, keys=keys)
-            moments = core_gravity.node_moments(s["position"], s["mass"], tree.start, tree.count, tree.next,
-                                                tree.lower, tree.upper, tree.leaves)
-            node_box, node_data = core_gravity.pack_nodes(tree.lower, tree.upper, *moments, self.theta,
-                                                          self.quadrupole)
-            groups = core_gravity.walk_groups(tree.count, tree.next, core_gravity.GROUP_SIZE)
+            moments = core_tree.node_moments(s["position"], s["mass"], tree.start, tree.count, tree.next,
+                                             tree.lower, tree.upper, tree.leaves)
+            node_box, node_data = core_tree.pack_nodes(tree.lower, tree.upper, *moments, self.theta,
+                                                       self.quadrupole)
+            groups = core_tree.walk_groups(tree.count, tree.next, core_tree.GROUP_SIZE)
             min_reach = self._support * self._h_fixed
             acc = s["acceleration"]
             if mask is not None:
@@ -827,23 +842,23 @@ class SelfGravity(PhysicsPiece):
             # the hydro pass has added the softened part of the pairs inside a support when it ran for
             # these particles (the hydro tree is the one walked)
             pairs = self._pot_pairs if self._pairs_in_hydro and self._pot_pairs.size == n else self._no_array
-            self.interactions = core_gravity.tree_gravity(
+            self.interactions = core_tree.tree_gravity(
                 groups, s["position"], s["mass"], soft, self._mode, self._eps, self._G, zeta, min_reach,
                 tree.start, tree.count, tree.next, tree.rmax, node_box, node_data, acc, self._pot, pairs)
             if mask is not None:
                 s["acceleration"][sim.active] += acc[sim.active]
-        self._energy = core_gravity.potential_energy(s["mass"], self._pot)
+        self._energy = core_direct.potential_energy(s["mass"], self._pot)
 
     def particle_timestep(self, sim, out):
         """Block steps, gravity-only runs: ``C_f sqrt(softening / |a|)`` of each active particle."""
-        if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
+        if sim.hydro is not None or sim.n == 0 or self._mode == core_softening.NEWTON:
             return
         self._resize(sim.n)
         core_integrate.force_timestep(sim.active, self._length, sim.state["acceleration"], self.force_factor, out)
 
     def timestep(self, sim):
         """Gravity-only runs: ``C_f sqrt(softening / |a|)`` (with hydro the Simulation applies it with h)."""
-        if sim.hydro is not None or sim.n == 0 or self._mode == core_gravity.NEWTON:
+        if sim.hydro is not None or sim.n == 0 or self._mode == core_softening.NEWTON:
             return np.inf
         self._resize(sim.n)
         self._dt.fill(np.inf)

@@ -25,37 +25,64 @@ A scene file is TOML; quantities are strings::
 """
 import difflib
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import astropy.units as u
 import numpy as np
 
-from ..parameters import Parameter, resolve
+from ..parameters import Parameter, quantity_text, resolve
+from ..timestepping import TimeStepping
 from ..units import UnitSystem
+from .toml import document_to_toml
 
-#: parameters of the [run] table, common to every scene
+#: parameters of the [run] table, common to every scene: how long, how often to write, the time-step
+#: control (the parameters of :class:`diskjet.TimeStepping`, under their own names) and the threads
 RUN_PARAMETERS = (
     Parameter("t_end", "time", None, minimum=0, strict=True, doc="simulated time to reach (scene default if omitted)"),
     Parameter("n_snapshots", "integer", 10, minimum=1, doc="number of snapshot intervals (snapshots at t=0 and "
                                                             "n_snapshots equally spaced times)"),
-    Parameter("courant", "number", 0.3, minimum=0.0, strict=True, doc="Courant factor"),
-    Parameter("force_factor", "number", 0.25, minimum=0.0, strict=True, doc="force time-step factor"),
-    Parameter("max_step", "time", None, minimum=0.0, strict=True, doc="largest time step"),
-    Parameter("fixed_step", "time", None, minimum=0.0, strict=True, doc="constant time step (overrides criteria)"),
-    Parameter("block_steps", "boolean", False,
-              doc="block time steps: each particle in a power-of-two bin of its own step (false: one global step)"),
-    Parameter("max_levels", "integer", 12, minimum=1, doc="block steps: number of bins (longest / shortest step = "
-                                                          "2**(max_levels - 1)), at most 40"),
-    Parameter("integrator", "choice", "leapfrog", choices=("leapfrog", "kepler"),
-              doc="leapfrog: straight-line drifts; kepler: drifts along the Kepler orbits about the central sink"),
-    Parameter("kepler_orbit_fraction", "number", None, minimum=0.0, strict=True,
-              doc="kepler integrator: largest fraction of the orbital period about the central sink per step "
-                  "(default: the sink's orbit_fraction)"),
+    *TimeStepping.parameters,
     Parameter("threads", "integer", None, minimum=1, doc="Numba threads (default: all cores)"),
     Parameter("diagnostics_per_snapshot", "integer", 5, minimum=1,
               doc="rows of the diagnostics time series per snapshot interval (scenes with diagnostics)"),
 )
+
+#: former names of [run] keys -> the names of the TimeStepping parameters they set (still read, with a warning)
+RENAMED_RUN_KEYS = {"force_factor": "force", "block_steps": "block"}
+
+
+def run_key(name, where="[run]"):
+    """The name of a ``[run]`` key now: ``name`` itself, or the new name of a former one (with a FutureWarning).
+
+    Parameters
+    ----------
+    name : str
+        A key of the ``[run]`` table as given.
+    where : str
+        Where it was given, for the warning (``"scene file disk.toml [run]"``, ``"--set"``).
+
+    Returns
+    -------
+    str
+    """
+    new = RENAMED_RUN_KEYS.get(name)
+    if new is None:
+        return name
+    warnings.warn(f"{where}: {name} is now called {new} (the name of the TimeStepping parameter); write "
+                  f"{new} = ... instead", FutureWarning, stacklevel=3)
+    return new
+
+
+def _current_run_table(table, where):
+    """The ``[run]`` table with former key names replaced by the new ones (both given: an error)."""
+    for key in table:
+        if RENAMED_RUN_KEYS.get(key) in table:
+            raise ValueError(f"{where} gives both {key} (the former name) and {RENAMED_RUN_KEYS[key]}: keep "
+                             f"{RENAMED_RUN_KEYS[key]}")
+    return {run_key(key, where): value for key, value in table.items()}
+
 
 TOP_LEVEL_KEYS = ("scene", "title", "units", "parameters", "run")
 UNIT_KEYS = ("length", "mass", "time", "magnetic_field")
@@ -106,6 +133,11 @@ def _suggest(key, valid):
     return f"; did you mean {hint[0]!r}?" if hint else ""
 
 
+#: the first lines of a resolved scene file
+RESOLVED_HEADER = ("The scene as resolved: every parameter, [units] and [run] setting, defaults included.\n"
+                   "`diskjet run` of this file repeats the run.")
+
+
 @dataclass
 class Scene:
     """A loaded scene: validated parameters, units and run settings.
@@ -115,14 +147,18 @@ class Scene:
     spec : SceneSpec
         The built-in scene this file uses.
     parameters : dict
-        Validated scene parameters (Quantities for physical ones).
+        Validated scene parameters (Quantities for physical ones), every declared one.
     run : dict
-        Validated ``[run]`` settings.
+        Validated ``[run]`` settings, every one of :data:`RUN_PARAMETERS`.
     units : UnitSystem
         Code units.
     title : str
     text : str
         The scene file as written (stored in output files).
+    source : str
+        Where the scene came from (a path, ``built-in:NAME``, ``make_scene``).
+    overrides : list of str
+        The ``key=value`` overrides applied to ``text``.
     """
 
     spec: SceneSpec
@@ -133,11 +169,34 @@ class Scene:
     text: str
     source: str = ""
     overrides: list = field(default_factory=list)
-    document: dict = field(default_factory=dict)
+
+    def resolved_document(self):
+        """The fully resolved scene as a document (dict) of TOML values.
+
+        Every scene parameter and every ``[run]`` setting with its value,
+        defaults included (Quantities as written by :func:`diskjet.scenes.toml.toml_value`),
+        and the ``[units]`` table (``time`` only where it was given: else it
+        follows from G = 1).  Settings that are None (off, or "all cores") are
+        left out, which reads back as None.
+        """
+        units = {key: value for key, value in self.units.to_dict().items()
+                 if key in UNIT_KEYS and not (key == "time" and self.units.time_from_G)}
+        return {
+            "scene": self.name,
+            "title": self.title,
+            "units": units,
+            "parameters": {p.name: self.parameters[p.name] for p in self.spec.parameters
+                           if self.parameters[p.name] is not None},
+            "run": {p.name: self.run[p.name] for p in RUN_PARAMETERS if self.run[p.name] is not None},
+        }
 
     def resolved_text(self):
-        """The scene as a TOML document with the ``--set`` overrides applied (rebuilds the same scene)."""
-        return document_to_toml(self.document)
+        """The fully resolved scene as a TOML scene file: loading it gives this scene again, to the bit.
+
+        Written as ``scene.toml`` into a run's output directory, as the
+        ``scene_resolved`` attribute of its files and into its checkpoints.
+        """
+        return document_to_toml(self.resolved_document(), header=RESOLVED_HEADER)
 
     @property
     def name(self):
@@ -149,16 +208,13 @@ class Scene:
         """Simulated end time, Quantity [time]."""
         return self.run["t_end"]
 
+    def timestepping(self):
+        """The :class:`diskjet.TimeStepping` of the ``[run]`` settings."""
+        return TimeStepping(**{p.name: self.run[p.name] for p in TimeStepping.parameters})
+
     def build(self):
         """Make the :class:`diskjet.Simulation` of this scene."""
-        from ..timestepping import TimeStepping
-
-        timestepping = TimeStepping(courant=self.run["courant"], force=self.run["force_factor"],
-                                    max_step=self.run["max_step"], fixed_step=self.run["fixed_step"],
-                                    block=self.run["block_steps"], max_levels=self.run["max_levels"],
-                                    integrator=self.run["integrator"],
-                                    kepler_orbit_fraction=self.run["kepler_orbit_fraction"])
-        return self.spec.build(self.parameters, self.units, timestepping)
+        return self.spec.build(self.parameters, self.units, self.timestepping())
 
 
 def _parse_override(text):
@@ -190,7 +246,7 @@ def apply_overrides(document, overrides, spec):
             name = key
             if name in {p.name for p in spec.parameters}:
                 table = "parameters"
-            elif name in {p.name for p in RUN_PARAMETERS}:
+            elif name in {p.name for p in RUN_PARAMETERS} or name in RENAMED_RUN_KEYS:
                 table = "run"
             elif name in ("title",):
                 document["title"] = value
@@ -198,6 +254,8 @@ def apply_overrides(document, overrides, spec):
             else:
                 valid = [p.name for p in spec.parameters] + [p.name for p in RUN_PARAMETERS]
                 raise ValueError(f"--set {key}: scene {spec.name!r} has no parameter {key!r}{_suggest(key, valid)}")
+        if table == "run":
+            name = run_key(name, f"--set {key}")
         document.setdefault(table, {})[name] = value
     return document
 
@@ -221,6 +279,8 @@ def scene_from_document(document, text="", source="", overrides=()):
         raise ValueError(f"unknown scene {name!r}{_suggest(name, SCENES)} (built-in scenes: {', '.join(SCENES)})")
     spec = SCENES[name]
     document = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
+    if isinstance(document.get("run"), dict):
+        document["run"] = _current_run_table(document["run"], f"scene file {source} [run]" if source else "[run]")
     apply_overrides(document, overrides, spec)
     for table in ("units", "parameters", "run"):
         if table in document and not isinstance(document[table], dict):
@@ -235,46 +295,13 @@ def scene_from_document(document, text="", source="", overrides=()):
     if run["t_end"] is None:
         run["t_end"] = u.Quantity(spec.default_t_end)
     title = document.get("title", f"diskjet {name}")
-    return Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
-                 overrides=list(overrides), document=document)
-
-
-_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
-
-
-def _toml_string(text):
-    # a TOML basic string: quote, backslash and control characters escaped, everything else as it is
-    # (JSON would write characters beyond the BMP as surrogate pairs, which TOML refuses)
-    out = []
-    for ch in text:
-        if ch in _TOML_ESCAPES:
-            out.append(_TOML_ESCAPES[ch])
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
-def _toml_value(value):
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return _toml_string(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise ValueError(f"cannot write {value!r} to a scene file")
-
-
-def document_to_toml(document):
-    """Write a scene document (top-level keys and flat tables) as TOML text."""
-    lines = [f"{key} = {_toml_value(value)}" for key, value in document.items() if not isinstance(value, dict)]
-    for key, table in document.items():
-        if isinstance(table, dict):
-            lines += ["", f"[{key}]"] + [f"{name} = {_toml_value(value)}" for name, value in table.items()]
-    return "\n".join(lines) + "\n"
+    scene = Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
+                  overrides=list(overrides))
+    try:
+        scene.timestepping()  # settings that exclude each other fail here, before anything is built
+    except ValueError as error:
+        raise ValueError(f"[run]: {error}") from None
+    return scene
 
 
 def load_scene(path_or_name, overrides=()):
@@ -319,7 +346,7 @@ def _document_value(value, key):
     if isinstance(value, u.Quantity):
         if not value.isscalar:
             raise ValueError(f"{key} must be a scalar Quantity, got an array of shape {value.shape}")
-        return f"{float(value.value)!r} {value.unit.to_string()}"
+        return quantity_text(value)
     if isinstance(value, (bool, int, float, str)) or value is None:
         return float(value) if isinstance(value, np.floating) else value
     if isinstance(value, np.integer):
