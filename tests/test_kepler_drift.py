@@ -396,7 +396,7 @@ def charged_orbit(integrator, block=False, gyration_factor=0.1):
 @pytest.mark.parametrize("block", [False, True])
 def test_charged_particle_kick_stays_the_magnetic_rotation(block):
     # the kick is the rotation only (the centre's pull is the drift's): it keeps |v| at fixed x, the drift keeps
-    # the Kepler energy, so E = v^2/2 - GM/r is kept to round-off (the leapfrog kicks gravity too: 1e-3)
+    # the Kepler energy, so E = v^2/2 - GM/r is kept to round-off (3e-15; the leapfrog, which kicks gravity too: 1.2e-6)
     sim, omega = charged_orbit("kepler", block)
     period = 2 * math.pi / omega
 

@@ -70,7 +70,11 @@ _C3 = np.array([1.0 / math.factorial(2 * k + 3) for k in range(10)])
 
 @njit(inline="always", cache=True)
 def stumpff(z):
-    """Stumpff functions ``(c0, c1, c2, c3)`` of ``z`` (series below ``|z| < 1``, closed forms above)."""
+    """Stumpff functions ``(c0, c1, c2, c3)`` of ``z`` (dimensionless; series below ``|z| < 1``, closed forms above).
+
+    ``c0 = cos(sqrt z)``, ``c1 = sin(sqrt z)/sqrt z``, ``c2 = (1 - c0)/z``,
+    ``c3 = (1 - c1)/z`` (hyperbolic functions of ``sqrt(-z)`` for ``z < 0``).
+    """
     a = abs(z)
     if a < 1.0:
         # c_n = sum_k (-z)^k / (2k + n)!, and c0 = 1 - z c2, c1 = 1 - z c3; the terms up to a first one below
@@ -99,9 +103,22 @@ def stumpff(z):
 def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
     """Change of position and velocity ``(dx, dy, dz, dvx, dvy, dvz)`` along the Kepler orbit of ``mu`` over ``dt``.
 
-    ``(x, y, z)`` and ``(vx, vy, vz)`` are relative to the centre; ``dt`` may
-    be negative (the orbit backwards).  A body at the centre, or a centre of
-    no mass, moves in a straight line.
+    Parameters
+    ----------
+    x, y, z : float
+        Position relative to the centre [code length].
+    vx, vy, vz : float
+        Velocity relative to the centre [code velocity].
+    mu : float
+        ``G M`` of the orbit [code length^3 / code time^2].
+    dt : float
+        Step [code time]; negative runs the orbit backwards.
+
+    Returns
+    -------
+    tuple of float
+        The increments of position [code length] and velocity [code velocity].
+        A body at the centre, or a centre of no mass, moves in a straight line.
     """
     r0 = math.sqrt(x * x + y * y + z * z)
     if r0 == 0.0 or mu <= 0.0 or dt == 0.0:
@@ -189,7 +206,12 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
 
 @njit(parallel=True, cache=True)
 def drift_about_fixed(pos, vel, centre, mu, dt):
-    """Move every row of ``pos, vel`` along its Kepler orbit of ``mu`` about the anchored point ``centre`` (3,)."""
+    """Move every row of ``pos, vel`` along its Kepler orbit of ``mu`` about the anchored point ``centre``.
+
+    ``pos`` (N, 3) [code length] and ``vel`` (N, 3) [code velocity] are
+    updated in place; ``centre`` (3,) [code length]; ``mu = G M`` [code
+    length^3 / code time^2]; ``dt`` [code time].
+    """
     for i in prange(pos.shape[0]):
         dx, dy, dz, dvx, dvy, dvz = kepler_increments(pos[i, 0] - centre[0], pos[i, 1] - centre[1],
                                                       pos[i, 2] - centre[2], vel[i, 0], vel[i, 1], vel[i, 2],
@@ -343,12 +365,16 @@ def drift_about_centre(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_movin
 
 
 @njit(parallel=True, cache=True)
-def softening_difference(rows, pos, mass, acc, centre, m_c, h_c, mode, G, pull):
+def softening_difference(rows, pos, acc, centre, m_c, h_c, mode, G, pull):
     """Add the softened pull of the centre less its point-mass pull to ``acc`` of ``rows``; store it in ``pull``.
 
     What a softened centre adds to the Kepler drift (zero beyond a kernel's
-    support).  ``pull`` (N, 3) receives the same difference, for the centre's
-    reaction.  Code units.
+    support).  ``rows`` (int64) the particles; ``pos`` (N, 3) [code length];
+    ``acc`` (N, 3) [code acceleration], added to; ``centre`` (3,) [code
+    length], ``m_c`` [code mass] and ``h_c`` [code length] the centre's
+    position, mass and softening length in ``mode`` (a kernel id or PLUMMER of
+    :mod:`diskjet.core.softening`); ``G`` in code units; ``pull`` (N, 3) [code
+    acceleration] receives the same difference, for the centre's reaction.
     """
     for a in prange(rows.size):
         i = rows[a]
@@ -359,8 +385,8 @@ def softening_difference(rows, pos, mass, acc, centre, m_c, h_c, mode, G, pull):
         f = 0.0
         if r2 > 0.0:
             r = math.sqrt(r2)
-            g, p = softened(mode, r, h_c)
-            newton, p0 = softened(NEWTON, r, 1.0)
+            g, _ = softened(mode, r, h_c)
+            newton, _ = softened(NEWTON, r, 1.0)
             f = G * m_c * (g - newton)
         pull[i, 0] = -f * dx
         pull[i, 1] = -f * dy
@@ -372,7 +398,12 @@ def softening_difference(rows, pos, mass, acc, centre, m_c, h_c, mode, G, pull):
 
 @njit(cache=True)
 def remove_centre_pairs(sink_pos, sink_mass, sink_moving, centre, G, sink_acc):
-    """Take the point-mass pull between the centre and each moving sink out of ``sink_acc`` (the drift's part)."""
+    """Take the point-mass pull between the centre and each moving sink out of ``sink_acc`` (the drift's part).
+
+    ``sink_pos`` (S, 3) [code length], ``sink_mass`` (S,) [code mass],
+    ``sink_moving`` (S,) bool, ``centre`` the index of the centre, ``G`` in
+    code units; ``sink_acc`` (S, 3) [code acceleration] is changed in place.
+    """
     c = centre
     for b in range(sink_mass.size):
         if b == c or not sink_moving[b]:

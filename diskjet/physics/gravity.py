@@ -542,7 +542,7 @@ class CentralMass(PhysicsPiece):
                 if self._difference.shape[0] != sim.n:
                     self._difference = np.zeros((sim.n, 3))
                 difference = self._difference
-            core_kepler.softening_difference(sim.active, pos, mass, acc, self._pos[c], self._mass[c], self._h[c],
+            core_kepler.softening_difference(sim.active, pos, acc, self._pos[c], self._mass[c], self._h[c],
                                              self._mode, self._G, difference)
             if not block and self._moving[c]:
                 kick[c] -= (mass[:, None] * difference).sum(axis=0) / self._mass[c]
