@@ -140,7 +140,7 @@ def dense_clump(n_side, contrast, n_clump, sph_equilibrium=True):
         sim.initialise()
         s = sim.state
         s["internal_energy"][:] = (gamma - 1.0) * u_medium / ((gamma - 1.0) * s["density"])
-        sim.initialised = False
+        sim.mark_initialised(False)
         sim.initialise()
     return sim, np.arange(len(medium), n), radius, centre
 

@@ -80,7 +80,7 @@ BASE = ["n_particles=500", 'run.t_end="0.3 yr"']
 
 
 def evolved(sim):
-    sim.initialised = False  # the step criteria see the changed charges or field
+    sim.mark_initialised(False)  # the step criteria see the changed charges or field
     sim.initialise()
     sim.evolve(0.3 * u.yr)
     order = np.argsort(sim.state["ids"])

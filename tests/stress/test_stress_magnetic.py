@@ -52,7 +52,7 @@ def test_disk_with_unresolved_gyration_stays_stable(size, stress_report):
     sim = scene.build()
     lorentz = sim.field
     lorentz.gyration_factor = None  # the criterion off: steps set by the orbits and the gas only
-    sim.initialised = False
+    sim.mark_initialised(False)
     sim.initialise()
     before = conserved(sim)
     mass0 = float(sim.state["mass"].sum())
