@@ -100,6 +100,8 @@ class SceneSpec:
     output_units: dict
     default_t_end: str
     diagnostics: object = None
+    #: ``complete(values) -> values``: fills in defaults that depend on other parameters (None: none do)
+    complete: object = None
 
     def describe(self):
         """Multi-line reference: the scene's doc and every parameter with its default."""
@@ -112,17 +114,21 @@ class SceneSpec:
 SCENES = {}
 
 
-def register(name, doc, parameters, default_units, output_units, default_t_end, diagnostics=None):
+def register(name, doc, parameters, default_units, output_units, default_t_end, diagnostics=None,
+             complete=None):
     """Decorator that registers a builder ``build(values, units, timestepping) -> Simulation`` as a scene.
 
     ``diagnostics(sim, values, state) -> dict`` (code units, names in
     :data:`diskjet.diagnostics.VARIABLES`) makes runs of the scene write a
-    diagnostics time series.
+    diagnostics time series.  ``complete(values) -> values`` fills in the
+    parameters declared with default None whose defaults depend on others (it
+    may raise ValueError for combinations that cannot work); the resolved scene
+    then holds them.
     """
 
     def decorate(build):
         SCENES[name] = SceneSpec(name, doc, tuple(parameters), build, dict(default_units), dict(output_units),
-                                 default_t_end, diagnostics)
+                                 default_t_end, diagnostics, complete)
         return build
 
     return decorate
@@ -291,6 +297,8 @@ def scene_from_document(document, text="", source="", overrides=()):
             raise ValueError(f"[units] has no key {key!r}{_suggest(key, UNIT_KEYS)} (valid: {', '.join(UNIT_KEYS)})")
     units = UnitSystem(**{k: v for k, v in unit_table.items() if v is not None})
     parameters = resolve(spec.parameters, document.get("parameters", {}), f"{name}.parameters")
+    if spec.complete is not None:
+        parameters = spec.complete(parameters)
     run = resolve(RUN_PARAMETERS, document.get("run", {}), "run")
     if run["t_end"] is None:
         run["t_end"] = u.Quantity(spec.default_t_end)
