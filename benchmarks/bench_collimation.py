@@ -4,8 +4,10 @@ Run with ``python -m benchmarks.bench_collimation [--n 3000] [--t-end "2 yr"] [-
 ``python -m benchmarks.bench_collimation --rotating [--n 10000] [--t-end "6 yr"]`` for the scene of
 ``examples/collimated_jet.toml`` (a rotating hourglass field), one row per year.
 
-Each case is the ``accretion_disk`` scene with its defaults and a uniform
-vertical field ``B_z = bz |B0|`` added to the toroidal one (``FieldSum``).
+Each case is the ``accretion_disk`` scene of the seed proposal's toroidal field model
+with the scene's settings of the time these numbers were measured
+(:data:`benchmarks.reference_states.SEED_DISK`) and a uniform vertical field
+``B_z = bz |B0|`` added to the toroidal one (``FieldSum``).
 The charges stay those of the toroidal field's magnetisation.  A vertical field
 pushes the orbiting charged gas radially, ``(q/m) v_phi B_z``, so the initial
 rotation of every particle is solved again with that force:
@@ -42,7 +44,9 @@ def run_case(bz_factor, n, t_end):
     from diskjet.physics.fields import FieldSum, Lorentz, VerticalField
     from diskjet.scenes import load_scene
 
-    scene = load_scene("accretion_disk", overrides=[f"n_particles={n}", f'run.t_end="{t_end}"'])
+    from benchmarks.reference_states import SEED_DISK
+
+    scene = load_scene("accretion_disk", overrides=SEED_DISK + [f"n_particles={n}", f'run.t_end="{t_end}"'])
     values = scene.parameters
     sim = scene.build()
     if bz_factor != 0.0:

@@ -60,15 +60,18 @@ def profile(outdir, edges=(1.0, 2.0, 5.0, 10.0, 20.0, 40.0, 80.0)):
     outflow = (np.abs(z) > jet_height) & (z * v[:, 2] > 0)
     R = np.hypot(x[:, 0], x[:, 1])
     v_phi = (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]) / np.maximum(R, 1e-300)
-    hourglass = values["poloidal_field_strength"].value != 0
-    field_b = None
+    from diskjet.physics.fields import FieldSum, HourglassField
+
+    field = scene.build().field
+    field = None if field is None else field.field
+    terms = field.terms if isinstance(field, FieldSum) else (field,)
+    lines = [term for term in terms if isinstance(term, HourglassField)]
+    hourglass = bool(lines)
     if hourglass:
-        sim = scene.build()
-        field = sim.field.field
         field_b = to(field.evaluate(last["position"], unit=u.G), "magnetic_field", "B")
-        z0 = to(values["poloidal_scale_height"], "length", "poloidal_scale_height")
-        flare = values["poloidal_flare"]
-        smooth = values["poloidal_profile"] == "smooth"
+        z0 = to(lines[0].scale_height, "length", "poloidal_scale_height")
+        flare = lines[0].flare
+        smooth = lines[0].profile == "smooth"
         r_floor = to(values["accretion_radius"], "length", "accretion_radius")
         foot = np.maximum(R / g_of_z(z, z0, flare, smooth), r_floor)
         omega_f = np.sqrt(gm / foot ** 3)

@@ -10,7 +10,10 @@ The scenes, each short enough for the whole set to run in a few minutes on two
 cores: ``shock_tube`` (defaults), ``sedov`` (``n_side = 16``), ``evrard``
 (``n_particles = 2000``, a fifth of its collapse time), ``kepler``, ``plummer``,
 ``accretion_disk`` (N = 2000 for 1 yr, global steps) and the wide block-step
-disk of :mod:`benchmarks.bench_timesteps` (N = 3000 for 0.6 yr).
+disk of :mod:`benchmarks.bench_timesteps` (N = 3000 for 0.6 yr), both with the
+disk scene's settings of the code the states were first written with
+(:data:`SEED_DISK`: the seed proposal's toroidal field model, since the scene's
+defaults have changed).
 Run on one thread (``NUMBA_NUM_THREADS=1``): the passes make no cross-thread
 reductions, but one thread is the safe statement.
 """
@@ -23,6 +26,10 @@ import numpy as np
 
 WIDE = ['outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 AU"', 'escape_radius="100 AU"']
 
+#: the accretion disk of the code these states were first written with: the seed proposal's toroidal field, the infall
+#: ring at half the equilibrium rotation, the sink's and the open boundary's radii of then
+SEED_DISK = ['field_model="toroidal"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"', 'escape_radius="20 AU"']
+
 #: name -> (scene, overrides, simulated time or None for the scene's own)
 CASES = {
     "shock_tube": ("shock_tube", [], None),
@@ -30,8 +37,8 @@ CASES = {
     "evrard": ("evrard", ["n_particles=2000"], "9 Myr"),
     "kepler": ("kepler", [], None),
     "plummer": ("plummer", [], "0.5 Myr"),
-    "accretion_disk": ("accretion_disk", ["n_particles=2000"], "1 yr"),
-    "wide_block": ("accretion_disk", WIDE + ["n_particles=3000", "run.block=true"], "0.6 yr"),
+    "accretion_disk": ("accretion_disk", SEED_DISK + ["n_particles=2000"], "1 yr"),
+    "wide_block": ("accretion_disk", SEED_DISK + WIDE + ["n_particles=3000", "run.block=true"], "0.6 yr"),
 }
 
 

@@ -320,7 +320,13 @@ def _terms(sim):
         gravity.append(f"central mass, {len(sim.central_mass.sinks_given)} sink(s) (7.1, 7.4)")
     if sim.self_gravity is not None:
         gravity.append(f"self-gravity, {sim.self_gravity.method} (7.1-7.3)")
-    field = "-" if sim.field is None else f"{type(getattr(sim.field, 'field', sim.field)).__name__} (8.1-8.5)"
+    if sim.field is None:
+        field = "-"
+    else:
+        shape = getattr(sim.field, "field", sim.field)
+        # rotating field lines carry the electric field of (8.6)-(8.7)
+        rotates = hasattr(shape, "rotation_code") and shape.rotation_code(sim.units) is not None
+        field = f"{type(shape).__name__} ({'8.1-8.7' if rotates else '8.1-8.5'})"
     boundary = "-" if sim.boundary is None else type(sim.boundary).__name__
     return eos, viscosity, conductivity, energy, "; ".join(gravity) or "-", field, boundary
 

@@ -1,5 +1,6 @@
-"""The disk-and-jet scene: a bipolar jet with the field on, none with it off or flipped; exact mass bookkeeping;
-diagnostics files that survive SIGKILL."""
+"""The disk-and-jet scene: its default jet meets the criteria of a collimated, fast jet from a surviving disk; the
+seed proposal's toroidal model gives a bipolar fountain with the field on, none with it off or flipped; exact mass
+bookkeeping; diagnostics files that survive SIGKILL."""
 import os
 import shutil
 import signal
@@ -16,6 +17,10 @@ import xarray as xr
 from diskjet.cli import main
 
 SMALL = ["n_particles=3000", "run.n_snapshots=2", 'run.t_end="2 yr"']
+#: the seed proposal's model, one setting away from the default: the toroidal field alone, every particle charged
+SEED = ['field_model="toroidal"']
+#: the default jet at a test's size (N = 2000 to the default 4 yr)
+JET = ["n_particles=2000", 'run.t_end="4 yr"']
 
 
 def run_disk(tmp_path, name, extra=(), scene="accretion_disk"):
@@ -33,10 +38,11 @@ def run_disk(tmp_path, name, extra=(), scene="accretion_disk"):
 def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("disk")
     return {
-        "default": run_disk(tmp, "default"),
-        "flipped": run_disk(tmp, "flipped", ['field_strength="1 mG"']),
-        "off": run_disk(tmp, "off", ['field_strength="0 G"']),
-        "negative_charge": run_disk(tmp, "negative_charge", ["magnetisation=-2.0"]),
+        "jet": run_disk(tmp, "jet", JET),
+        "default": run_disk(tmp, "default", SEED),
+        "flipped": run_disk(tmp, "flipped", SEED + ['field_strength="1 mG"']),
+        "off": run_disk(tmp, "off", SEED + ['field_strength="0 G"']),
+        "negative_charge": run_disk(tmp, "negative_charge", SEED + ["magnetisation=-2.0"]),
         "collimated": run_disk(tmp, "collimated", COLLIMATED, scene=COLLIMATED_SCENE),
         "uncollimated": run_disk(tmp, "uncollimated", COLLIMATED + ['field_strength="-1 mG"'], scene=COLLIMATED_SCENE),
     }
@@ -46,6 +52,46 @@ def runs(tmp_path_factory):
 #: pushes rising gas to the axis
 COLLIMATED_SCENE = Path(__file__).resolve().parents[1] / "examples" / "collimated_jet.toml"
 COLLIMATED = ["n_particles=2000", 'run.t_end="4 yr"']
+
+
+def jet_criteria_of(ds):
+    """The criteria of :mod:`diskjet.jet_metrics` of a run's last snapshot, about the origin.
+
+    As ``benchmarks.bench_jet`` measures them, but with the star taken at the origin: it moves by about
+    1e-4 au in these runs, 1e-5 of the slab's heights.
+    """
+    import diskjet
+    from diskjet.io.snapshots import read_snapshot
+    from diskjet.jet_metrics import jet_criteria
+    from diskjet.scenes import load_scene
+
+    out = Path(ds.attrs["outdir"])
+    values = load_scene(out / "scene.toml").parameters
+    common = dict(inner_radius=values["inner_radius"], star_mass=values["star_mass"],
+                  jet_height=values["jet_height"])
+    first, last = (read_snapshot(out / "snapshots.nc", k) for k in (0, -1))
+    initial = jet_criteria(first["position"], first["velocity"], first["mass"], **common)
+    accreted = diskjet.open_run(out).diskjet.quantity("mass_accreted")[-1]
+    return jet_criteria(last["position"], last["velocity"], last["mass"], **common,
+                        initial_disk_mass=initial.disk_mass * u.solMass, accreted_mass=accreted)
+
+
+def test_default_jet_is_substantial_balanced_collimated_fast_and_from_a_disk_that_accretes(runs):
+    result = jet_criteria_of(runs["jet"])
+    # measured at N = 2000 (N = 10^4 in parentheses): outflow 15% (14%) of the gas, north and south 11% apart
+    # (0.2%), R_50 / (tan 15 deg <|z|>) 0.74, 0.69 (0.77, 0.80), axial speed 1.57, 1.63 v_K(R_in) (1.57, 1.56),
+    # disk kept 67% (81%), accreted 3.2e-3 solMass (1.0e-3)
+    assert result.outflow_fraction > 0.08
+    # N = 2000 puts about 110 particles in each jet: the balance is loose here, within 10% at N = 10^4
+    assert result.imbalance < 0.25
+    for side in ("north", "south"):
+        assert result.collimation[side] < 0.9
+        assert result.axial_speed_ratio[side] > 1.3
+    assert result.disk_kept > 0.55
+    assert result.accreted_mass > 0
+    # the seed proposal's fountain at 2 yr has no fast, collimated gas at 10-20 R_in
+    seed = jet_criteria_of(runs["default"])
+    assert not (seed.passes()["fast"] and seed.passes()["collimated"])
 
 
 def test_bipolar_jet_forms(runs):

@@ -1,4 +1,4 @@
-"""The accretion disk and its jet: a charged gas disk around a central mass in a toroidal field.
+"""The accretion disk and its jet: a charged gas disk around a central mass in a field anchored in it.
 
 The scene (and the default of ``diskjet run``):
 
@@ -14,32 +14,25 @@ The scene (and the default of ``diskjet run``):
   that viscous and compressional heating can warm the disk;
 - an optional *infall ring* just outside the disk (``infall_fraction`` of the
   particles between ``outer_radius`` and ``infall_outer_radius``) rotating at
-  ``infall_rotation`` times the equilibrium speed, so that it falls inwards;
-- a toroidal field ``B_phi = B0 (R0/R) tanh(z/z0)``, antisymmetric about the
-  midplane, and charges set by the magnetisation ``omega_c / Omega_K`` at the
-  reference radius (``magnetisation``; its sign times the sign of ``B0``
-  decides whether sub-Keplerian gas is pushed out of the plane or onto it);
-- optionally (``poloidal_field_strength``), an hourglass poloidal field
-  anchored in the disk (:class:`~diskjet.HourglassField`, each line turning
-  at the Keplerian rate of its footpoint), which launches and collimates a
-  magnetocentrifugal jet;
+  ``infall_rotation`` times the equilibrium speed, so that it falls inwards,
+  most of it (at the default 0.2) onto the star;
+- the field and the charges of :mod:`diskjet.scenes.disk_field`: by default
+  (``field_model = "hourglass"``) a poloidal hourglass field whose lines turn
+  with the Keplerian rate of their footpoints, and charges in the ionised
+  inner disk tied to it, which launch a collimated magnetocentrifugal jet;
+  ``field_model = "toroidal"`` is the seed proposal's toroidal field alone, a fountain;
 - an open boundary at ``escape_radius``.
 
-The launching mechanism of the toroidal field alone is the guiding-centre
-drift ``v_d = F x omega_c / omega_c^2``: sub-Keplerian gas (the infall ring)
-feels a net inward force F, and with ``q B0 < 0`` it drifts away from the
-midplane on both sides. The magnetic force does no work, so this outflow is
-a bound, wide-angle fountain. The rotating poloidal field carries the
-electric field ``E = -(Omega_F z_hat x r) x B``, which does work: gas tied
-to its lines is flung out along them where they lean out (more than 30
-degrees from the vertical), leaves the star's potential, and follows them
-where they turn vertical. With ``q B0 > 0`` the toroidal field then pushes
-the rising gas towards the axis and the inflow onto the disk. With the
-fields and the infall off the scene is a quiet viscous disk.
+The toroidal field launches by the guiding-centre drift
+``v_d = F x omega_c / omega_c^2``: sub-Keplerian gas (the infall ring) feels a
+net inward force F, and with ``q B0 < 0`` it drifts away from the midplane on
+both sides.  The magnetic force does no work, so this outflow is a bound,
+wide-angle fountain.  The rotating hourglass field carries the electric field
+``E = -(Omega_F z_hat x r) x B``, which does work: gas tied to its lines is
+flung out along them where they lean out, leaves the star's potential, and
+follows them where they turn vertical.  With the field and the infall off the
+scene is a quiet viscous disk.
 """
-import math
-
-import astropy.units as u
 import numpy as np
 
 from ..diagnostics import disk_row
@@ -47,16 +40,18 @@ from ..parameters import Parameter, to_code_values
 from ..particles import Particles
 from ..physics.boundary import OpenBoundary
 from ..physics.cooling import BetaCooling
-from ..physics.fields import HourglassField, Lorentz, ToroidalField, charge_to_mass_for_magnetisation
+from ..physics.fields import Lorentz
 from ..physics.gravity import CentralMass, SelfGravity
 from ..physics.hydro import Adiabatic, ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
+from .disk_field import PARAMETERS as FIELD_PARAMETERS
+from .disk_field import disk_field, model_values
 from .disk_ic import disk_particles
 from .registry import register
 
 PARAMETERS = (
     Parameter("star_mass", "mass", "1 solMass", minimum=0, strict=True, doc="mass of the central sink"),
-    Parameter("accretion_radius", "length", "0.3 AU", minimum=0, strict=True, doc="accretion radius of the sink"),
+    Parameter("accretion_radius", "length", "0.5 AU", minimum=0, strict=True, doc="accretion radius of the sink"),
     Parameter("disk_mass", "mass", "0.01 solMass", minimum=0, strict=True, doc="gas mass of the disk"),
     Parameter("inner_radius", "length", "1 AU", minimum=0, strict=True, doc="inner edge of the disk R_in"),
     Parameter("outer_radius", "length", "4 AU", minimum=0, strict=True, doc="outer edge of the disk R_out"),
@@ -78,28 +73,16 @@ PARAMETERS = (
     Parameter("n_particles", "integer", 10000, minimum=100, doc="number of gas particles (disk + infall)"),
     Parameter("infall_fraction", "number", 0.25, minimum=0.0, doc="fraction of the particles in the infall ring"),
     Parameter("infall_outer_radius", "length", "6 AU", minimum=0, strict=True, doc="outer edge of the infall ring"),
-    Parameter("infall_rotation", "number", 0.5, minimum=0.0,
-              doc="rotation of the infall ring as a fraction of the equilibrium speed"),
-    Parameter("field_strength", "magnetic_field", "-1 mG",
-              doc="B0 of the toroidal field at R0 above the plane (0 G: no field)"),
-    Parameter("field_scale_height", "length", "0.1 AU", minimum=0, strict=True, doc="z0 of tanh(z/z0)"),
-    Parameter("poloidal_field_strength", "magnetic_field", "0 G",
-              doc="B_z in the midplane of a rotating hourglass field that launches and collimates (0 G: none)"),
-    Parameter("poloidal_scale_height", "length", "2 AU", minimum=0, strict=True,
-              doc="z0 of the hourglass field: its lines lean out most at 0.66 z0 and are vertical far above"),
-    Parameter("poloidal_flare", "number", 2.0, minimum=0.0,
-              doc="k: hourglass field lines end at (1 + k) times their footpoint radius"),
-    Parameter("poloidal_profile", "choice", "smooth", choices=("sheet", "smooth"),
-              doc="hourglass lines cross the disk vertically (smooth) or leave it inclined (sheet)"),
-    Parameter("magnetisation", "number", 2.0, doc="omega_c / Omega_K at R0 (its sign is the sign of q; 0: neutral)"),
-    Parameter("gyration_factor", "number", 0.3, minimum=0, strict=True,
-              doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (drift error ~ C_g^2 / 48, "
-                  "0.2% at 0.3)"),
+    Parameter("infall_rotation", "number", 0.2, minimum=0.0,
+              doc="rotation of the infall ring as a fraction of the equilibrium speed (0.2: most of it falls "
+                  "within the accretion radius)"),
+    *FIELD_PARAMETERS,
     Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
     Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
               doc="thickness of the slabs about z = +-jet_height that measure the outflow rates"),
-    Parameter("escape_radius", "length", "20 AU", minimum=0, strict=True, doc="gas beyond this is removed"),
+    Parameter("escape_radius", "length", "40 AU", minimum=0, strict=True,
+              doc="gas beyond this is removed (well beyond the 10-20 R_in where the jet is measured)"),
     Parameter("n_radial_bins", "integer", 24, minimum=2, doc="radius bins of the surface-density profile"),
     Parameter("seed", "integer", 1, doc="seed of the particle placement"),
 )
@@ -136,38 +119,22 @@ def disk_setup(values, units):
     return pos, vel, mass, disk["sound_speed_r0"]
 
 
-@register("accretion_disk", "gas disk around a central mass with a toroidal field: a bipolar jet", PARAMETERS,
+@register("accretion_disk", "gas disk around a central mass with a field anchored in it: a collimated bipolar jet",
+          PARAMETERS,
           default_units={"length": "1 AU", "mass": "1 solMass"},
           output_units={"length": "AU", "velocity": "km/s", "mass": "solMass", "density": "g/cm3",
                         "pressure": "Ba", "specific_energy": "km2/s2", "time": "yr", "acceleration": "km/s2",
                         "charge_to_mass": "C/kg", "mass_rate": "solMass/yr", "energy": "erg", "power": "erg/s",
                         "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
                         "surface_density": "g/cm2"},
-          default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state))
+          default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state),
+          complete=model_values)
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
     pos, vel, mass, c0 = disk_setup(values, units)
     L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
-    field = None
-    charge = None
-    toroidal = poloidal = None
-    if values["field_strength"].value != 0:
-        toroidal = ToroidalField(B0=values["field_strength"], reference_radius=values["reference_radius"],
-                                 scale_height=values["field_scale_height"], power_law_index=1.0,
-                                 inner_radius=values["accretion_radius"])
-    if values["poloidal_field_strength"].value != 0:
-        # anchored in the disk: each field line turns with the Keplerian rate of its footpoint
-        poloidal = HourglassField(B0=values["poloidal_field_strength"], scale_height=values["poloidal_scale_height"],
-                                  flare=values["poloidal_flare"], profile=values["poloidal_profile"],
-                                  keplerian_mass=values["star_mass"],
-                                  inner_radius=values["accretion_radius"])
-    parts = [part for part in (toroidal, poloidal) if part is not None]
-    if parts and values["magnetisation"] != 0:
-        field = sum(parts)
-        # the magnetisation is given for the toroidal field when there is one
-        qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"],
-                                              values["reference_radius"], parts[0])
-        charge = np.full(len(mass), qm.to_value(u.C / u.kg)) * u.C / u.kg
+    values = model_values(values)
+    field, charge, gyration_factor = disk_field(values, units, pos)
     profile = dict(sound_speed=c0 * V, reference_radius=values["reference_radius"],
                    power_law_index=values["sound_speed_index"])
     cooling, energy, eos = [], None, LocallyIsothermal(**profile)
@@ -187,7 +154,7 @@ def build_accretion_disk(values, units, timestepping=None):
     hydro = Hydro(eos=eos, viscosity=viscosity)
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping,
                      central_mass=CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"]),
-                     field=Lorentz(field, gyration_factor=values["gyration_factor"]) if field is not None else None,
+                     field=Lorentz(field, gyration_factor=gyration_factor) if field is not None else None,
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
                      boundary=OpenBoundary(escape_radius=values["escape_radius"]), pieces=cooling)
     return sim
