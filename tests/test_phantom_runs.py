@@ -122,11 +122,13 @@ def test_a_disc_read_one_percent_too_slow_fails_the_bounds(tmp_path):
 def test_from_phantom_runs_the_disk_scene_on_the_dump(tmp_path, capsys):
     out = tmp_path / "run"
     status = main(["run", "--from-phantom", str(DUMP), "-o", str(out), "-q", "--no-plots",
-                   "--set", 'run.t_end="0.02 yr"', "--set", "run.n_snapshots=1"])
+                   "--set", 'run.t_end="0.02 yr"', "--set", "run.n_snapshots=1",
+                   "--set", 'field_model="toroidal"'])
     assert status == 0, capsys.readouterr().err
     ds = open_snapshots(out / "snapshots.nc")
     assert ds.sizes["particle"] == 10000
-    # the scene's field and charges on the dump's gas: the default magnetisation 2 at R0 = 1 au, B0 = -1 mG
+    # the scene's field and charges on the dump's gas: the toroidal model charges all the gas, with its default
+    # magnetisation 2 at R0 = 1 au in B0 = -1 mG
     qm = ds.charge_to_mass.values[0]
     dump = read_phantom(DUMP)
     expected = diskjet.charge_to_mass_for_magnetisation(2.0, dump.star_mass, 1 * u.AU, 1 * u.mG)
@@ -142,6 +144,11 @@ def test_from_phantom_runs_the_disk_scene_on_the_dump(tmp_path, capsys):
         2 * distance.max(), rel=1e-12)
     # the run continues from its checkpoint (the dump is read again to rebuild the scene)
     assert main(["run", "--restart", str(out), "-q", "--no-plots"]) == 0
+    # the default (hourglass) model charges only the ionised inner disk, within 1.6 inner radii
+    inner = diskjet.load_scene("accretion_disk", overrides=[f'initial_conditions="{DUMP}"', 'escape_radius="400 AU"'])
+    charged = inner.build().particles
+    radius = np.hypot(*charged.position.to_value(u.AU)[:, :2].T)
+    assert np.all((charged.charge_to_mass.value != 0) == (radius < 1.6))
 
 
 def test_a_scene_file_puts_field_charges_and_boundary_on_the_dump(tmp_path, monkeypatch):
@@ -150,7 +157,7 @@ def test_a_scene_file_puts_field_charges_and_boundary_on_the_dump(tmp_path, monk
     scene_file = tmp_path / "jet.toml"
     scene_file.write_text('scene = "accretion_disk"\n[parameters]\ninitial_conditions = "disc_00000"\n'
                           'escape_radius = "400 AU"\nfield_strength = "-2 mG"\nreference_radius = "10 AU"\n'
-                          'poloidal_field_strength = "0.1 mG"\n')
+                          'field_model = "toroidal"\npoloidal_field_strength = "0.1 mG"\n')
     sim = diskjet.load_scene(scene_file).build()
     dump = read_phantom(DUMP)
     assert sim.n == 10000 and sim.field is not None
@@ -165,12 +172,12 @@ def test_a_scene_file_puts_field_charges_and_boundary_on_the_dump(tmp_path, monk
 
 
 def test_bad_phantom_runs_are_refused(tmp_path, capsys):
-    # the scene's default escape radius (20 au) would remove most of the disc at the first step
+    # the scene's default escape radius (40 au) would remove most of the disc at the first step
     scene_file = tmp_path / "close.toml"
     scene_file.write_text(f'scene = "accretion_disk"\n[parameters]\ninitial_conditions = "{DUMP}"\n')
     assert main(["run", str(scene_file), "-o", str(tmp_path / "a"), "-q", "--no-plots"]) == 2
     err = capsys.readouterr().err
-    assert "escape_radius (20.0 AU) is inside the gas" in err and "set escape_radius above" in err
+    assert "escape_radius (40.0 AU) is inside the gas" in err and "set escape_radius above" in err
     assert not (tmp_path / "a").exists()
     assert main(["run", "kepler", "--from-phantom", str(DUMP), "-o", str(tmp_path / "b")]) == 2
     assert "give no scene" in capsys.readouterr().err
