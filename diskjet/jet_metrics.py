@@ -36,15 +36,15 @@ __all__ = ["JetCriteria", "jet_criteria", "jet_criteria_code", "outflow_mask", "
            "MIN_OUTFLOW_FRACTION", "MAX_IMBALANCE", "MAX_HALF_ANGLE_DEG", "MIN_DISK_KEPT",
            "OUTFLOW_HEIGHT", "SLAB_LOWER", "SLAB_UPPER"]
 
-#: the outflow starts at |z| = OUTFLOW_HEIGHT R_in
+#: the outflow starts at ``|z| = OUTFLOW_HEIGHT R_in``
 OUTFLOW_HEIGHT = 2.0
-#: the collimation and speed slab, SLAB_LOWER R_in < |z| < SLAB_UPPER R_in
+#: the collimation and speed slab, ``SLAB_LOWER R_in < |z| < SLAB_UPPER R_in``
 SLAB_LOWER, SLAB_UPPER = 10.0, 20.0
 #: least outflow mass fraction of the gas
 MIN_OUTFLOW_FRACTION = 0.05
-#: largest |north - south| / mean(north, south) of the outflow masses
+#: largest ``|north - south| / mean(north, south)`` of the outflow masses
 MAX_IMBALANCE = 0.10
-#: R_50 below tan(MAX_HALF_ANGLE_DEG) <|z|> in each hemisphere's slab [deg]
+#: ``R_50`` below ``tan(MAX_HALF_ANGLE_DEG) <|z|>`` in each hemisphere's slab [deg]
 MAX_HALF_ANGLE_DEG = 15.0
 #: least fraction of the initial disk mass that the disk keeps
 MIN_DISK_KEPT = 0.5

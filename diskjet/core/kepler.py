@@ -8,7 +8,7 @@ orbits.  With ``r0, v0`` the position and velocity relative to the centre,
 ``mu = G M``, ``eta0 = r0 . v0``, ``beta = 2 mu / |r0| - |v0|^2`` and the
 functions ``G_n(X) = X^n c_n(beta X^2)`` of the Stumpff functions
 ``c_n(z) = sum_k (-z)^k / (2k + n)!``, the universal anomaly ``X`` of a step
-``dt`` solves Kepler's equation
+``dt`` solves Kepler's equation::
 
     dt = |r0| X + eta0 G_2 + zeta0 G_3,     zeta0 = mu - beta |r0|,
 
@@ -16,7 +16,7 @@ whose derivative ``r(X) = |r0| + eta0 G_1 + zeta0 G_2 > 0`` is the new
 distance, so the root is unique; it is found by Halley iterations kept inside
 a bracket (a bisection where a step would leave it).  Bound orbits first
 drop whole periods from ``dt`` (the identity).  Then, with Gauss's f and g
-functions,
+functions::
 
     r = (1 - mu G_2/|r0|) r0 + (|r0| G_1 + eta0 G_2) v0,
     v = -mu G_1/(|r0| r) r0 + (1 - mu G_2/r) v0.
