@@ -17,6 +17,10 @@ CGS = diskjet.UnitSystem(length=u.cm, mass=u.g, time=u.s)
 L, V, M, E = u.cm, u.cm / u.s, u.g, u.erg / u.g
 
 
+#: the disk scene's seed model (a static toroidal field, the former infall, sink and boundary), on which these
+#: conservation checks were written: the default hourglass field's lines rotate and do work on the gas
+SEED_DISK = ['field_model="toroidal"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"', 'escape_radius="20 AU"']
+
 def conserved(sim):
     """Energy, z angular momentum and momentum of gas + sinks + what escaped (code units).
 

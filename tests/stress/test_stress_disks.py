@@ -23,7 +23,7 @@ import pytest
 from conftest import SIZES
 from diskjet.diagnostics import disk_row
 from diskjet.scenes import load_scene
-from scenarios import conserved, drift, self_gravitating_disk
+from scenarios import SEED_DISK, conserved, drift, self_gravitating_disk
 
 
 def mass_error(sim, mass0):
@@ -31,8 +31,9 @@ def mass_error(sim, mass0):
     return abs(float(sim.state["mass"].sum()) + gone - mass0) / mass0
 
 
+
 def run_disk(overrides):
-    scene = load_scene("accretion_disk", overrides=overrides)
+    scene = load_scene("accretion_disk", overrides=SEED_DISK + list(overrides))
     sim = scene.build()
     state = {}
     first = disk_row(sim, scene.parameters, state)

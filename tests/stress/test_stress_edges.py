@@ -23,7 +23,7 @@ import diskjet
 from diskjet.cli import main
 from diskjet.io.snapshots import open_snapshots
 from diskjet.scenes import load_scene
-from scenarios import conserved, drift
+from scenarios import SEED_DISK, conserved, drift
 
 ORBITS = ["run.n_snapshots=2", 'run.t_end="10 yr"']
 
@@ -56,7 +56,7 @@ def test_hydro_with_one_or_two_particles_is_refused(tmp_path, n):
 def test_all_gas_removed(tmp_path, where, stress_report):
     out = tmp_path / where
     change = 'accretion_radius="10 AU"' if where == "accreted" else 'escape_radius="0.5 AU"'
-    sets = ["n_particles=500", "run.n_snapshots=2", 'run.t_end="0.2 yr"', change]
+    sets = SEED_DISK + ["n_particles=500", "run.n_snapshots=2", 'run.t_end="0.2 yr"', change]
     scene = load_scene("accretion_disk", overrides=sets)
     sim = scene.build()
     before, mass0 = conserved(sim), float(sim.state["mass"].sum())
@@ -76,7 +76,7 @@ def test_all_gas_removed(tmp_path, where, stress_report):
         assert float(sim.central_mass.mass_code.sum()) == pytest.approx(1.0 + mass0, rel=1e-12)
 
 
-BASE = ["n_particles=500", 'run.t_end="0.3 yr"']
+BASE = SEED_DISK + ["n_particles=500", 'run.t_end="0.3 yr"']
 
 
 def evolved(sim):

@@ -13,7 +13,7 @@ import pytest
 import diskjet
 from conftest import SIZES
 from diskjet.scenes import load_scene
-from scenarios import conserved, drift
+from scenarios import SEED_DISK, conserved, drift
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -47,7 +47,7 @@ def test_uniform_field_with_unresolved_gyration_keeps_every_speed(size, stress_r
 @pytest.mark.parametrize("size", SIZES)
 def test_disk_with_unresolved_gyration_stays_stable(size, stress_report):
     n, t_end = {"short": (1000, "0.5 yr"), "full": (10000, "4 yr")}[size]
-    scene = load_scene("accretion_disk", overrides=[f"n_particles={n}", "magnetisation=1000",
+    scene = load_scene("accretion_disk", overrides=SEED_DISK + [f"n_particles={n}", "magnetisation=1000",
                                                     f'run.t_end="{t_end}"'])
     sim = scene.build()
     lorentz = sim.field
