@@ -16,7 +16,9 @@ from diskjet.diagnostics import disk_row
 from diskjet.scenes import load_scene
 from diskjet.validation.riemann import exact_riemann
 
-WIDE_DISK = ['outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 AU"', 'escape_radius="100 AU"']
+# on the disk scene's seed model (static toroidal field, former infall and sink), on which the tolerances were set
+WIDE_DISK = ['field_model="toroidal"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"',
+             'outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 AU"', 'escape_radius="100 AU"']
 
 
 def build(name, overrides, block, **timestepping):
