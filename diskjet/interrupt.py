@@ -212,14 +212,7 @@ class LastGoodState:
     def restore(self, sim):
         """Put the copy back into ``sim`` (which may have been left half-way through a failed step)."""
         sim.replace_state({name: values.copy() for name, values in self._arrays.items()})
-        scalars = self._scalars
-        sim.set_time(scalars["time"])
-        sim.integrator.set_next_step(scalars["dt_next"])
-        sim.mark_initialised(scalars["initialised"])
-        sim.steps_taken = scalars["steps_taken"]
-        sim.particle_updates = scalars["particle_updates"]
-        sim.wall_time = scalars["wall_time"]
-        sim.step_range = list(scalars["step_range"])
+        sim.restore_progress(**self._scalars)
         for piece, values in zip(sim.pieces, self._pieces):
             piece.restore_state(sim, {key: value.copy() for key, value in values.items()})
 

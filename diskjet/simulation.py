@@ -427,6 +427,16 @@ class Simulation:
         self.integrator.initialise()
         self._initialised = True
 
+    def restore_progress(self, time, dt_next, initialised, steps_taken, particle_updates, wall_time, step_range):
+        """Put back the clock and counters of a saved state (checkpoints, rollbacks); times in code units."""
+        self.set_time(time)
+        self.integrator.set_next_step(dt_next)
+        self.mark_initialised(initialised)
+        self.steps_taken = steps_taken
+        self.particle_updates = particle_updates
+        self.wall_time = wall_time
+        self.step_range = list(step_range)
+
     def mark_initialised(self, initialised):
         """Checkpoints: whether the restored state already holds its first forces and step."""
         self._initialised = bool(initialised)

@@ -99,17 +99,12 @@ def restore(sim, header, state, pieces):
         raise ValueError(f"the checkpoint was written with {header.get('time_steps', 'global')} time steps, this "
                          f"simulation uses {steps} time steps (TimeStepping(block=...) must be the same)")
     sim.replace_state({name: np.array(values) for name, values in state.items()})
-    sim.set_time(header["time"])
-    sim.integrator.set_next_step(header["dt_next"])
-    sim.mark_initialised(header["initialised"])
-    sim.steps_taken = header["steps_taken"]
-    sim.particle_updates = header["particle_updates"]
-    sim.wall_time = header["wall_time"]
+    low, high = header.get("step_range", [None, 0.0])
+    sim.restore_progress(header["time"], header["dt_next"], header["initialised"], header["steps_taken"],
+                         header["particle_updates"], header["wall_time"], [np.inf if low is None else low, high])
     from ..profiling import PassTimer
 
     sim.profile = PassTimer(header.get("profile"))
-    low, high = header.get("step_range", [None, 0.0])
-    sim.step_range = [np.inf if low is None else low, high]
     for piece, values in zip(sim.pieces, pieces):
         piece.restore_state(sim, values)
     return sim
