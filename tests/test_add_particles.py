@@ -34,7 +34,7 @@ class Injector(PhysicsPiece):
 
 def box_particles(block, shift=0.0):
     """The particles (code units) and the Simulation of a jittered uniform box."""
-    scene = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.2", f"run.block_steps={str(block).lower()}"])
+    scene = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.2", f"run.block={str(block).lower()}"])
     sim = scene.build()
     sim.initialise()
     s = sim.state

@@ -48,7 +48,7 @@ def quiet_run(out, **source):
     """One orbit at 10 au with the field off; the scene's other choices as for the dump."""
     scene = diskjet.make_scene("accretion_disk", field_strength=0 * u.G, alpha_ss=0.005, escape_radius=400 * u.AU,
                                inner_radius=1 * u.AU, outer_radius=150 * u.AU, t_end=ORBIT_AT_10_AU * u.yr,
-                               run={"n_snapshots": 1, "block_steps": True, "threads": 1}, **source)
+                               run={"n_snapshots": 1, "block": True, "threads": 1}, **source)
     return diskjet.run_scene(scene, out, progress=False).snapshots
 
 

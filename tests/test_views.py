@@ -21,6 +21,7 @@ from diskjet.io.snapshots import open_snapshots, read_snapshot
 from helpers import one_thread  # noqa: F401  (fixture)
 
 matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend)
 
 HALF = 4.5  # au: the frame of the face-on images, +-HALF
 
@@ -65,8 +66,15 @@ def test_to_sarracen_carries_the_snapshot_and_its_header(run):
 def test_sarracen_renders_the_column_density_diskjet_renders(run):
     pytest.importorskip("sarracen", reason='the phantom extra is not installed: pip install -e ".[phantom]"')
     sdf = diskjet.open_snapshots(run / "snapshots.nc").diskjet.to_sarracen()
-    ax = sdf.render("rho", xlim=(-HALF, HALF), ylim=(-HALF, HALF), x_pixels=256, y_pixels=256)
-    image = np.asarray(ax.images[0].get_array())
+    # a figure of its own: without ``ax`` sarracen draws into pyplot's current axes, which an earlier test may
+    # have left holding another image
+    fig, ax = plt.subplots()
+    try:
+        sdf.render("rho", xlim=(-HALF, HALF), ylim=(-HALF, HALF), x_pixels=256, y_pixels=256, ax=ax)
+        assert len(ax.images) == 1
+        image = np.asarray(ax.images[0].get_array())
+    finally:
+        plt.close(fig)
     sarracen_mass = float(image.sum()) * (2 * HALF / 256) ** 2
     own = diskjet_mass_in_frame(read_snapshot(run / "snapshots.nc", -1))
     print(f"mass in the frame: sarracen {sarracen_mass:.6e}, diskjet {own:.6e} solMass")
