@@ -26,6 +26,14 @@ field of the user's own (a Numba function of position) is added through
 is evaluated by :func:`gyration_vectors` into ``omega = (q/m) B`` per
 particle; :func:`rotation_half_kick` reads it, so one evaluation per step
 serves both half kicks at the same positions and the gyration step.
+
+A field is written in its own frame: centred on the origin, its axis along
+z.  The push evaluates it at ``x - centre`` (``centre`` a float64 array (3,),
+the origin or the position of the star the field is anchored in at the
+evaluation), and a field carried by a star that moves at ``v_*`` has the
+electric field ``E = -v_* x B`` in the lab besides that of its rotation
+(:func:`drift_gyration_vectors`, :func:`frame_drift`).  The axis keeps its
+direction (z) whatever the centre does.
 """
 import math
 import textwrap
@@ -464,10 +472,11 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, drift, dt_half, sc
     omega_c by dt_half; v += a dt_half/2``; neutral ones get the plain kick
     ``v += a dt_half`` (bit for bit the Simulation's own kick).
 
-    In a rotating field (``drift`` of shape (N, 3)) the push is
-    ``(q/m)(E + v x B) = (v - u) x omega_c`` with ``u`` fixed during the kick
-    (the position is), so ``v - u`` is rotated instead: the speed in the frame
-    of the field lines is kept, and the field does the work ``(q/m) E . v``.
+    In a rotating field, or one carried by a moving star (``drift`` of shape
+    (N, 3)), the push is ``(q/m)(E + v x B) = (v - u) x omega_c`` with ``u``
+    fixed during the kick (the position is), so ``v - u`` is rotated instead:
+    the speed in the frame of the field lines is kept, and the field does the
+    work ``(q/m) E . v``.
     The round-off bookkeeping of :func:`rotate` is then not used, since ``u``
     changes from step to step.
 
@@ -487,8 +496,11 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, drift, dt_half, sc
         Round-off deficit of ``|v|^2`` left by each particle's last rotation
         [code velocity^2] (see :func:`rotate`); updated (static fields only).
     drift : float64 array (N, 3) or (0, 3)
-        Drift ``u = E x B / |B|^2`` of rotating field lines [code velocity]
-        (from :func:`drift_gyration_vectors`), or empty for a static field.
+        Velocity of the field lines' frame [code velocity]: the drift
+        ``u = E x B / |B|^2`` of rotating lines plus the velocity of the star
+        that carries them (from :func:`drift_gyration_vectors`; a static field
+        on a moving star: :func:`frame_drift`), or empty for a static field at
+        rest.
     dt_half : float64 array (1,) or (active.size,)
         Half step [code time]: one for every particle, or one per particle
         of ``active`` (block steps kick particles of several step lengths at once).
@@ -533,8 +545,8 @@ def _store_gyration(omega, i, q, bx, by, bz):
 
 
 @njit(parallel=True, cache=True)
-def gyration_vectors(active, pos, qm, kinds, params, omega):
-    """``omega[i] = (q/m)_i B(x_i)`` for the active charged particles [code frequency].
+def gyration_vectors(active, pos, qm, kinds, params, centre, omega):
+    """``omega[i] = (q/m)_i B(x_i - centre)`` for the active charged particles [code frequency].
 
     Parameters
     ----------
@@ -545,6 +557,8 @@ def gyration_vectors(active, pos, qm, kinds, params, omega):
         Charge-to-mass ratios [code charge-to-mass]; neutral rows of ``omega`` are left as they are.
     kinds, params : arrays
         Preset field components (see :func:`preset_field`).
+    centre : float64 array (3,)
+        Centre of the field [code length] (zeros: the origin, where ``x - centre`` is ``x`` to the bit).
     omega : float64 array (N, 3)
         Output.
 
@@ -559,30 +573,74 @@ def gyration_vectors(active, pos, qm, kinds, params, omega):
         q = qm[i]
         if q == 0.0:
             continue
-        bx, by, bz = preset_field(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params)
+        bx, by, bz = preset_field(pos[i, 0] - centre[0], pos[i, 1] - centre[1], pos[i, 2] - centre[2], kinds,
+                                  params)
         largest = max(largest, _store_gyration(omega, i, q, bx, by, bz))
     return largest
 
 
 @njit(parallel=True, cache=True)
-def drift_gyration_vectors(active, pos, qm, kinds, params, rotation, omega, drift):
-    """:func:`gyration_vectors` of a rotating field, with the drift ``u`` of its field lines in ``drift``.
+def drift_gyration_vectors(active, pos, qm, kinds, params, rotation, centre, centre_velocity, omega, drift):
+    """:func:`gyration_vectors` of a rotating field, with the velocity of its field lines' frame in ``drift``.
 
     ``drift[i]`` (N, 3) [code velocity] is set for the active charged
-    particles (see :func:`field_and_drift`); returns the largest ``|omega_c|``.
+    particles: the drift ``u = E x B / |B|^2`` of the rotation about the
+    centre (:func:`field_and_drift` at ``x - centre``), plus
+    ``centre_velocity`` [code velocity], the velocity of the star that
+    carries the field.  Its lines then move at ``v_* + Omega_F z_hat x (x -
+    centre)``, with the lab-frame electric field ``E = -(v_* + Omega_F z_hat
+    x (x - centre)) x B``; ``u + v_*`` differs from that field's ``E x B /
+    |B|^2`` by the part of ``v_*`` along ``B``, which the rotation about ``B``
+    of :func:`rotation_half_kick` leaves as it is, and without which the push
+    of a system moving as a whole is that of the system at rest to round-off.
+    With ``centre_velocity`` zero, ``drift`` is ``u`` to the bit.  Returns the
+    largest ``|omega_c|``.
     """
+    moving = centre_velocity[0] != 0.0 or centre_velocity[1] != 0.0 or centre_velocity[2] != 0.0
     largest = 0.0
     for a in prange(active.size):
         i = active[a]
         q = qm[i]
         if q == 0.0:
             continue
-        bx, by, bz, ux, uy, uz = field_and_drift(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, rotation)
+        bx, by, bz, ux, uy, uz = field_and_drift(pos[i, 0] - centre[0], pos[i, 1] - centre[1],
+                                                 pos[i, 2] - centre[2], kinds, params, rotation)
+        if moving:
+            ux += centre_velocity[0]
+            uy += centre_velocity[1]
+            uz += centre_velocity[2]
         drift[i, 0] = ux
         drift[i, 1] = uy
         drift[i, 2] = uz
         largest = max(largest, _store_gyration(omega, i, q, bx, by, bz))
     return largest
+
+
+@njit(parallel=True, cache=True)
+def frame_drift(active, qm, centre_velocity, drift):
+    """``drift[i] = centre_velocity`` for the active charged particles: a static field carried by a moving star.
+
+    The field is static in the star's frame, so in the lab it carries
+    ``E = -v_* x B`` and the push rotates ``v - v_*`` about ``B`` (see
+    :func:`drift_gyration_vectors` on the part of ``v_*`` along ``B``).
+
+    Parameters
+    ----------
+    active : int64 array
+    qm : float64 array (N,)
+        Charge-to-mass ratios; neutral rows are left as they are.
+    centre_velocity : float64 array (3,)
+        ``v_*`` [code velocity].
+    drift : float64 array (N, 3)
+        Output [code velocity].
+    """
+    for a in prange(active.size):
+        i = active[a]
+        if qm[i] == 0.0:
+            continue
+        drift[i, 0] = centre_velocity[0]
+        drift[i, 1] = centre_velocity[1]
+        drift[i, 2] = centre_velocity[2]
 
 
 @njit(parallel=True, cache=True)
@@ -617,9 +675,12 @@ def any_charged(qm):
 class Kernels:
     """The compiled field loops of one field: ``gyration_vectors`` and ``field_values``.
 
-    Both take ``(..., kinds, params, scales, out)``; ``scales`` (n_custom, 2)
-    holds, for each user function, the factor from code length to its length
-    unit and the factor from its field unit to the code field.
+    ``gyration_vectors(active, pos, qm, kinds, params, scales, centre, omega)``
+    evaluates the field at ``x - centre`` (see :func:`gyration_vectors`),
+    ``field_values(pos, kinds, params, scales, out)`` at ``pos`` in the field's
+    own frame; ``scales`` (n_custom, 2) holds, for each user function, the
+    factor from code length to its length unit and the factor from its field
+    unit to the code field.
     """
 
     def __init__(self, gyration_vectors, field_values):
@@ -627,8 +688,8 @@ class Kernels:
         self.field_values = field_values
 
 
-def _preset_gyration_vectors(active, pos, qm, kinds, params, scales, omega):
-    return gyration_vectors(active, pos, qm, kinds, params, omega)
+def _preset_gyration_vectors(active, pos, qm, kinds, params, scales, centre, omega):
+    return gyration_vectors(active, pos, qm, kinds, params, centre, omega)
 
 
 def _preset_values(pos, kinds, params, scales, out):
@@ -681,14 +742,15 @@ def custom_kernels(functions):
     field_at = _chain(functions)
 
     @njit(parallel=True)
-    def vectors(active, pos, qm, kinds, params, scales, omega):
+    def vectors(active, pos, qm, kinds, params, scales, centre, omega):
         largest = 0.0
         for a in prange(active.size):
             i = active[a]
             q = qm[i]
             if q == 0.0:
                 continue
-            bx, by, bz = field_at(pos[i, 0], pos[i, 1], pos[i, 2], kinds, params, scales)
+            bx, by, bz = field_at(pos[i, 0] - centre[0], pos[i, 1] - centre[1], pos[i, 2] - centre[2], kinds,
+                                  params, scales)
             largest = max(largest, _store_gyration(omega, i, q, bx, by, bz))
         return largest
 

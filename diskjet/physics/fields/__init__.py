@@ -14,9 +14,13 @@ Any field object can be passed as ``Simulation(field=...)``: it then pushes
 the charged particles with the default settings of :class:`Lorentz`, which
 can be given explicitly to change them (``field=Lorentz(field, gyration_factor=0.05)``).
 
-Every field is centred on the origin with its symmetry axis along z (where a
-disk scene puts the central mass).  Cylindrical radius ``R = sqrt(x^2 + y^2)``,
-spherical radius ``r = |x|``, azimuthal unit vector ``phi_hat = (-y, x, 0)/R``.
+Every field is written centred on the origin with its symmetry axis along z.
+Cylindrical radius ``R = sqrt(x^2 + y^2)``, spherical radius ``r = |x|``,
+azimuthal unit vector ``phi_hat = (-y, x, 0)/R``, measured from the field's
+centre.  ``Lorentz(field, centre="central_mass")`` carries the field with the
+central sink wherever it moves (its axis stays along z), with the electric
+field ``E = -(v_* + Omega_F z_hat x (r - r_*)) x B`` of lines frozen to a star
+moving at ``v_*``; the default, ``centre="origin"``, keeps it at the origin.
 
 The field geometries are in :mod:`~diskjet.physics.fields.geometries` (rotating
 field lines in :mod:`~diskjet.physics.fields.rotating`), the push in

@@ -1,8 +1,13 @@
 """Background magnetic field geometries: the presets, their sum and a field of the user's own.
 
-Every field is centred on the origin with its symmetry axis along z (where a
-disk scene puts the central mass).  Cylindrical radius ``R = sqrt(x^2 + y^2)``,
-spherical radius ``r = |x|``, azimuthal unit vector ``phi_hat = (-y, x, 0)/R``.
+Every field is written in its own frame: centred on the origin with its
+symmetry axis along z.  Cylindrical radius ``R = sqrt(x^2 + y^2)``, spherical
+radius ``r = |x|``, azimuthal unit vector ``phi_hat = (-y, x, 0)/R``, all
+measured from the field's centre; :meth:`MagneticField.evaluate` and
+:meth:`MagneticField.drift_velocity` take positions in that frame.  The push
+places the field at the origin or on the central sink, whose motion it follows
+with the axis kept along z (:class:`~diskjet.physics.fields.push.Lorentz`,
+``centre``).
 Each preset converts its Quantities into one or two component rows of the
 compiled field (:data:`diskjet.core.lorentz.PRESETS`, built by
 :func:`diskjet.core.lorentz.preset_row` slot by slot).
@@ -122,7 +127,7 @@ class MagneticField(FieldPiece):
         Parameters
         ----------
         position : Quantity [length], shape (3,) or (N, 3)
-            Points.
+            Points, relative to the field's centre.
         units : UnitSystem, optional
             Units in which to evaluate; needed only by a :class:`CustomField`
             written in code units (the result of the presets does not depend on it).
@@ -158,11 +163,14 @@ class MagneticField(FieldPiece):
 
         A rotating field carries the electric field ``E = -(Omega_F z_hat x
         r) x B``; a charged particle gyrates about a guiding centre that moves
-        with this velocity, whatever its charge.
+        with this velocity, whatever its charge.  This is the field's own
+        frame, its centre at rest; a field carried by a star moving at ``v_*``
+        adds ``v_*`` across the field (:class:`~diskjet.physics.fields.push.Lorentz`).
 
         Parameters
         ----------
         position : Quantity [length], shape (3,) or (N, 3)
+            Points, relative to the field's centre.
         unit : astropy unit of velocity
             Unit of the result (default km/s).
 
@@ -540,8 +548,9 @@ class HourglassField(MagneticField):
       vertically and lean out most, by ``atan(0.77 k R_f / z0)``, at
       ``|z| = 0.66 z0``.
 
-    The field lines can rotate about the z axis, which gives the electric
-    field of ideal MHD, ``E = -(Omega_F z_hat x r) x B``; charged particles
+    The field lines can rotate about the z axis (through the field's centre:
+    the origin, or the central sink, see :class:`~diskjet.physics.fields.push.Lorentz`),
+    which gives the electric field of ideal MHD, ``E = -(Omega_F z_hat x r) x B``; charged particles
     tied to rotating lines are flung out along them when the lines lean out
     more than 30 degrees from the vertical (Blandford & Payne 1982), and the
     field does work on them.

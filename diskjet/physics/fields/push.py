@@ -6,6 +6,11 @@ rotates the velocities of the charged particles about the local field
 Every field (:class:`~diskjet.physics.fields.geometries.MagneticField`) is a
 :class:`FieldPiece`, so a bare field can be passed as ``field=`` too: it is
 then pushed by a :class:`Lorentz` with the default settings.
+
+A field is written in its own frame (centred on the origin, axis along z);
+``Lorentz(centre="central_mass")`` carries it with the central sink wherever
+that moves, with the electric field that a field frozen to a moving star has
+in the lab.
 """
 import weakref
 
@@ -14,6 +19,7 @@ import numpy as np
 from ...core import lorentz as core_lorentz
 from ...parameters import Parameter
 from ..base import PhysicsPiece
+from ..gravity import CentralMass
 
 __all__ = ["FieldPiece", "Lorentz", "DEFAULT_GYRATION_FACTOR"]
 
@@ -22,8 +28,12 @@ __all__ = ["FieldPiece", "Lorentz", "DEFAULT_GYRATION_FACTOR"]
 RESIDUAL = "lorentz_residual"
 #: state array of the gyration vectors (q/m) B with block time steps (each particle's own, reordered with it)
 OMEGA = "lorentz_omega"
-#: state array of the drift velocity E x B / B^2 of rotating field lines with block time steps
+#: state array of the velocity of the field lines' frame with block time steps (the drift E x B / B^2 of rotating
+#: lines plus the velocity of the star that carries the field)
 DRIFT = "lorentz_drift"
+
+#: where a Lorentz push can centre its field
+CENTRES = ("origin", "central_mass")
 
 #: default C_g of the gyration step ``dt <= C_g / |omega_c|`` (radians of gyration per step)
 DEFAULT_GYRATION_FACTOR = 0.1
@@ -31,6 +41,9 @@ DEFAULT_GYRATION_FACTOR = 0.1
 #: what the half kick passes for the arrays a push does not use
 _NO_DRIFT = np.zeros((0, 3))
 _NO_RESIDUAL = np.zeros(0)
+#: the centre and the centre's velocity of a field at the origin (zeros: the arithmetic of a field that does not
+#: move, to the bit)
+_AT_REST = np.zeros(3)
 
 
 class FieldPiece(PhysicsPiece):
@@ -80,6 +93,14 @@ class FieldPiece(PhysicsPiece):
         """Block steps: per-particle gyration step (see :meth:`Lorentz.particle_timestep`) [code time]."""
         self._pusher().particle_timestep(sim, out)
 
+    def checkpoint_state(self, sim):
+        """The push's state (see :meth:`Lorentz.checkpoint_state`)."""
+        return self._pusher().checkpoint_state(sim)
+
+    def restore_state(self, sim, state):
+        """Put back what :meth:`checkpoint_state` returned."""
+        self._pusher().restore_state(sim, state)
+
 
 class _Binding:
     """What a Lorentz piece keeps per Simulation.
@@ -92,7 +113,7 @@ class _Binding:
     """
 
     __slots__ = ("kinds", "params", "scales", "kernels", "rotation", "drift", "qm", "charged", "omega", "largest",
-                 "fresh", "position")
+                 "fresh", "position", "sinks", "sink", "moving", "framed", "frame_velocity", "moved")
 
 
 class Lorentz(PhysicsPiece):
@@ -116,6 +137,16 @@ class Lorentz(PhysicsPiece):
     gas.  ``u`` is kept per particle (N, 3) next to ``omega_c``, and the
     residual bookkeeping is not used.
 
+    With ``centre="central_mass"`` the field follows the central sink: it is
+    evaluated at ``r - r_*`` (``r_*`` the sink's position at each evaluation of
+    the field), its lines rotate about the sink, and, when the sink moves at
+    ``v_*``, they move with it: in the lab the field carries
+    ``E = -(v_* + Omega_F z_hat x (r - r_*)) x B``, and a static field
+    ``E = -v_* x B``.  The push then rotates ``v - v_* - u`` (with ``u`` that
+    of the rotation about the sink), so a system that moves as a whole, star
+    and gas, is pushed as the same system at rest.  The axis stays along z
+    (the field is carried, not turned).
+
     Parameters
     ----------
     field : MagneticField
@@ -135,12 +166,26 @@ class Lorentz(PhysicsPiece):
         above for longer ones), or the Boris angle ``2 atan(|omega_c| dt/4)``,
         whose phase lags but whose drift under a constant force is exact for
         any step (a choice for long steps, ``gyration_factor=None``).
+    centre : {"origin", "central_mass"}
+        Where the field is centred: the origin (default; a field fixed in the
+        frame of the Simulation), or the central sink, the most massive sink
+        of the Simulation's :class:`~diskjet.CentralMass` when the run starts
+        (the first of equal masses, the same rule as the Kepler split), at its
+        live position and with its velocity (zero for a ``fixed`` sink).
 
     Notes
     -----
     The field is evaluated once per step, after the drift: the second half
     kick, the gyration step and the next step's first half kick all act at
-    those positions and share it.
+    those positions and share it.  With ``centre="central_mass"`` that
+    evaluation reads the sink where it is then, drifted (and after accretion)
+    with the particles; with block steps too, where every particle and the
+    sinks are drifted at every substep and an inactive particle keeps the
+    field of its own last evaluation, made with the sink of that moment.  The
+    sink's velocity is the one it has at the evaluation, before its closing
+    half kick: it lags the sink's velocity at the particles' time by
+    ``a_* dt / 2`` (``a_*`` the sink's acceleration by the gas), which the
+    electric field ``-v_* x B`` carries.
 
     Examples
     --------
@@ -154,6 +199,8 @@ class Lorentz(PhysicsPiece):
         Parameter("gyration_factor", "number", DEFAULT_GYRATION_FACTOR, minimum=0, strict=True,
                   doc="C_g of dt <= C_g / |omega_c| (None: off)"),
         Parameter("rotation", "choice", "exact", choices=("exact", "boris"), doc="rotation angle of the push"),
+        Parameter("centre", "choice", "origin", choices=CENTRES,
+                  doc="centre of the field: the origin, or the central sink wherever it moves (its axis along z)"),
     )
 
     def __init__(self, field, **given):
@@ -166,7 +213,8 @@ class Lorentz(PhysicsPiece):
         self._bindings = weakref.WeakKeyDictionary()
 
     def __repr__(self):
-        return f"Lorentz({self.field!r}, gyration_factor={self.gyration_factor!r}, rotation={self.rotation!r})"
+        return (f"Lorentz({self.field!r}, gyration_factor={self.gyration_factor!r}, rotation={self.rotation!r}, "
+                f"centre={self.centre!r})")
 
     def to_dict(self):
         """Push settings and the field (``{"type": ..., parameters ...}``), for files."""
@@ -188,6 +236,12 @@ class Lorentz(PhysicsPiece):
         b.largest = 0.0
         b.fresh = False
         b.position = None
+        b.sinks = _central_mass(sim) if self.centre == "central_mass" else None
+        b.sink = None
+        b.moving = False
+        b.framed = b.rotation is not None
+        b.frame_velocity = np.zeros(3)
+        b.moved = True
         self._bindings[sim] = b
         self._charged(sim, b)
 
@@ -197,6 +251,29 @@ class Lorentz(PhysicsPiece):
             self.bind(sim)
             b = self._bindings[sim]
         return b
+
+    @staticmethod
+    def _frame(b):
+        """The centre [code length] and its live velocity [code velocity] (float64 (3,) each)."""
+        if b.sinks is None:
+            return _AT_REST, _AT_REST
+        if b.sink is None:
+            # chosen at the first use: a CentralMass given among pieces= is bound after this piece
+            b.sink = int(np.argmax(b.sinks.mass_code))
+            b.moving = bool(b.sinks.moving[b.sink])
+            b.framed = b.rotation is not None or b.moving
+            b.fresh = False
+        centre = b.sinks.position_code[b.sink]
+        return centre, b.sinks.velocity_code[b.sink] if b.moving else _AT_REST
+
+    def centre_code(self, sim):
+        """The field's centre and its velocity now, float64 arrays (3,) [code length, code velocity].
+
+        The origin at rest with ``centre="origin"``; else the central sink's
+        live position and velocity (zero velocity for a fixed sink).
+        """
+        centre, velocity = self._frame(self._binding(sim))
+        return centre.copy(), velocity.copy()
 
     @staticmethod
     def _charged(sim, b):
@@ -214,16 +291,24 @@ class Lorentz(PhysicsPiece):
         s = sim.state
         position = s["position"]
         targets = sim.active
-        rotating = b.rotation is not None
+        centre, velocity = self._frame(b)
+        if b.moving:
+            # the star's velocity at the first evaluation after the particles moved; kept (and checkpointed), so that
+            # the field evaluated again at the same positions, after a restart, is the same to the bit
+            if b.moved:
+                b.frame_velocity = velocity.copy()
+                b.moved = False
+            velocity = b.frame_velocity
+        framed = b.framed
         if sim.timestepping.block:
             # block steps: an inactive particle keeps the omega (and drift) of its step's start (its opening
             # kick used it), so they are state arrays, reordered, removed and checkpointed with the particle
             omega = s.get(OMEGA)
-            drift = s.get(DRIFT) if rotating else None
+            drift = s.get(DRIFT) if framed else None
             if omega is None or omega.shape[0] != position.shape[0] or (
-                    rotating and (drift is None or drift.shape[0] != position.shape[0])):
+                    framed and (drift is None or drift.shape[0] != position.shape[0])):
                 omega = s[OMEGA] = np.zeros((position.shape[0], 3))
-                if rotating:
+                if framed:
                     drift = s[DRIFT] = np.zeros((position.shape[0], 3))
                 b.fresh = False
                 targets = np.arange(position.shape[0])
@@ -233,14 +318,16 @@ class Lorentz(PhysicsPiece):
             return
         if b.omega is None or b.omega.shape[0] != position.shape[0]:
             b.omega = np.zeros((position.shape[0], 3))
-        if rotating:
-            if b.drift is None or b.drift.shape[0] != position.shape[0]:
-                b.drift = np.zeros((position.shape[0], 3))
+        if framed and (b.drift is None or b.drift.shape[0] != position.shape[0]):
+            b.drift = np.zeros((position.shape[0], 3))
+        if b.rotation is not None:
             b.largest = float(core_lorentz.drift_gyration_vectors(targets, position, b.qm, b.kinds, b.params,
-                                                                  b.rotation, b.omega, b.drift))
+                                                                  b.rotation, centre, velocity, b.omega, b.drift))
         else:
             b.largest = float(b.kernels.gyration_vectors(targets, position, b.qm, b.kinds, b.params, b.scales,
-                                                         b.omega))
+                                                         centre, b.omega))
+            if framed:
+                core_lorentz.frame_drift(targets, b.qm, velocity, b.drift)
         b.position = position
         b.fresh = True
 
@@ -264,14 +351,15 @@ class Lorentz(PhysicsPiece):
         if not self._charged(sim, b):
             return False
         s = sim.state
-        if b.rotation is None:
+        self._frame(b)
+        if not b.framed:
             residual = s.get(RESIDUAL)
             if residual is None or residual.shape != b.qm.shape:
                 residual = s[RESIDUAL] = np.zeros(b.qm.shape)
         else:
-            residual = _NO_RESIDUAL  # a rotating push keeps no round-off residual (u changes every step)
+            residual = _NO_RESIDUAL  # a push in moving lines keeps no round-off residual (u changes every step)
         self._gyration_vectors(sim, b)
-        drift = _NO_DRIFT if b.rotation is None else b.drift
+        drift = b.drift if b.framed else _NO_DRIFT
         core_lorentz.rotation_half_kick(sim.active, s["velocity"], s["acceleration"], b.qm, b.omega, residual,
                                         drift, np.atleast_1d(np.asarray(dt_half, dtype=np.float64)), self._scheme)
         return True
@@ -281,6 +369,27 @@ class Lorentz(PhysicsPiece):
         b = self._bindings.get(sim)
         if b is not None:
             b.fresh = False
+            b.moved = True
+
+    def checkpoint_state(self, sim):
+        """The velocity of the moving star at the last evaluation of the field, if the field follows one.
+
+        Restored, the field evaluated again at the same positions is the same
+        to the bit (the star has taken its closing kick since).  ``{}`` for a
+        field at the origin or on a fixed star.
+        """
+        b = self._bindings.get(sim)
+        if b is None or not b.moving:
+            return {}
+        return {"frame_velocity": b.frame_velocity}
+
+    def restore_state(self, sim, state):
+        """Put back what :meth:`checkpoint_state` returned."""
+        b = self._binding(sim)
+        b.fresh = False
+        if "frame_velocity" in state:
+            b.frame_velocity = np.array(state["frame_velocity"], dtype=np.float64)
+            b.moved = False
 
     def after_forces(self, sim):
         """Block steps: the gyration vectors of the active particles at their new positions."""
@@ -312,3 +421,14 @@ class Lorentz(PhysicsPiece):
             return np.inf
         w = self.max_gyrofrequency(sim)
         return self.gyration_factor / w if w > 0.0 else np.inf
+
+
+def _central_mass(sim):
+    """The one :class:`~diskjet.CentralMass` of ``sim``, which a field centred on the central sink follows."""
+    found = [piece for piece in sim.pieces if isinstance(piece, CentralMass)]
+    if len(found) != 1:
+        raise ValueError(f"Lorentz.centre = 'central_mass' centres the field on the most massive sink of the "
+                         f"simulation's CentralMass; this simulation has {len(found)} CentralMass pieces (expected "
+                         f"1): add central_mass=CentralMass(...), or give Lorentz(..., centre='origin') for a field "
+                         f"fixed at the origin")
+    return found[0]

@@ -1,4 +1,9 @@
-"""Preset fields whose lines rotate about the z axis, with the electric field of ideal MHD that this carries."""
+"""Preset fields whose lines rotate about their z axis, with the electric field of ideal MHD that this carries.
+
+The axis is the field's own: through the origin, or through the central sink
+with ``Lorentz(centre="central_mass")``, when the lines also move with the
+sink (:class:`~diskjet.physics.fields.push.Lorentz`).
+"""
 import numpy as np
 
 from ...core import lorentz as core_lorentz
@@ -9,7 +14,7 @@ __all__ = ["RotatingField"]
 
 
 class RotatingField(MagneticField):
-    """A preset field whose field lines rotate rigidly about the z axis at ``Omega_F``.
+    """A preset field whose field lines rotate rigidly about its z axis at ``Omega_F``.
 
     The rotation adds the electric field of ideal MHD,
     ``E = -(Omega_F z_hat x r) x B``, static for an axisymmetric field; a
