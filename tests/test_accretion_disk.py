@@ -165,6 +165,64 @@ def test_no_field_no_jet(runs):
     assert jet_off < 0.05 * jet_on
 
 
+#: a drift of the whole system, star, disk and infall ring, across the axis and along it: 0.95 au each way by 1.5 yr
+DRIFT = "[3.0, 0.0, 3.0] km / s"
+
+
+def drifting_jet(centre):
+    """The default scene drifting at :data:`DRIFT` for 1.5 yr (N = 2000), its outflow measured about the star.
+
+    Returns the star's position [au], the outflow's fraction of the gas and its northern and southern masses
+    [solMass] (``|z - z_*| > 2 R_in`` moving away from the star's plane, :func:`diskjet.jet_metrics.outflow_mask`),
+    and each jet's axis: the distance in x-y of its mass-weighted mean position from the star and from the origin
+    [au].
+    """
+    from diskjet.jet_metrics import outflow_mask
+    from diskjet.scenes import load_scene
+
+    scene = load_scene("accretion_disk", overrides=["n_particles=2000", f'star_velocity="{DRIFT}"',
+                                                    f'field_centre="{centre}"'])
+    sim = scene.build()
+    sim.evolve(1.5 * u.yr)
+    x = sim.particles.position.to_value(u.AU)
+    v = sim.particles.velocity.to_value(u.km / u.s)
+    m = sim.particles.mass.to_value(u.solMass)
+    star = sim.central_mass.sinks.position[0].to_value(u.AU)
+    outflow = outflow_mask(x, v, 1.0, star_position=star,
+                           star_velocity=sim.central_mass.sinks.velocity[0].to_value(u.km / u.s))
+    out = {"star": star, "fraction": m[outflow].sum() / m.sum()}
+    for side, sign in (("north", 1.0), ("south", -1.0)):
+        chosen = outflow & (sign * (x[:, 2] - star[2]) > 0)
+        out[side] = m[chosen].sum()
+        axis = (m[chosen, None] * x[chosen, :2]).sum(axis=0) / m[chosen].sum() if np.any(chosen) else np.full(2, np.nan)
+        out[f"{side}_from_star"] = float(np.hypot(*(axis - star[:2])))
+        out[f"{side}_from_origin"] = float(np.hypot(*axis))
+    out["imbalance"] = abs(out["north"] - out["south"]) / (0.5 * (out["north"] + out["south"]))
+    return out
+
+
+def test_the_jet_of_a_drifting_star_stays_on_the_star_and_balanced():
+    followed = drifting_jet("central_mass")
+    # the system has drifted 0.95 au across the axis and 0.95 au along it
+    assert followed["star"][0] > 0.9 and followed["star"][2] > 0.9
+    # the jet is launched by 1.5 yr: measured 6.4% of the gas in the outflow (2% at 1 yr, 9% at 2 yr)
+    assert followed["fraction"] > 0.03
+    # balanced about the star: north and south 6.5% apart (4.9% for the system at rest; N = 2000 puts about 60
+    # particles in each jet, so the test allows 25%)
+    assert followed["imbalance"] < 0.25
+    # and on the star's axis: the jets' mean x-y positions 0.35 and 0.13 au from the star, 1.28 and 0.83 au from the
+    # origin (0.27 and 0.10 au from the star at rest, where the jets' gas scatters about its axis)
+    for side in ("north", "south"):
+        assert followed[f"{side}_from_star"] < 0.5
+        assert followed[f"{side}_from_origin"] > followed[f"{side}_from_star"] + 0.4
+    # the field held at the origin, which the drifting disk leaves behind: its midplane is then 0.95 au below the
+    # disk's, and the gas is launched on the northern side (measured imbalance 1.91: 1.8e-3 solMass north, 4e-5
+    # south), on an axis 0.81 au from the star's (0.14 au from the origin)
+    left_behind = drifting_jet("origin")
+    assert left_behind["imbalance"] > 1.0
+    assert left_behind["north_from_star"] > 0.5
+
+
 def test_mass_bookkeeping_is_exact(runs):
     for ds in runs.values():
         total = (ds.mass_disk + ds.mass_jet_north + ds.mass_jet_south + ds.mass_other + ds.mass_accreted

@@ -151,12 +151,16 @@ def test_reached_leaves_are_every_leaf_within_reach_of_a_source():
             assert 0 < flags.sum()
 
 
-def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch):
+@pytest.mark.parametrize("centre", ["origin", "central_mass"])
+def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch, centre):
     # the wide charged disk has particles of several step lengths in most substeps: kicking them in one pass, each
-    # with its own half step, gives the bits of one kick per step length (the central mass is anchored)
+    # with its own half step, gives the bits of one kick per step length with the field at the origin; the star's
+    # reaction to the kicks is then summed in another order, which changes its velocity by round-off (measured
+    # 6e-20 of 3e-5 code velocities), and a field carried by the star passes that on to the gas as the electric
+    # field -v_* x B: 105 of 4500 velocity components a unit in the last place apart (4e-17 of 1), the rest equal
     import diskjet.integrators.block as blocksteps
 
-    overrides = WIDE_DISK + ["n_particles=1500", 'run.t_end="0.3 yr"']
+    overrides = WIDE_DISK + ["n_particles=1500", 'run.t_end="0.3 yr"', f'field_centre="{centre}"']
     t_end = load_scene("accretion_disk", overrides=overrides).t_end
     each = build("accretion_disk", overrides, block=True)
     each.evolve(t_end)
@@ -166,7 +170,11 @@ def test_one_kick_for_every_step_length_equals_one_per_length(monkeypatch):
     assert each.integrator._kicks_each and not grouped.integrator._kicks_each
     assert each.particle_updates == grouped.particle_updates and each.integrator.woken == grouped.integrator.woken
     for name in ("position", "velocity", "smoothing_length", "density"):
-        assert np.array_equal(sorted_state(each, name), sorted_state(grouped, name)), name
+        if centre == "origin":
+            assert np.array_equal(sorted_state(each, name), sorted_state(grouped, name)), name
+        else:
+            np.testing.assert_allclose(sorted_state(each, name), sorted_state(grouped, name), rtol=1e-13,
+                                       atol=1e-15, err_msg=name)
 
 
 def test_one_bin_is_the_global_leapfrog_bit_for_bit():

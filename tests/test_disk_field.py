@@ -18,6 +18,13 @@ def built(*overrides):
     return scene, scene.build()
 
 
+def same(a, b):
+    """Whether two parameter values are the same to the bit (Quantities: unit and every component)."""
+    if isinstance(a, u.Quantity) or isinstance(b, u.Quantity):
+        return a.unit == b.unit and np.array_equal(a.value, b.value)
+    return a == b
+
+
 def magnetisation_of(sim, qm, field_strength):
     """omega_c / Omega_K at 1 au of charge-to-mass ``qm`` (code units) in a field of ``field_strength``."""
     units = sim.units
@@ -41,7 +48,12 @@ def test_default_is_the_hourglass_anchored_in_the_disk_with_an_ionised_inner_dis
     values = scene.parameters
     assert values["magnetisation"] == 100.0 and values["ionised_radius"] == 1.6 * u.AU
     again = scene_from_document(tomllib.loads(scene.resolved_text()))
-    assert again.parameters == values
+    assert again.parameters.keys() == values.keys()
+    for name, value in values.items():  # Quantities compared value by value (star_velocity has three)
+        assert same(again.parameters[name], value), name
+    # the field is centred on the star, which is at rest at the origin
+    assert sim.field.centre == "central_mass"
+    assert values["star_velocity"].shape == (3,) and not np.any(values["star_velocity"].value)
 
 
 def test_seed_model_is_one_setting_away():
@@ -98,11 +110,46 @@ def test_no_field_in_either_model():
     (['ionised_radius="-1 AU"'], "ionised_radius"),
     (['ionised_radius="0.5 AU"'], "ionised_radius"),
     (['ionised_radius="1 AU"'], "ionised_radius"),
+    # the hourglass field's lines anchored beyond the disk, in the infall ring (4-6 au) and empty space
+    (['ionised_radius="5 AU"'], r"ionised_radius \(5.0 AU\) is beyond outer_radius \(4.0 AU\)"),
+    (['outer_radius="1.5 AU"', 'infall_outer_radius="3 AU"'], r"ionised_radius \(1.6 AU, the default 1.6 inner"),
+    # or in gas inside the star's accretion radius only
+    (['accretion_radius="1.2 AU"', 'ionised_radius="1.1 AU"'], r"ionised_radius \(1.1 AU\) must lie beyond "
+                                                               r"accretion_radius \(1.2 AU\)"),
     (["gyration_factor=0"], "gyration_factor"),
+    (['field_centre="star"'], "field_centre"),
+    (['star_velocity="[1.0, 2.0] km / s"'], "star_velocity must have three components"),
+    (['star_velocity="3 km / s"'], "star_velocity must have three components"),
+    (['star_velocity="[1.0, 0.0, 0.0] AU"'], "star_velocity must be a velocity"),
+    (['initial_conditions="disc.h5"', 'star_velocity="[1.0, 0.0, 0.0] km / s"'], "star_velocity.*initial_conditions"),
 ])
 def test_settings_that_cannot_work_are_refused_before_the_run(overrides, name):
     with pytest.raises(ValueError, match=name):
         load_scene("accretion_disk", overrides=overrides)
+
+
+def test_the_toroidal_model_may_charge_the_infall_ring():
+    # the fountain rises from the infall ring: its charges may reach beyond the disk (no anchored lines there)
+    _, sim = built('field_model="toroidal"', 'ionised_radius="5 AU"')
+    radius = np.hypot(sim.state["position"][:, 0], sim.state["position"][:, 1])
+    assert np.all((sim.state["charge_to_mass"] != 0) == (radius < 5.0)) and np.any(radius > 4.0)
+
+
+def test_star_velocity_moves_the_whole_system_and_the_field_follows_the_star():
+    _, rest = built()
+    _, moving = built('star_velocity="[3.0, 0.0, -2.0] km / s"')
+    v = (np.array([3.0, 0.0, -2.0]) * u.km / u.s).to_value(rest.units.unit("velocity"))
+    # every particle and the star: the velocities at rest plus the boost (to the rounding of the sum)
+    np.testing.assert_allclose(moving.state["velocity"], rest.state["velocity"] + v, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(moving.state["position"], rest.state["position"])
+    np.testing.assert_array_equal(moving.state["charge_to_mass"], rest.state["charge_to_mass"])
+    np.testing.assert_array_equal(moving.central_mass.velocity_code[0], v)
+    assert moving.field.centre == "central_mass"
+    centre, velocity = moving.field.centre_code(moving)
+    np.testing.assert_array_equal(centre, np.zeros(3))
+    np.testing.assert_array_equal(velocity, v)
+    _, fixed_frame = built('star_velocity="[3.0, 0.0, -2.0] km / s"', 'field_centre="origin"')
+    assert fixed_frame.field.centre == "origin" and not np.any(fixed_frame.field.centre_code(fixed_frame)[1])
 
 
 def test_keplerian_footpoints_rotate_the_lines():

@@ -21,6 +21,9 @@ The scene (and the default of ``diskjet run``):
   with the Keplerian rate of their footpoints, and charges in the ionised
   inner disk tied to it, which launch a collimated magnetocentrifugal jet;
   ``field_model = "toroidal"`` is the seed proposal's toroidal field alone, a fountain;
+  either is centred on the star and moves with it (``field_centre``);
+- optionally (``star_velocity``), the star, its disk and its infall ring all
+  moving at one velocity: the system drifts as a whole, and its jet with it;
 - an open boundary at ``escape_radius``;
 - or, with ``initial_conditions`` (a Phantom dump), the dump's gas, sinks and
   equation of state in place of the disk, star and infall ring
@@ -54,6 +57,9 @@ from .registry import register
 
 PARAMETERS = (
     Parameter("star_mass", "mass", "1 solMass", minimum=0, strict=True, doc="mass of the central sink"),
+    Parameter("star_velocity", "velocity", "[0.0, 0.0, 0.0] km / s",
+              doc="velocity (vx, vy, vz) of the star at t = 0, given to its disk and infall ring too: the system "
+                  "drifts as a whole (a Galilean boost; the open boundary stays centred on the origin)"),
     Parameter("accretion_radius", "length", "0.5 AU", minimum=0, strict=True, doc="accretion radius of the sink"),
     Parameter("disk_mass", "mass", "0.01 solMass", minimum=0, strict=True, doc="gas mass of the disk"),
     Parameter("inner_radius", "length", "1 AU", minimum=0, strict=True, doc="inner edge of the disk R_in"),
@@ -93,6 +99,24 @@ PARAMETERS = (
                   "replace the scene's disk, star and infall ring (needs sarracen; a relative path is from the "
                   "working directory)"),
 )
+
+
+def complete_values(values):
+    """The scene's validated values, checked and with the field model's defaults filled in (a new dict).
+
+    Refuses a ``star_velocity`` that is not three components (or 0), and one
+    given with ``initial_conditions`` (whose velocities are the dump's); then
+    :func:`~diskjet.scenes.disk_field.model_values`.
+    """
+    velocity = values["star_velocity"]
+    if velocity.shape not in ((3,), ()) or (velocity.shape == () and velocity.value != 0):
+        raise ValueError(f"accretion_disk.star_velocity must have three components (vx, vy, vz), for example "
+                         f"\"[1.0, 0.0, 0.0] km / s\", got {velocity}")
+    if values["initial_conditions"] is not None and np.any(velocity.value != 0):
+        raise ValueError(f"accretion_disk.star_velocity ({velocity}) moves the scene's own star, disk and infall "
+                         f"ring; with initial_conditions the velocities are the dump's: set star_velocity = "
+                         f"\"[0.0, 0.0, 0.0] km / s\"")
+    return model_values(values)
 
 
 def disk_setup(values, units):
@@ -135,7 +159,7 @@ def disk_setup(values, units):
                         "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
                         "surface_density": "g/cm2"},
           default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state),
-          complete=model_values)
+          complete=complete_values)
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
     dump = None
@@ -146,9 +170,18 @@ def build_accretion_disk(values, units, timestepping=None):
     else:
         pos, vel, mass, c0 = disk_setup(values, units)
     L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
-    values = model_values(values)
+    values = complete_values(values)
+    boost = np.broadcast_to(units.to_code(values["star_velocity"], "velocity", "star_velocity"), (3,))
+    moving = bool(np.any(boost != 0.0))
     gas_position = pos if dump is None else units.to_code(dump.particles.position, "length", "position")
-    field, charge, gyration_factor = disk_field(values, units, gas_position)
+    centre = None
+    if dump is not None and values["field_centre"] == "central_mass":
+        # the field, and so its ionised region, is centred on the dump's star: its most massive sink, which the
+        # push follows (Lorentz, centre)
+        star = dump.sinks[int(np.argmax([units.to_code(sink.mass, "mass", "sink mass") for sink in dump.sinks]))]
+        if star.position is not None:
+            centre = units.to_code(star.position, "length", "sink position")
+    field, charge, gyration_factor = disk_field(values, units, gas_position, centre)
     viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
                  if values["alpha_ss"] > 0 else None)
     cooling = []
@@ -165,9 +198,12 @@ def build_accretion_disk(values, units, timestepping=None):
             radius = np.hypot(pos[:, 0], pos[:, 1])
             energy = c0 ** 2 * (radius / r0) ** (-2.0 * values["sound_speed_index"]) / (gamma - 1.0) \
                 * units.unit("specific_energy")
+        if moving:
+            vel = vel + boost
         particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge,
                               internal_energy=energy, units=units)
-        central_mass = CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"])
+        central_mass = CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"],
+                                   velocity=values["star_velocity"] if moving else None)
     else:
         if values["cooling_beta"] > 0:
             raise ValueError(f"accretion_disk.cooling_beta ({values['cooling_beta']}) starts the scene's own disk on "
@@ -176,7 +212,8 @@ def build_accretion_disk(values, units, timestepping=None):
         particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
     hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping, central_mass=central_mass,
-                     field=Lorentz(field, gyration_factor=gyration_factor) if field is not None else None,
+                     field=(Lorentz(field, gyration_factor=gyration_factor, centre=values["field_centre"])
+                            if field is not None else None),
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
                      boundary=OpenBoundary(escape_radius=values["escape_radius"]), pieces=cooling)
     return sim

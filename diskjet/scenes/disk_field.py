@@ -17,8 +17,15 @@ sub-Keplerian gas drifts out of the plane on both sides, a bound fountain.
 ``poloidal_field_strength`` adds an hourglass field to it (the model of
 ``examples/collimated_jet.toml``).
 
+In both models the field is centred on the star and carried with it
+(``field_centre = "central_mass"``): the star is a sink that moves, by the
+momentum of the gas it accretes and by the gas's pull, or with the whole
+system (``star_velocity``), and the field, anchored in its disk, follows; its
+axis stays along z.  ``field_centre = "origin"`` holds the field at the origin
+instead (:class:`~diskjet.Lorentz`, ``centre``).
+
 Several parameters have defaults that depend on the model (declared as None);
-:func:`model_values` fills them in.
+:func:`model_values` fills them in, and refuses the settings that cannot work.
 """
 import astropy.units as u
 import numpy as np
@@ -63,8 +70,14 @@ PARAMETERS = (
               doc="omega_c / Omega_K at R0 in field_strength (its sign is the sign of q; 0: neutral; default 100 "
                   "for the hourglass model, 2 for the toroidal model)"),
     Parameter("ionised_radius", "length", None, minimum=0,
-              doc="only gas within this cylindrical radius at t = 0 is charged, an ionised inner disk (default "
-                  "1.6 inner_radius for the hourglass model, all gas for the toroidal model; 0 AU: all gas)"),
+              doc="only gas within this cylindrical radius of the star at t = 0 is charged, an ionised inner disk "
+                  "(default 1.6 inner_radius for the hourglass model, all gas for the toroidal model; 0 AU: all "
+                  "gas); the hourglass model's lines are anchored in it, so it must lie in the disk, beyond "
+                  "inner_radius and accretion_radius and at most outer_radius"),
+    Parameter("field_centre", "choice", "central_mass", choices=("central_mass", "origin"),
+              doc="central_mass: the field is centred on the star and moves with it (the electric field of its "
+                  "motion included); origin: the field stays at the origin, whatever the star does (its axis is "
+                  "along z either way)"),
     Parameter("gyration_factor", "number", None, minimum=0, strict=True,
               doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (default 3 for the hourglass "
                   "model, whose strongly tied gas follows its lines without resolving the gyration; 0.3 for the "
@@ -95,7 +108,13 @@ def model_values(values):
         If the hourglass model is given a ``poloidal_field_strength`` (its
         hourglass strength is ``field_strength``), the toroidal model a
         ``toroidal_field_strength``, or the ionised region lies inside the
-        disk's inner edge.
+        disk's inner edge or the star's accretion radius (no gas would be
+        charged, or only gas the star accretes at once), or, in the hourglass
+        model, reaches beyond the disk's outer edge (field lines anchored
+        outside the disk, in the infall ring and empty space; ``0 AU``, every
+        particle charged, is a setting of its own; with ``initial_conditions``
+        the disk is the dump's, and :func:`disk_field` checks that some of its
+        gas lies within the ionised radius).
     """
     model = values["field_model"]
     out = dict(values)
@@ -109,6 +128,17 @@ def model_values(values):
         raise ValueError(f"accretion_disk.ionised_radius ({ionised}) must lie beyond inner_radius "
                          f"({values['inner_radius']}), or be 0 AU for all gas: inside the disk's inner edge no gas "
                          f"would be charged")
+    if ionised.value != 0 and not ionised > values["accretion_radius"]:
+        raise ValueError(f"accretion_disk.ionised_radius ({ionised}) must lie beyond accretion_radius "
+                         f"({values['accretion_radius']}), or be 0 AU for all gas: the charged gas would be inside "
+                         f"the star's accretion radius, and the field's lines anchored in gas the star accretes")
+    if (model == "hourglass" and ionised.value != 0 and ionised > values["outer_radius"]
+            and values.get("initial_conditions") is None):
+        given = "" if values["ionised_radius"] is not None else f", the default {IONISED_RADIUS} inner_radius,"
+        raise ValueError(f"accretion_disk.ionised_radius ({ionised}{given}) is beyond outer_radius "
+                         f"({values['outer_radius']}): the hourglass field's lines would be anchored outside the "
+                         f"disk, in the infall ring and empty space; give an ionised_radius between inner_radius "
+                         f"({values['inner_radius']}) and outer_radius, or 0 AU to charge every particle")
     if model == "hourglass" and values["poloidal_field_strength"].value != 0:
         raise ValueError(f"accretion_disk.poloidal_field_strength ({values['poloidal_field_strength']}) adds an "
                          f"hourglass field to field_model = \"toroidal\"; with field_model = \"hourglass\" the "
@@ -120,7 +150,7 @@ def model_values(values):
     return out
 
 
-def disk_field(values, units, position):
+def disk_field(values, units, position, centre=None):
     """The field, the per-particle charges and the gyration factor of the scene.
 
     Parameters
@@ -131,6 +161,16 @@ def disk_field(values, units, position):
         Code units.
     position : float64 array (N, 3)
         The particles at t = 0 [code length] (the ionised region is chosen from them).
+    centre : float64 array (3,), optional
+        The field's centre at t = 0 [code length], from which the ionised
+        region's cylindrical radius is measured (the star's position; default
+        the origin).
+
+    Raises
+    ------
+    ValueError
+        If no particle lies within a non-zero ``ionised_radius`` (a disk
+        read from a Phantom dump, whose hole is wider).
 
     Returns
     -------
@@ -175,5 +215,11 @@ def disk_field(values, units, position):
     charge = np.full(position.shape[0], qm.to_value(u.C / u.kg))
     ionised = units.to_code(values["ionised_radius"], "length", "ionised_radius")
     if ionised > 0:
-        charge[np.hypot(position[:, 0], position[:, 1]) >= ionised] = 0.0
+        x, y = (position[:, 0], position[:, 1]) if centre is None else (position[:, 0] - centre[0],
+                                                                        position[:, 1] - centre[1])
+        outside = np.hypot(x, y) >= ionised
+        if np.all(outside):
+            raise ValueError(f"accretion_disk.ionised_radius ({values['ionised_radius']}): no gas lies within it "
+                             f"at t = 0, so none would be charged; give a larger ionised_radius, or 0 AU for all gas")
+        charge[outside] = 0.0
     return field, charge * (u.C / u.kg), values["gyration_factor"]
