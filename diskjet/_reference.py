@@ -324,9 +324,13 @@ def _terms(sim):
         field = "-"
     else:
         shape = getattr(sim.field, "field", sim.field)
-        # rotating field lines carry the electric field of (8.6)-(8.7)
+        # rotating field lines carry the electric field of (8.6)-(8.7), lines carried by a moving star that of (8.8)
         rotates = hasattr(shape, "rotation_code") and shape.rotation_code(sim.units) is not None
-        field = f"{type(shape).__name__} ({'8.1-8.7' if rotates else '8.1-8.5'})"
+        equations = "8.1-8.7" if rotates else "8.1-8.5"
+        if getattr(sim.field, "centre", "origin") == "central_mass":
+            field = f"{type(shape).__name__} on the central sink ({'8.1-8.8' if rotates else equations + ', 8.8'})"
+        else:
+            field = f"{type(shape).__name__} ({equations})"
     boundary = "-" if sim.boundary is None else type(sim.boundary).__name__
     return eos, viscosity, conductivity, energy, "; ".join(gravity) or "-", field, boundary
 

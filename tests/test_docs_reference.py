@@ -98,7 +98,7 @@ def test_terms_table_lists_every_scene():
     for name in SCENES:
         assert f"<scene-{name}>" in table, name
     disk = next(line for line in table.splitlines() if "<scene-accretion_disk>" in line)
-    assert "Shakura-Sunyaev" in disk and "HourglassField (8.1-8.7)" in disk and "OpenBoundary" in disk
+    assert "Shakura-Sunyaev" in disk and "HourglassField on the central sink (8.1-8.8)" in disk and "OpenBoundary" in disk
 
 
 def _run(tmp_path, scene, *sets):
