@@ -12,8 +12,8 @@ cores: ``shock_tube`` (defaults), ``sedov`` (``n_side = 16``), ``evrard``
 ``accretion_disk`` (N = 2000 for 1 yr, global steps) and the wide block-step
 disk of :mod:`benchmarks.bench_timesteps` (N = 3000 for 0.6 yr), both with the
 disk scene's settings of the code the states were first written with
-(:data:`SEED_DISK`: the seed proposal's toroidal field model, since the scene's
-defaults have changed).
+(:data:`SEED_DISK`: the seed proposal's toroidal field model, held at the origin,
+since the scene's defaults have changed).
 Run on one thread (``NUMBA_NUM_THREADS=1``): the passes make no cross-thread
 reductions, but one thread is the safe statement.
 """
@@ -26,9 +26,11 @@ import numpy as np
 
 WIDE = ['outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 AU"', 'escape_radius="100 AU"']
 
-#: the accretion disk of the code these states were first written with: the seed proposal's toroidal field, the infall
-#: ring at half the equilibrium rotation, the sink's and the open boundary's radii of then
-SEED_DISK = ['field_model="toroidal"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"', 'escape_radius="20 AU"']
+#: the accretion disk of the code these states were first written with: the seed proposal's toroidal field, fixed at
+#: the origin (the scene's field now follows the star, which moves by 1e-4 au here), the infall ring at half the
+#: equilibrium rotation, the sink's and the open boundary's radii of then
+SEED_DISK = ['field_model="toroidal"', 'field_centre="origin"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"',
+             'escape_radius="20 AU"']
 
 #: name -> (scene, overrides, simulated time or None for the scene's own)
 CASES = {

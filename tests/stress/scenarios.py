@@ -17,9 +17,11 @@ CGS = diskjet.UnitSystem(length=u.cm, mass=u.g, time=u.s)
 L, V, M, E = u.cm, u.cm / u.s, u.g, u.erg / u.g
 
 
-#: the disk scene's seed model (a static toroidal field, the former infall, sink and boundary), on which these
-#: conservation checks were written: the default hourglass field's lines rotate and do work on the gas
-SEED_DISK = ['field_model="toroidal"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"', 'escape_radius="20 AU"']
+#: the disk scene's seed model (a static toroidal field fixed at the origin, the former infall, sink and boundary), on
+#: which these conservation checks were written: the default hourglass field's lines rotate and do work on the gas,
+#: and a field carried by the moving star exerts a torque about the origin's axis (r_* x F) and does work (-v_* x B)
+SEED_DISK = ['field_model="toroidal"', 'field_centre="origin"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"',
+             'escape_radius="20 AU"']
 
 def conserved(sim):
     """Energy, z angular momentum and momentum of gas + sinks + what escaped (code units).
