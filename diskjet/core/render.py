@@ -5,7 +5,15 @@ The projected (line-of-sight integrated) M4 cubic spline
 deposits ``m F(|x - x_i| / h_i) / sum F`` on the pixels within ``2 h_i``, with
 the sum over the pixels it touches, so the map holds the particles' mass
 exactly (column density = deposited mass / pixel area).  Particles smaller
-than a pixel fall into the pixel that holds them.
+than a pixel fall into the pixel that holds them.  The deposit is linear in
+the deposited quantity, so ``m v`` (signed) deposits the same way and the map
+of ``m v`` over the map of ``m`` is the mass-weighted mean velocity along the
+line of sight.
+
+Inclined views (:func:`column_density_inclined`) turn the positions about the
+x axis through a centre and project along the turned z axis.  The kernel is
+spherical, so the positions alone are turned; 0 is the face-on view (x, y)
+and pi/2 the edge-on view (x, z).
 """
 import math
 
@@ -107,3 +115,46 @@ def column_density(position, mass, smoothing_length, axes=(0, 1), extent=None, n
     image = deposit_mass(u, v, np.asarray(mass, np.float64), np.asarray(smoothing_length, np.float64), u_min, v_min,
                          pixel, n_pixels, n_v, PROJECTED_CUBIC)
     return image / pixel ** 2, (u_min, u_min + n_pixels * pixel, v_min, v_min + n_v * pixel)
+
+
+def view_rotation(inclination):
+    """Rotation matrix (3, 3) from simulation axes to the axes of a view inclined by ``inclination``.
+
+    ``inclination`` (radians) is the angle between the line of sight and the z
+    axis, turned about the x axis: row 0 is the image's horizontal axis (x),
+    row 1 its vertical axis (``y cos i + z sin i``) and row 2 the line of sight
+    (``-y sin i + z cos i``, pointing at the viewer).  0 gives the face-on
+    (x, y) view, pi/2 the edge-on (x, z) view with the north pole up.
+    Apply it to positions about a centre and to velocities alike:
+    ``(position - centre) @ view_rotation(i).T``.
+    """
+    c, s = math.cos(inclination), math.sin(inclination)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
+
+
+def column_density_inclined(position, mass, smoothing_length, inclination, centre=(0.0, 0.0, 0.0), extent=None,
+                            n_pixels=256):
+    """Column density map of particles seen at ``inclination`` from the z axis (see :func:`view_rotation`).
+
+    Parameters
+    ----------
+    position : array (N, 3)
+    mass, smoothing_length : arrays (N,)
+        Same length unit as ``position``.
+    inclination : float
+        Radians from face-on (0) to edge-on (pi/2), turned about the x axis.
+    centre : array (3,)
+        Point the view turns about (the star); the image coordinates are
+        relative to it.
+    extent, n_pixels
+        As in :func:`column_density`, in the image's coordinates.
+
+    Returns
+    -------
+    image : array (n_v, n_u)
+        Mass per area, the input's units.
+    extent : tuple
+    """
+    relative = np.asarray(position, dtype=np.float64) - np.asarray(centre, dtype=np.float64)
+    turned = relative @ view_rotation(float(inclination)).T
+    return column_density(turned, mass, smoothing_length, axes=(0, 1), extent=extent, n_pixels=n_pixels)
