@@ -44,9 +44,11 @@ def _cmd_run(args):
 
 
 def _cmd_plot(args):
+    import astropy.units as u
+
     from .plot import plot_run
 
-    written = plot_run(args.outdir, animate=args.animate, n_pixels=args.pixels)
+    written = plot_run(args.outdir, animate=args.animate, n_pixels=args.pixels, inclination=args.inclination * u.deg)
     print("wrote " + ", ".join(str(path) for path in written))
     return 0
 
@@ -151,10 +153,13 @@ def build_parser():
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures at the end")
     run.set_defaults(func=_cmd_run)
-    plot = sub.add_parser("plot", help="figures of a run: column density face-on and edge-on, time series, "
+    plot = sub.add_parser("plot", help="figures of a run: column density face-on, edge-on and inclined, time series, "
                                        "surface density (PNG, in the run directory)")
     plot.add_argument("outdir", help="run directory written by 'diskjet run'")
-    plot.add_argument("--animate", action="store_true", help="also write edge_on.gif (every snapshot)")
+    plot.add_argument("--animate", action="store_true",
+                      help="also write edge_on.gif and inclined.gif (every snapshot, one colour scale)")
+    plot.add_argument("--inclination", type=float, default=60.0, metavar="DEG",
+                      help="degrees from face-on of inclined.png and inclined.gif (default 60)")
     plot.add_argument("--pixels", type=int, default=256, help="pixels across the column-density maps (default 256)")
     plot.set_defaults(func=_cmd_plot)
     scenes = sub.add_parser("scenes", help="list built-in scenes and their parameters")

@@ -1,27 +1,50 @@
 """Figures of a run (``diskjet plot OUTDIR``, also made at the end of ``diskjet run``).
 
-- ``column_density.png``: SPH-interpolated column density face-on and edge-on
-  (the edge-on view shows the jet) with the mass-weighted velocity in the plane
-  of each view overlaid as arrows;
+- ``column_density.png``: SPH-interpolated column density face-on (with the
+  mass-weighted velocity as arrows) and edge-on (with streamlines of the
+  mass-weighted velocity in the plane of the view, so the flow along the jets
+  shows);
+- ``inclined.png``: the column density seen from ``inclination`` (default
+  60 deg) from face-on: the disk an ellipse, both jets above and below it;
 - ``timeseries.png``: masses of the regions, outflow and accretion rates and
   the energy error against time (runs with disk diagnostics);
 - ``surface_density.png``: the disk's surface-density profile over time;
-- ``edge_on.gif`` (optional): the edge-on view of every snapshot.
+- ``edge_on.gif`` and ``inclined.gif`` (``--animate``): the edge-on and the
+  inclined view of every snapshot, on one colour scale.
 
-Axes are labelled with the units of the files; the figures use the
+Column densities are drawn in g cm^-2 on a log scale that spans
+``dynamic_range`` decades below the brightest pixel, so the tenuous jets show
+next to the disk (the face-on view three, for the disk's structure); axes are in the length unit of the files (au for the disk),
+velocities in km/s; the time is in each title.  The views turn about the
+origin (where the central star starts; its reflex motion in the disk runs is
+about 1e-4 au) unless given a ``centre``.  The figures use the
 non-interactive Agg backend, so they work without a screen.
 """
+import math
 from pathlib import Path
 
 import astropy.units as u
 import numpy as np
 
-from .core.render import column_density
+from .core.render import column_density_inclined, view_rotation
 from .io.runs import open_run
 from .io.snapshots import open_snapshots, read_snapshot
 
 SNAPSHOT_FILE = "snapshots.nc"
 DIAGNOSTICS_FILE = "diagnostics.nc"
+#: inclination of the inclined view, from face-on
+INCLINATION = 60 * u.deg
+#: decades of column density below the brightest pixel that the colour scale shows: the disk (1e3-3e4 g cm^-2 in
+#: the default run) and its jets (10-70 g cm^-2, fading to 1 at their edges) both
+DYNAMIC_RANGE = 5.0
+#: decades of the face-on view: seen from above the jets lie over the disk's centre, so no faint gas needs the
+#: deep scale, and three decades show the disk's ring and inner hole
+FACE_ON_RANGE = 3.0
+SIGMA_UNIT = u.g / u.cm ** 2
+VELOCITY_UNIT = u.km / u.s
+FACE_ON, EDGE_ON = 0 * u.deg, 90 * u.deg
+#: frames reach this far beyond the extent of 98% of the particles, so the disk's edge is not cut
+MARGIN = 1.15
 
 
 def _pyplot():
@@ -38,49 +61,170 @@ def _label(unit):
     return text if text else "dimensionless"
 
 
-def _velocity_field(position, velocity, mass, axes, extent, n_arrows):
-    """Mass-weighted mean in-plane velocity on a coarse grid (NaN where empty)."""
-    a, b = axes
-    bins = [np.linspace(extent[0], extent[1], n_arrows + 1), np.linspace(extent[2], extent[3], n_arrows + 1)]
-    weight, _, _ = np.histogram2d(position[:, a], position[:, b], bins=bins, weights=mass)
-    mean = []
-    for k in axes:
-        momentum, _, _ = np.histogram2d(position[:, a], position[:, b], bins=bins, weights=mass * velocity[:, k])
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean.append(np.where(weight > 0, momentum / weight, np.nan).T)
-    centres = [0.5 * (e[1:] + e[:-1]) for e in bins]
-    return centres[0], centres[1], mean[0], mean[1]
+def _time_text(time):
+    return f"t = {time.value:.3g} {time.unit.to_string()}"
 
 
-def _view(ax, fig, snap, axes, extent, n_pixels, title, arrows=True, dynamic_range=4.0):
-    position = snap["position"]
-    length = position.unit
-    pos = position.value
+def _radians(inclination, name="inclination"):
+    """An angle Quantity in [0, 180] deg as radians; anything else is refused naming ``name``."""
+    if not isinstance(inclination, u.Quantity) or inclination.unit.physical_type != "angle" \
+            or not inclination.isscalar:
+        raise ValueError(f"{name} must be an angle Quantity such as 60 * u.deg, got {inclination!r}")
+    value = float(inclination.to_value(u.rad))
+    if not 0.0 <= value <= math.pi:
+        raise ValueError(f"{name} must be between 0 and 180 deg (0: face-on, 90: edge-on), got {inclination}")
+    return value
+
+
+def _centre(centre, length):
+    if centre is None:
+        return np.zeros(3)
+    value = u.Quantity(centre)
+    if value.shape != (3,) or value.unit.physical_type != "length":
+        raise ValueError(f"centre must be a length Quantity of 3 components, got {centre!r}")
+    return value.to_value(length)
+
+
+def view_frame(position, inclination, half_width=None):
+    """Extent ``(u_min, u_max, v_min, v_max)`` of a view that holds the disk and the jets (position's unit).
+
+    ``position`` is relative to the centre of the view and ``inclination``
+    in radians (see :func:`diskjet.core.render.view_rotation`).  The half
+    width is :data:`MARGIN` times the extent of 98% of the particles seen
+    face-on (the disk), the half height that of 98% of them along the view's
+    vertical axis (the jets, which hold a few percent of the gas, when they
+    are long).  A frame taller than it is wide widens to half its height, so
+    it is at most twice as tall as wide; a face-on frame is square.  ``half_width`` (a number in the position's
+    unit) gives a square frame of that half side instead.
+    """
+    if half_width is not None:
+        return (-half_width, half_width, -half_width, half_width)
+    if position.shape[0] == 0:
+        return (-1.0, 1.0, -1.0, 1.0)
+    half = MARGIN * float(np.quantile(np.max(np.abs(position[:, :2]), axis=1), 0.98))
+    turned = position @ view_rotation(inclination).T
+    height = max(MARGIN * float(np.quantile(np.abs(turned[:, 1]), 0.98)), half)
+    half = max(half, 0.5 * height)
+    return (-half, half, -height, height)
+
+
+def _snapshot_arrays(snap, centre):
+    """Positions about ``centre``, masses, smoothing lengths (the file's units) and the factor to g cm^-2."""
+    length = snap["position"].unit
+    pos = snap["position"].value - _centre(centre, length)
     mass = snap["mass"]
-    h = snap["smoothing_length"].to_value(length)
-    image, extent = column_density(pos, mass.value, h, axes=axes, extent=extent, n_pixels=n_pixels)
-    sigma_unit = mass.unit / length ** 2
-    # four decades below the peak: enough for the jet, not the lone particles' wings
-    top = float(image.max()) if image.size and image.max() > 0 else 1.0
-    floor = top * 10.0 ** -dynamic_range
-    shown = ax.imshow(np.log10(np.maximum(image, floor)), origin="lower", extent=extent, cmap="magma",
-                      aspect="equal", interpolation="nearest", vmin=np.log10(floor), vmax=np.log10(top))
-    fig.colorbar(shown, ax=ax, label=f"log10 column density [{_label(sigma_unit)}]", shrink=0.85)
-    if arrows and "velocity" in snap:
-        vel = snap["velocity"]
-        x, y, vu, vv = _velocity_field(pos, vel.value, mass.value, axes, extent, 16)
-        X, Y = np.meshgrid(x, y)
-        ax.quiver(X, Y, vu, vv, color="cyan", alpha=0.8, width=0.003)
-        ax.text(0.02, 0.02, f"arrows: mean velocity [{_label(vel.unit)}]", transform=ax.transAxes, color="white",
-                fontsize=7)
-    names = "xyz"
-    ax.set_xlabel(f"{names[axes[0]]} [{_label(length)}]")
-    ax.set_ylabel(f"{names[axes[1]]} [{_label(length)}]")
+    sigma_factor = float((mass.unit / length ** 2).to(SIGMA_UNIT))
+    return pos, mass.value, snap["smoothing_length"].to_value(length), sigma_factor
+
+
+def _render(snap, inclination, extent, n_pixels, centre=None):
+    """Column density [g cm^-2] of a snapshot seen at ``inclination`` (radians) and the map's extent."""
+    pos, mass, h, sigma_factor = _snapshot_arrays(snap, centre)
+    image, extent = column_density_inclined(pos, mass, h, inclination, extent=extent, n_pixels=n_pixels)
+    return image * sigma_factor, extent
+
+
+def _mean_velocity(snap, inclination, extent, n_cells, floor, centre=None):
+    """Mass-weighted mean velocity [km/s] along the line of sight in the plane of a view, on a coarse grid.
+
+    The momentum and the mass are deposited with the same projected kernel,
+    so their ratio is the velocity of the gas that makes the column density;
+    cells whose column density [g cm^-2] is below ``floor`` (no gas shown)
+    are NaN.  Returns the cell centres (u, v) and the two components (n_v, n_u).
+    """
+    pos, mass, h, sigma_factor = _snapshot_arrays(snap, centre)
+    turned = snap["velocity"].to_value(VELOCITY_UNIT) @ view_rotation(inclination).T
+    sigma, grid = column_density_inclined(pos, mass, h, inclination, extent=extent, n_pixels=n_cells)
+    components = []
+    for k in (0, 1):
+        momentum, _ = column_density_inclined(pos, mass * turned[:, k], h, inclination, extent=extent,
+                                              n_pixels=n_cells)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            components.append(np.where(sigma * sigma_factor >= floor, momentum / sigma, np.nan))
+    cell = (grid[1] - grid[0]) / n_cells
+    u_centres = grid[0] + (np.arange(sigma.shape[1]) + 0.5) * cell
+    v_centres = grid[2] + (np.arange(sigma.shape[0]) + 0.5) * cell
+    return u_centres, v_centres, components[0], components[1]
+
+
+def _norm(images, dynamic_range):
+    """One log scale for ``images``: from ``dynamic_range`` decades below the brightest pixel of any to it."""
+    from matplotlib.colors import LogNorm
+
+    if isinstance(dynamic_range, bool) or not isinstance(dynamic_range, (int, float)) or not dynamic_range > 0:
+        raise ValueError(f"dynamic_range must be a positive number of decades, got {dynamic_range!r}")
+    peak = max((float(image.max()) for image in images if image.size), default=0.0)
+    peak = peak if peak > 0 else 1.0
+    return LogNorm(vmin=peak * 10.0 ** -dynamic_range, vmax=peak, clip=True)
+
+
+def _colour_map():
+    import matplotlib
+
+    # below the scale (no gas, or too little to show) is the background colour, not a hole
+    cmap = matplotlib.colormaps["magma"]
+    return cmap.with_extremes(under=cmap(0.0), bad=cmap(0.0))
+
+
+def _draw(ax, fig, image, extent, norm, title):
+    """The map on ``norm`` with its colour bar; empty pixels and those below the scale take its darkest colour."""
+    shown = ax.imshow(np.where(image > 0, image, np.nan), origin="lower", extent=extent, cmap=_colour_map(),
+                      norm=norm, aspect="equal", interpolation="nearest")
+    fig.colorbar(shown, ax=ax, label=f"column density [{_label(SIGMA_UNIT)}]", extend="min")
     ax.set_title(title)
+    return shown
 
 
-def plot_column_density(snapshots, path, index=-1, n_pixels=256, half_width=None):
-    """Face-on and edge-on column density of snapshot ``index`` with velocity arrows, saved to ``path``.
+def _axis_labels(ax, length, inclination):
+    if inclination == 0.0:
+        names = ("x", "y")
+    elif inclination == math.pi / 2:
+        names = ("x", "z")
+    else:
+        degrees = f"{math.degrees(inclination):.3g}\N{DEGREE SIGN}"
+        names = ("x", f"y cos {degrees} + z sin {degrees}")
+    ax.set_xlabel(f"{names[0]} [{_label(length)}]")
+    ax.set_ylabel(f"{names[1]} [{_label(length)}]")
+
+
+def _draw_arrows(ax, field):
+    """Arrows of the mass-weighted velocity; returns the caption that explains them."""
+    u_c, v_c, vu, vv = field
+    U, V = np.meshgrid(u_c, v_c)
+    ax.quiver(U, V, vu, vv, color="cyan", alpha=0.85, width=0.004, pivot="middle")
+    return f"face-on arrows: mass-weighted velocity in the plane (up to {np.nanmax(np.hypot(vu, vv)):.3g} km/s)"
+
+
+def _draw_streamlines(ax, field):
+    """Streamlines of the mass-weighted velocity, wider where faster; returns the caption that explains them."""
+    u_c, v_c, vu, vv = field
+    speed = np.hypot(vu, vv)
+    if not np.any(np.isfinite(speed)):
+        return "edge-on: no gas to draw streamlines in"
+    top = float(np.nanmax(speed))
+    width = 0.3 + 1.5 * np.nan_to_num(speed / top if top > 0 else speed)
+    ax.streamplot(u_c, v_c, np.ma.masked_invalid(vu), np.ma.masked_invalid(vv), color="cyan", linewidth=width,
+                  density=(0.7, 1.2), arrowsize=0.9, broken_streamlines=True)
+    ax.collections[-1].set_alpha(0.75)
+    return f"edge-on streamlines: mass-weighted velocity in the plane, wider where faster (up to {top:.3g} km/s)"
+
+
+def _panel_figure(plt, aspects, height=5.0):
+    """A figure of one row of maps of the given width/height ``aspects``, each with its colour bar, sized so the
+    maps fill their slots (the colour bars then match the maps' heights)."""
+    extra = 1.9  # inches per panel: the axis labels and the colour bar with its label
+    return plt.subplots(1, len(aspects), figsize=(sum(height * a + extra for a in aspects), height + 1.3),
+                        layout="constrained", gridspec_kw={"width_ratios": [height * a + extra for a in aspects]},
+                        squeeze=False)
+
+
+def _aspect(extent):
+    return (extent[1] - extent[0]) / (extent[3] - extent[2])
+
+
+def plot_column_density(snapshots, path, index=-1, n_pixels=256, half_width=None, centre=None,
+                        dynamic_range=DYNAMIC_RANGE):
+    """Face-on (velocity arrows) and edge-on (velocity streamlines) column density of one snapshot, saved to ``path``.
 
     Parameters
     ----------
@@ -88,24 +232,89 @@ def plot_column_density(snapshots, path, index=-1, n_pixels=256, half_width=None
         A ``snapshots.nc`` file.
     path : str or Path
         PNG to write.
+    index : int
+        Snapshot (default the last).
+    n_pixels : int
+        Pixels across each map.
     half_width : Quantity [length], optional
-        Half the side of the views (default: holds 98% of the particles).
+        Half the side of square views (default: the face-on view holds the
+        disk, the edge-on view the disk and the jets, see :func:`view_frame`).
+    centre : Quantity [length] (3,), optional
+        Point the views are centred on (default the origin).
+    dynamic_range : float
+        Decades of column density below the brightest pixel on the edge-on
+        colour scale (face-on: at most :data:`FACE_ON_RANGE`).
     """
     plt = _pyplot()
     snap = read_snapshot(snapshots, index)
     length = snap["position"].unit
     half = None if half_width is None else float(u.Quantity(half_width).to_value(length))
-    extent = None if half is None else (-half, half, -half, half)
-    if extent is None:
-        pos = snap["position"].value
-        half = float(np.quantile(np.max(np.abs(pos), axis=1), 0.98))
-        extent = (-half, half, -half, half)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
-    time = snap["time"]
-    _view(axes[0], fig, snap, (0, 1), extent, n_pixels, "face-on")
-    _view(axes[1], fig, snap, (0, 2), extent, n_pixels, "edge-on")
-    fig.suptitle(f"t = {time.value:.4g} {time.unit.to_string()}")
-    fig.savefig(path, dpi=110)
+    pos = snap["position"].value - _centre(centre, length)
+    views = []
+    for inclination in (_radians(FACE_ON), _radians(EDGE_ON)):
+        image, extent = _render(snap, inclination, view_frame(pos, inclination, half), n_pixels, centre)
+        views.append((inclination, image, extent))
+    fig, axes = _panel_figure(plt, [_aspect(extent) for _, _, extent in views])
+    captions = []
+    for ax, (inclination, image, extent), title in zip(axes[0], views, ("face-on", "edge-on")):
+        norm = _norm([image], dynamic_range if inclination else min(dynamic_range, FACE_ON_RANGE))
+        _draw(ax, fig, image, extent, norm, title)
+        _axis_labels(ax, length, inclination)
+        if "velocity" in snap:
+            # arrows read well for the rotation face-on; streamlines follow the flow up and down the jets edge-on
+            cells = 16 if inclination == 0.0 else 40
+            field = _mean_velocity(snap, inclination, extent, cells, norm.vmin, centre)
+            captions.append((_draw_arrows if inclination == 0.0 else _draw_streamlines)(ax, field))
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
+    fig.suptitle(f"SPH column density, {_time_text(snap['time'])}")
+    if captions:
+        fig.supxlabel("; ".join(captions), fontsize=8)
+    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.1)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_inclined(snapshots, path, index=-1, inclination=INCLINATION, n_pixels=256, half_width=None, centre=None,
+                  dynamic_range=DYNAMIC_RANGE):
+    """Column density of one snapshot seen at ``inclination`` from face-on, saved to ``path``.
+
+    The view turns about the x axis through ``centre``: the disk is an
+    ellipse of axis ratio cos(inclination) and the jets rise above and below
+    it (the northern one up), foreshortened by sin(inclination).
+
+    Parameters
+    ----------
+    snapshots : str or Path
+        A ``snapshots.nc`` file.
+    path : str or Path
+        PNG to write.
+    index : int
+        Snapshot (default the last).
+    inclination : Quantity [angle]
+        From face-on (0 deg) to edge-on (90 deg); up to 180 deg (seen from below).
+    n_pixels : int
+        Pixels across the map.
+    half_width : Quantity [length], optional
+        Half the side of a square view (default :func:`view_frame`).
+    centre : Quantity [length] (3,), optional
+        Point the view turns about (default the origin).
+    dynamic_range : float
+        Decades of column density below the brightest pixel on the colour scale.
+    """
+    plt = _pyplot()
+    angle = _radians(inclination)
+    snap = read_snapshot(snapshots, index)
+    length = snap["position"].unit
+    half = None if half_width is None else float(u.Quantity(half_width).to_value(length))
+    extent = view_frame(snap["position"].value - _centre(centre, length), angle, half)
+    image, drawn = _render(snap, angle, extent, n_pixels, centre)
+    fig, axes = _panel_figure(plt, [_aspect(drawn)], height=6.0)
+    ax = axes[0, 0]
+    _draw(ax, fig, image, drawn, _norm([image], dynamic_range),
+          f"inclined {math.degrees(angle):.0f} deg from face-on, {_time_text(snap['time'])}")
+    _axis_labels(ax, length, angle)
+    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.1)
     plt.close(fig)
     return Path(path)
 
@@ -161,41 +370,85 @@ def plot_surface_density(diagnostics, path, n_curves=6):
     return Path(path)
 
 
-def animate_edge_on(snapshots, path, n_pixels=160, fps=4):
-    """A GIF of the edge-on column density of every snapshot (through Pillow)."""
+def animate_view(snapshots, path, inclination=EDGE_ON, n_pixels=160, fps=4, dynamic_range=DYNAMIC_RANGE,
+                 centre=None):
+    """A GIF (through Pillow) of the column density of every snapshot seen at ``inclination``.
+
+    Every frame shows the region of the last snapshot's view (the jets at
+    their longest, :func:`view_frame`) on one colour scale: ``dynamic_range`` decades below the
+    brightest pixel of any frame.  Returns the path.
+
+    Parameters
+    ----------
+    snapshots : str or Path
+        A ``snapshots.nc`` file.
+    path : str or Path
+        GIF to write.
+    inclination : Quantity [angle]
+        From face-on (0 deg) to edge-on (90 deg, the default).
+    n_pixels : int
+        Pixels across each frame.
+    fps : float
+        Frames per second.
+    """
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
+    angle = _radians(inclination)
     n = open_snapshots(snapshots).sizes.get("snapshot", 0)
+    if n == 0:
+        raise ValueError(f"{str(snapshots)!r} holds no snapshot to animate")
     last = read_snapshot(snapshots, n - 1)
-    half = float(np.quantile(np.max(np.abs(last["position"].value), axis=1), 0.98))
-    extent = (-half, half, -half, half)
-    fig, ax = plt.subplots(figsize=(6, 5.2), constrained_layout=True)
+    length = last["position"].unit
+    extent = view_frame(last["position"].value - _centre(centre, length), angle)
+    frames = []
+    for k in range(n):
+        snap = read_snapshot(snapshots, k)
+        image, drawn = _render(snap, angle, extent, n_pixels, centre)
+        frames.append((image, snap["time"]))
+    norm = _norm([image for image, _ in frames], dynamic_range)
+    fig, axes = _panel_figure(plt, [_aspect(drawn)], height=4.5)
+    ax = axes[0, 0]
+    view = "edge-on" if angle == math.pi / 2 else f"inclined {math.degrees(angle):.0f} deg"
+    shown = _draw(ax, fig, frames[0][0], drawn, norm, f"{view}, {_time_text(frames[0][1])}")
+    _axis_labels(ax, length, angle)
+    # lay the figure out once: the frames differ only in the image and the title's time
+    fig.canvas.draw()
+    fig.set_layout_engine("none")
 
     def frame(k):
-        fig.clf()
-        axis = fig.add_subplot()
-        snap = read_snapshot(snapshots, k)
-        _view(axis, fig, snap, (0, 2), extent, n_pixels, f"edge-on, t = {snap['time'].value:.3g} "
-                                                         f"{snap['time'].unit.to_string()}", arrows=False)
+        image, time = frames[k]
+        shown.set_data(np.where(image > 0, image, np.nan))
+        ax.set_title(f"{view}, {_time_text(time)}")
+        return (shown,)
 
-    animation = FuncAnimation(fig, frame, frames=n)
-    animation.save(path, writer=PillowWriter(fps=fps))
+    animation = FuncAnimation(fig, frame, frames=n, blit=False)
+    animation.save(path, writer=PillowWriter(fps=fps), dpi=80)
     plt.close(fig)
     return Path(path)
 
 
-def plot_run(outdir, animate=False, n_pixels=256):
-    """Write the figures of the run in ``outdir`` next to its files; returns the paths written."""
+def plot_run(outdir, animate=False, n_pixels=256, inclination=INCLINATION):
+    """Write the figures of the run in ``outdir`` next to its files; returns the paths written.
+
+    ``column_density.png`` and ``inclined.png`` (at ``inclination``, a
+    Quantity [angle]) always, ``timeseries.png`` and ``surface_density.png``
+    when the run has diagnostics, ``edge_on.gif`` and ``inclined.gif`` with
+    ``animate``.
+    """
     outdir = Path(outdir)
     snapshots = outdir / SNAPSHOT_FILE
     if not snapshots.is_file():
         raise FileNotFoundError(f"diskjet plot: {str(outdir)!r} holds no {SNAPSHOT_FILE} (expected a directory "
                                 f"written by 'diskjet run')")
-    written = [plot_column_density(snapshots, outdir / "column_density.png", n_pixels=n_pixels)]
+    _radians(inclination)  # refused before anything is drawn
+    written = [plot_column_density(snapshots, outdir / "column_density.png", n_pixels=n_pixels),
+               plot_inclined(snapshots, outdir / "inclined.png", inclination=inclination, n_pixels=n_pixels)]
     if (outdir / DIAGNOSTICS_FILE).is_file():
         written.append(plot_timeseries(outdir, outdir / "timeseries.png"))
         written.append(plot_surface_density(outdir, outdir / "surface_density.png"))
     if animate:
-        written.append(animate_edge_on(snapshots, outdir / "edge_on.gif"))
+        movie_pixels = min(n_pixels, 160)  # a GIF of every snapshot stays a few MB
+        written.append(animate_view(snapshots, outdir / "edge_on.gif", EDGE_ON, n_pixels=movie_pixels))
+        written.append(animate_view(snapshots, outdir / "inclined.gif", inclination, n_pixels=movie_pixels))
     return written

@@ -243,13 +243,14 @@ def test_run_writes_figures_and_plot_command_remakes_them(runs, tmp_path):
     from PIL import Image
 
     out = runs["default"].attrs["outdir"]
-    for name in ("column_density.png", "timeseries.png", "surface_density.png"):
+    for name in ("column_density.png", "inclined.png", "timeseries.png", "surface_density.png"):
         path = os.path.join(out, name)
         with Image.open(path) as image:
             assert image.size[0] > 400 and image.size[1] > 300
     os.remove(os.path.join(out, "timeseries.png"))
     assert main(["plot", out, "--animate", "--pixels", "64"]) == 0
     assert os.path.exists(os.path.join(out, "timeseries.png"))
-    with Image.open(os.path.join(out, "edge_on.gif")) as gif:
-        assert gif.n_frames == 3  # the initial snapshot and two outputs
+    for movie in ("edge_on.gif", "inclined.gif"):
+        with Image.open(os.path.join(out, movie)) as gif:
+            assert gif.n_frames == 3  # the initial snapshot and two outputs
     assert main(["plot", str(tmp_path)]) == 2  # not a run directory: a message, no traceback
