@@ -45,6 +45,22 @@ SCENE_FILES = {
     "too-few-particles-for-kernel": ('scene = "uniform_box"\n[parameters]\nn_side = 3\n',
                                      ["needs at least 58 particles", "got 27"]),
     "kernel-wider-than-box": ('scene = "uniform_box"\n[parameters]\nn_side = 4\n', ["periodic box"]),
+    "aspect-ratio-one": (DISK + "[parameters]\naspect_ratio = 1.0\n", ["aspect_ratio", "(1.0)", "below 1"]),
+    "aspect-ratio-five": (DISK + "[parameters]\naspect_ratio = 5\n", ["aspect_ratio", "(5", "below 1"]),
+    "jet-slabs-reversed": (DISK + '[parameters]\njet_slab_lower = "30 AU"\n',
+                           ["jet_slab_lower", "30", "must be below jet_slab_upper", "20"]),
+    "jet-slabs-empty": (DISK + '[parameters]\njet_slab_lower = "20 AU"\n',
+                        ["jet_slab_lower", "must be below jet_slab_upper"]),
+    "jet-slab-at-escape-radius": (DISK + '[parameters]\njet_slab_upper = "40 AU"\n',
+                                  ["jet_slab_upper", "40", "must be below escape_radius"]),
+    "jet-slabs-beyond-escape-radius": (DISK + '[parameters]\nescape_radius = "8 AU"\n',
+                                       ["jet_slab_lower", "10", "must be below escape_radius", "8"]),
+    "zero-accretion-window": (DISK + '[parameters]\naccretion_window = "0 yr"\n',
+                              ["accretion_window", "greater than 0"]),
+    "negative-accretion-window": (DISK + '[parameters]\naccretion_window = "-0.5 yr"\n',
+                                  ["accretion_window", "greater than 0"]),
+    "accretion-window-not-a-time": (DISK + '[parameters]\naccretion_window = "5"\n',
+                                    ["accretion_window", "time"]),
     "below-declared-minimum": (DISK + "[parameters]\nn_particles = 10\n", ["n_particles", "at least 100"]),
     "misspelt-top-level-key": ('scen = "accretion_disk"\n', ["'scen'", "did you mean 'scene'"]),
     "misspelt-table": (DISK + '[paramters]\ninner_radius = "1 AU"\n', ["'paramters'", "did you mean 'parameters'"]),
@@ -113,6 +129,25 @@ def test_bad_override(tmp_path, capsys, case):
     for fragment in fragments:
         assert fragment in err, (fragment, err)
     assert not out.exists()
+
+
+def test_a_disk_thicker_than_it_is_wide_is_refused_before_the_run(tmp_path, capsys):
+    # aspect_ratio = 5 used to run 108 steps and fail with NaNs
+    out = tmp_path / "out"
+    status, err = run_cli(["run", "accretion_disk", "-o", str(out), "-q", "--set", "aspect_ratio=5"], capsys)
+    assert status == 2, err
+    assert "aspect_ratio (5" in err and "below 1" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_thick_disk_is_warned_about_and_a_thin_one_is_not():
+    with pytest.warns(UserWarning, match=r"aspect_ratio \(0.6\) makes a thick disk: pressure carries 99%"):
+        load_scene("accretion_disk", overrides=["aspect_ratio=0.6"])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_scene("accretion_disk", overrides=["aspect_ratio=0.3"])
 
 
 def test_missing_scene_file(tmp_path, capsys):

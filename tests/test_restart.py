@@ -67,3 +67,41 @@ def test_checkpoint_from_other_physics_is_refused(tmp_path):
         diskjet.from_checkpoint(tmp_path / "c.npz")
     with pytest.raises(FileNotFoundError):
         diskjet.from_checkpoint(tmp_path / "missing.npz")
+
+
+#: a short disk run that accretes from 0.15 yr on (a non-rotating infall ring just outside a small disk), with an
+#: accretion window of two rows (rows 0.25 yr / 9 apart)
+DISK = ["n_particles=400", 'inner_radius="0.6 AU"', 'outer_radius="1 AU"', 'infall_outer_radius="1.3 AU"',
+        "infall_rotation=0.0", 'run.t_end="0.25 yr"', "run.n_snapshots=3", "run.diagnostics_per_snapshot=3",
+        'accretion_window="0.06 yr"']
+
+
+def test_disk_diagnostics_window_survives_a_restart(tmp_path, monkeypatch):
+    import xarray as xr
+
+    args = sum([["--set", o] for o in DISK], [])
+    full = tmp_path / "full"
+    assert main(["run", "accretion_disk", "-o", str(full), "-q", "--no-plots"] + args) == 0
+    crashed = tmp_path / "crashed"
+    original = run_module.write_snapshot
+    calls = {"n": 0}
+
+    def crash_on_third(*args):
+        calls["n"] += 1
+        if calls["n"] == 3:  # after the checkpoint of output 2, before its snapshot
+            raise KeyboardInterrupt
+        return original(*args)
+
+    monkeypatch.setattr(run_module, "write_snapshot", crash_on_third)
+    with pytest.raises(KeyboardInterrupt):
+        main(["run", "accretion_disk", "-o", str(crashed), "-q", "--no-plots"] + args)
+    monkeypatch.setattr(run_module, "write_snapshot", original)
+    assert main(["run", "--restart", str(crashed), "-q", "--no-plots"]) == 0
+    a = xr.open_dataset(full / "diagnostics.nc", decode_timedelta=False).load()
+    b = xr.open_dataset(crashed / "diagnostics.nc", decode_timedelta=False).load()
+    assert a.sizes == b.sizes
+    # the rows after the restart average over rows written before it: their window came back with the checkpoint
+    assert float(a.mass_accreted[-1]) > float(a.mass_accreted[6]) > 0  # the premise: it accretes after the restart
+    for name in a.data_vars:
+        if name not in ("wall_time", "particle_updates_per_second"):  # wall-clock times
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name

@@ -36,6 +36,8 @@ flung out along them where they lean out, leaves the star's potential, and
 follows them where they turn vertical.  With the field and the infall off the
 scene is a quiet viscous disk.
 """
+import warnings
+
 import numpy as np
 
 from ..diagnostics import disk_row
@@ -84,6 +86,12 @@ PARAMETERS = (
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
     Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
               doc="thickness of the slabs about z = +-jet_height that measure the outflow rates"),
+    Parameter("jet_slab_lower", "length", "10 AU", minimum=0, strict=True,
+              doc="lower |z| of the slabs where the jet's opening angle is measured (10 R_in of the default disk)"),
+    Parameter("jet_slab_upper", "length", "20 AU", minimum=0, strict=True,
+              doc="upper |z| of those slabs, below escape_radius"),
+    Parameter("accretion_window", "time", "0.5 yr", minimum=0, strict=True,
+              doc="accretion_rate and mass_loading are averaged over the diagnostics rows within this time"),
     Parameter("escape_radius", "length", "40 AU", minimum=0, strict=True,
               doc="gas beyond this is removed (well beyond the 10-20 R_in where the jet is measured)"),
     Parameter("n_radial_bins", "integer", 24, minimum=2, doc="radius bins of the surface-density profile"),
@@ -93,6 +101,46 @@ PARAMETERS = (
                   "replace the scene's disk, star and infall ring (needs sarracen; a relative path is from the "
                   "working directory)"),
 )
+
+
+#: above this fraction of the weight carried by pressure in the midplane at R0, (p + q + 3/2) (H/R)^2, the
+#: thin-disk initial conditions are poor and the scene warns
+THICK_DISK_SUPPORT = 0.5
+
+
+def complete_values(values):
+    """The validated values with the field model's defaults filled in (:func:`model_values`), or an error.
+
+    Raises
+    ------
+    ValueError
+        If ``aspect_ratio`` is 1 or more, the jet slabs are empty
+        (``jet_slab_lower >= jet_slab_upper``) or reach the escape radius.
+
+    Warns
+    -----
+    UserWarning
+        If pressure carries more than :data:`THICK_DISK_SUPPORT` of the weight in the midplane at R0.
+    """
+    h = values["aspect_ratio"]
+    if not h < 1.0:
+        raise ValueError(f"accretion_disk.aspect_ratio ({h!r}) must be below 1: the initial disk is a thin disk in "
+                         f"vertical hydrostatic balance, H = c_s / Omega, whose pressure at H/R >= 1 outweighs "
+                         f"gravity (aspect_ratio = 5 failed with non-finite values after about a hundred steps); give H/R at R0 well below 1, e.g. 0.05-0.3")
+    support = (values["surface_density_index"] + values["sound_speed_index"] + 1.5) * h * h
+    if support > THICK_DISK_SUPPORT:
+        warnings.warn(f"accretion_disk.aspect_ratio ({h!r}) makes a thick disk: pressure carries {support:.0%} of "
+                      f"the weight in the midplane at R0, and the initial conditions (a Gaussian vertical profile) "
+                      f"assume H/R << 1; expect the disk to readjust at the start", UserWarning, stacklevel=2)
+    lower, upper, escape = values["jet_slab_lower"], values["jet_slab_upper"], values["escape_radius"]
+    if not lower < upper:
+        raise ValueError(f"accretion_disk.jet_slab_lower ({lower}) must be below jet_slab_upper ({upper}): the "
+                         f"opening angle is measured in the slabs between them")
+    for name, height in (("jet_slab_lower", lower), ("jet_slab_upper", upper)):
+        if not height < escape:
+            raise ValueError(f"accretion_disk.{name} ({height}) must be below escape_radius ({escape}): gas beyond "
+                             f"the escape radius is removed, so the jet slabs would be empty")
+    return model_values(values)
 
 
 def disk_setup(values, units):
@@ -135,7 +183,7 @@ def disk_setup(values, units):
                         "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
                         "surface_density": "g/cm2"},
           default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state),
-          complete=model_values)
+          complete=complete_values)
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
     dump = None
