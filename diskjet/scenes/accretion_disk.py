@@ -126,7 +126,8 @@ def complete_values(values):
     if not h < 1.0:
         raise ValueError(f"accretion_disk.aspect_ratio ({h!r}) must be below 1: the initial disk is a thin disk in "
                          f"vertical hydrostatic balance, H = c_s / Omega, whose pressure at H/R >= 1 outweighs "
-                         f"gravity (aspect_ratio = 5 failed with non-finite values after about a hundred steps); give H/R at R0 well below 1, e.g. 0.05-0.3")
+                         f"gravity (aspect_ratio = 5 failed with non-finite values after about a hundred steps); "
+                         f"give H/R at R0 well below 1, e.g. 0.05-0.3")
     support = (values["surface_density_index"] + values["sound_speed_index"] + 1.5) * h * h
     if support > THICK_DISK_SUPPORT:
         warnings.warn(f"accretion_disk.aspect_ratio ({h!r}) makes a thick disk: pressure carries {support:.0%} of "
