@@ -246,9 +246,9 @@ def specific_enthalpy(sim):
     at 10 au), so the choice moves the Bernoulli parameter little.
     """
     u = specific_internal_energy(sim)
-    if u is None:
-        return None
     s = sim.state
+    if u is None or "pressure" not in s:
+        return None
     return u + s["pressure"] / s["density"]
 
 

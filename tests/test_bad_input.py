@@ -7,6 +7,7 @@ directory was neither created nor changed.
 """
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import astropy.units as u
@@ -51,8 +52,8 @@ SCENE_FILES = {
                            ["jet_slab_lower", "30", "must be below jet_slab_upper", "20"]),
     "jet-slabs-empty": (DISK + '[parameters]\njet_slab_lower = "20 AU"\n',
                         ["jet_slab_lower", "must be below jet_slab_upper"]),
-    "jet-slab-at-escape-radius": (DISK + '[parameters]\njet_slab_upper = "40 AU"\n',
-                                  ["jet_slab_upper", "40", "must be below escape_radius"]),
+    "jet-slabs-at-escape-radius": (DISK + '[parameters]\njet_slab_lower = "40 AU"\njet_slab_upper = "50 AU"\n',
+                                   ["jet_slab_lower", "40", "must be below escape_radius"]),
     "jet-slabs-beyond-escape-radius": (DISK + '[parameters]\nescape_radius = "8 AU"\n',
                                        ["jet_slab_lower", "10", "must be below escape_radius", "8"]),
     "zero-accretion-window": (DISK + '[parameters]\naccretion_window = "0 yr"\n',
@@ -143,11 +144,15 @@ def test_a_disk_thicker_than_it_is_wide_is_refused_before_the_run(tmp_path, caps
 def test_a_thick_disk_is_warned_about_and_a_thin_one_is_not():
     with pytest.warns(UserWarning, match=r"aspect_ratio \(0.6\) makes a thick disk: pressure carries 99%"):
         load_scene("accretion_disk", overrides=["aspect_ratio=0.6"])
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_scene("accretion_disk", overrides=["aspect_ratio=0.3"])
+        load_scene("accretion_disk", overrides=['escape_radius="20 AU"'])  # slabs up to the escape radius
+
+
+def test_jet_slabs_beyond_the_escape_radius_are_warned_about():
+    with pytest.warns(UserWarning, match=r"jet_slab_upper \(50.0 AU\) lies beyond escape_radius \(40.0 AU\)"):
+        load_scene("accretion_disk", overrides=['jet_slab_upper="50 AU"'])
 
 
 def test_missing_scene_file(tmp_path, capsys):

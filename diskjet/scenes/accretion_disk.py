@@ -88,8 +88,7 @@ PARAMETERS = (
               doc="thickness of the slabs about z = +-jet_height that measure the outflow rates"),
     Parameter("jet_slab_lower", "length", "10 AU", minimum=0, strict=True,
               doc="lower |z| of the slabs where the jet's opening angle is measured (10 R_in of the default disk)"),
-    Parameter("jet_slab_upper", "length", "20 AU", minimum=0, strict=True,
-              doc="upper |z| of those slabs, below escape_radius"),
+    Parameter("jet_slab_upper", "length", "20 AU", minimum=0, strict=True, doc="upper |z| of those slabs"),
     Parameter("accretion_window", "time", "0.5 yr", minimum=0, strict=True,
               doc="accretion_rate and mass_loading are averaged over the diagnostics rows within this time"),
     Parameter("escape_radius", "length", "40 AU", minimum=0, strict=True,
@@ -114,13 +113,14 @@ def complete_values(values):
     Raises
     ------
     ValueError
-        If ``aspect_ratio`` is 1 or more, the jet slabs are empty
-        (``jet_slab_lower >= jet_slab_upper``) or reach the escape radius.
+        If ``aspect_ratio`` is 1 or more, or the jet slabs are empty
+        (``jet_slab_lower >= jet_slab_upper``) or start at or beyond the escape radius.
 
     Warns
     -----
     UserWarning
-        If pressure carries more than :data:`THICK_DISK_SUPPORT` of the weight in the midplane at R0.
+        If pressure carries more than :data:`THICK_DISK_SUPPORT` of the weight in the midplane at R0, or
+        the jet slabs reach beyond the escape radius.
     """
     h = values["aspect_ratio"]
     if not h < 1.0:
@@ -137,10 +137,12 @@ def complete_values(values):
     if not lower < upper:
         raise ValueError(f"accretion_disk.jet_slab_lower ({lower}) must be below jet_slab_upper ({upper}): the "
                          f"opening angle is measured in the slabs between them")
-    for name, height in (("jet_slab_lower", lower), ("jet_slab_upper", upper)):
-        if not height < escape:
-            raise ValueError(f"accretion_disk.{name} ({height}) must be below escape_radius ({escape}): gas beyond "
-                             f"the escape radius is removed, so the jet slabs would be empty")
+    if not lower < escape:
+        raise ValueError(f"accretion_disk.jet_slab_lower ({lower}) must be below escape_radius ({escape}): gas beyond "
+                         f"the escape radius is removed, so the jet slabs would be empty")
+    if upper > escape:
+        warnings.warn(f"accretion_disk.jet_slab_upper ({upper}) lies beyond escape_radius ({escape}): the jet slabs "
+                      f"hold gas up to the escape radius only", UserWarning, stacklevel=2)
     return model_values(values)
 
 
