@@ -13,7 +13,7 @@ pushes the orbiting charged gas radially, ``(q/m) v_phi B_z``, so the initial
 rotation of every particle is solved again with that force:
 ``v_phi^2 / R = g - (q/m) v_phi B_z`` with ``g = v_phi,0^2 / R`` of the
 scene's own equilibrium (the infall ring keeps its sub-Keplerian fraction).
-Prints the jet masses, the opening angle and the mean jet speed at the end.
+Prints the jet masses, the mean angle of the jet gas from the axis and its mean axial speed at the end.
 Numbers are deterministic (no timings); see docs/disk.md.
 """
 import argparse
@@ -110,21 +110,21 @@ def main(argv=None):
     if args.rotating:
         print(f"examples/collimated_jet.toml, N = {args.n}\n")
         print("| t [yr] | jet north [solMass] | jet south [solMass] | disk [solMass] | escaped [solMass] | "
-              "opening angle [deg] | mean jet speed [km/s] |")
+              "mean angle from the axis [deg] | mean axial jet speed [km/s] |")
         print("|---|---|---|---|---|---|---|")
         for t, row, km_s in rotating_rows(args.n, args.t_end):
             print(f"| {t:.0f} | {row['mass_jet_north']:.3e} | {row['mass_jet_south']:.3e} | {row['mass_disk']:.3e} | "
-                  f"{row['mass_escaped']:.2e} | {np.degrees(row['jet_opening_angle']):.1f} | "
+                  f"{row['mass_escaped']:.2e} | {np.degrees(row['jet_mean_angle']):.1f} | "
                   f"{row['jet_speed_mean'] * km_s:.3g} |", flush=True)
         return
     print(f"accretion_disk, N = {args.n}, t = {args.t_end}, uniform B_z added\n")
-    print("| B_z / abs(B0) | jet north [solMass] | jet south [solMass] | disk [solMass] | opening angle [deg] | "
-          "mean jet speed [km/s] |")
+    print("| B_z / abs(B0) | jet north [solMass] | jet south [solMass] | disk [solMass] | "
+          "mean angle from the axis [deg] | mean axial jet speed [km/s] |")
     print("|---|---|---|---|---|---|")
     for bz in args.bz:
         row, km_s = run_case(bz, args.n, args.t_end)
         print(f"| {bz:+.2f} | {row['mass_jet_north']:.3e} | {row['mass_jet_south']:.3e} | {row['mass_disk']:.3e} | "
-              f"{np.degrees(row['jet_opening_angle']):.1f} | {row['jet_speed_mean'] * km_s:.3g} |", flush=True)
+              f"{np.degrees(row['jet_mean_angle']):.1f} | {row['jet_speed_mean'] * km_s:.3g} |", flush=True)
 
 
 if __name__ == "__main__":

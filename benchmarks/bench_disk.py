@@ -9,7 +9,7 @@ Run with ``python -m benchmarks.bench_disk [--repeats 3] [--sizes 1e4 3e4 1e5] [
 2. A resolution study: the default scene at each ``--sizes`` particle number,
    reporting the jet mass (north + south) at the end, the time-averaged outflow
    rate over the second half of the run, the north/south ratio and the
-   opening angle, and the relative change against the next resolution, so the
+   mean angle from the axis, and the relative change against the next resolution, so the
    table says whether the jet mass flux has converged.
 
 Writes ``docs/performance/disk.md``; the numbers depend on the machine and
@@ -48,7 +48,7 @@ def summary(outdir):
     flux = float((ds.outflow_rate_north + ds.outflow_rate_south).where(late).mean("time"))
     jet = float(ds.mass_jet_north[-1] + ds.mass_jet_south[-1])
     ratio = float(ds.mass_jet_north[-1] / ds.mass_jet_south[-1]) if float(ds.mass_jet_south[-1]) > 0 else np.nan
-    return dict(jet=jet, flux=flux, ratio=ratio, angle=float(ds.jet_opening_angle[-1]),
+    return dict(jet=jet, flux=flux, ratio=ratio, angle=float(ds.jet_mean_angle[-1]),
                 steps=int(ds.n_steps[-1]), stepping=float(ds.wall_time[-1]),
                 rate=float(ds.particle_updates_per_second[1:].median()), mass_units=ds.mass_disk.attrs["units"],
                 rate_units=ds.outflow_rate_north.attrs["units"],
@@ -96,7 +96,8 @@ def main(argv=None):
                   "Jet mass at the end (north + south), outflow rate through both planes averaged over the "
                   "second half of the run, and the change against the next lower resolution.\n",
                   f"| N | wall [s] | steps | jet mass [{rows[0][2]['mass_units']}] | jet / gas | "
-                  f"mean outflow [{rows[0][2]['rate_units']}] | change of outflow | N/S | opening angle [deg] |",
+                  f"mean outflow [{rows[0][2]['rate_units']}] | change of outflow | N/S | "
+                  f"mean angle from the axis [deg] |",
                   "|---|---|---|---|---|---|---|---|---|"]
         previous = None
         for n, wall, s in rows:

@@ -31,7 +31,7 @@ WIDE = ['outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 
 
 #: diagnostics compared: masses in particle masses, the others relative
 COMPARED = ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_other", "mass_accreted", "mass_escaped",
-            "angular_momentum_z", "energy_total", "jet_speed_mean", "jet_opening_angle", "aspect_ratio")
+            "angular_momentum_z", "energy_total", "jet_speed_mean", "jet_mean_angle", "aspect_ratio")
 
 
 def thin_disk(n, seed=1):

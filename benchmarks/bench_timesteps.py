@@ -42,7 +42,7 @@ CASES = {
 
 #: diagnostics compared: name -> how (mass: in particle masses; else relative)
 COMPARED = ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_other", "mass_accreted", "mass_escaped",
-            "angular_momentum_z", "energy_total", "jet_speed_mean", "jet_opening_angle", "aspect_ratio")
+            "angular_momentum_z", "energy_total", "jet_speed_mean", "jet_mean_angle", "aspect_ratio")
 
 
 def build(overrides, t_end, n, block, max_step=None):

@@ -338,7 +338,7 @@ def collimated_jet(outdir, quick, workdir):
         outrun = workdir / f"collimated_{k}"
         diskjet.run_scene(scene, outrun, overwrite=True, progress=False)
         ds = diskjet.open_run(outrun)
-        middle.plot(ds.time, ds.jet_opening_angle, "-", color=color, label=label)
+        middle.plot(ds.time, ds.jet_mean_angle, "-", color=color, label=label)
         right.plot(ds.time, ds.jet_speed_mean, "-", color=color)
         if k == 1:
             snap = read_snapshot(outrun / "snapshots.nc", -1)
