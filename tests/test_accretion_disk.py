@@ -89,6 +89,20 @@ def test_default_jet_is_substantial_balanced_collimated_fast_and_from_a_disk_tha
         assert result.axial_speed_ratio[side] > 1.3
     assert result.disk_kept > 0.55
     assert result.accreted_mass > 0
+    # the diagnostics measure the same jet at the same time: their slabs are 10-20 au = 10-20 R_in, about the star
+    # (1e-4 au from the origin, where jet_criteria_of puts it: 1e-3); measured 11.3 and 10.5 deg
+    ds = runs["jet"]
+    for side in ("north", "south"):
+        angle = float(ds[f"jet_opening_angle_{side}"][-1])
+        assert angle == pytest.approx(result.half_angle_deg[side], rel=1e-3), side
+    assert float(ds.jet_opening_angle[-1]) < 15.0
+    # its gas rises at 1.58 v_K(R_in) (47.0 km/s along the axis; 47.2 km/s poloidal), all of it unbound (measured
+    # 100%), through the star's accretion of 4e-4 solMass/yr over the last 0.5 yr
+    v_k = result.keplerian_speed
+    assert float(ds.jet_speed_mean[-1]) > 1.3 * v_k
+    assert float(ds.jet_speed_mean[-1]) <= float(ds.jet_poloidal_speed[-1])  # v_z sign(z) <= sqrt(v_R^2 + v_z^2)
+    assert float(ds.jet_unbound_fraction[-1]) > 0.9
+    assert float(ds.accretion_rate[-1]) > 0 and np.isfinite(float(ds.mass_loading[-1]))
     # the seed proposal's fountain at 2 yr has no fast, collimated gas at 10-20 R_in
     seed = jet_criteria_of(runs["default"])
     assert not (seed.passes()["fast"] and seed.passes()["collimated"])
@@ -104,8 +118,8 @@ def test_bipolar_jet_forms(runs):
     # antisymmetric field: north and south within a factor 2 of each other
     assert 0.5 < north[-1] / south[-1] < 2.0
     # collimation: the jet material's mean angle from the axis is stated and below 90 degrees
-    assert 0 < ds.jet_opening_angle.values[-1] < 85
-    assert ds.jet_opening_angle.attrs["units"] == "deg"
+    assert 0 < ds.jet_mean_angle.values[-1] < 85
+    assert ds.jet_mean_angle.attrs["units"] == ds.jet_opening_angle.attrs["units"] == "deg"
 
 
 def test_rotating_poloidal_field_launches_a_fast_collimated_bipolar_jet(runs):
@@ -115,19 +129,24 @@ def test_rotating_poloidal_field_launches_a_fast_collimated_bipolar_jet(runs):
     # both jets grow, and stay balanced (measured north / south = 0.99 at 4 yr)
     assert north[-1] > north[half] > 0 and south[-1] > south[half] > 0
     assert 0.5 < north[-1] / south[-1] < 2.0
-    angle = ds.jet_opening_angle.values
+    angle = ds.jet_mean_angle.values
     # collimated: the mass-weighted angle of the jet material from the axis falls as the jet rises along the
     # field lines that turn vertical; measured 65.5, 53.0, 43.1, 33.6 deg at 1-4 yr (N = 2000; 33.4 at N = 3000,
     # 19-24 deg at 6 yr), against 74 deg for the toroidal field alone
     assert angle[-1] < 40.0
     assert angle[-1] < angle[half] - 10.0
-    # the field did work: the jet moves faster than the orbit at the inner edge (29.8 km/s); measured 42.9 km/s
-    # against 7 km/s for the toroidal field alone, which does no work
+    # the field did work: all the jet's gas is unbound (Bernoulli parameter > 0), against none of the fountain that
+    # the toroidal field alone, which does no work, lifts (measured 100% and 0%); it rises along the axis at
+    # 18.0 km/s, ten times the fountain's 1.8 km/s (the 42.9 km/s once measured as abs(v) was mostly rotation)
+    assert float(ds.jet_unbound_fraction[-1]) > 0.9
+    assert float(runs["default"].jet_unbound_fraction[-1]) < 0.05
     speed = ds.jet_speed_mean.diskjet.quantity()[-1]
-    assert speed > 35 * u.km / u.s
-    assert runs["default"].jet_speed_mean.diskjet.quantity()[-1] < 15 * u.km / u.s
+    assert speed > 14 * u.km / u.s
+    assert runs["default"].jet_speed_mean.diskjet.quantity()[-1] < 5 * u.km / u.s
+    # measured at 4 yr: the half-mass angle at 10-20 au 20.4 deg (north 20.4, south 20.4), below the mean angle
+    assert float(ds.jet_opening_angle[-1]) < angle[-1] - 5.0
     # with the toroidal field's sign flipped (q B0 < 0) it turns the rising gas away from the axis: measured 52.7
-    assert runs["uncollimated"].jet_opening_angle.values[-1] > angle[-1] + 10.0
+    assert runs["uncollimated"].jet_mean_angle.values[-1] > angle[-1] + 10.0
 
 
 def test_flipping_the_field_switches_outflow_to_inflow(runs):
@@ -225,7 +244,9 @@ def test_open_run_gives_quantities(runs):
     # the variable names are the file format
     for name in ("mass_disk", "mass_jet_north", "mass_jet_south", "mass_accreted", "mass_escaped", "mass_total",
                  "outflow_rate_north", "outflow_rate_south", "jet_speed_mean", "jet_speed_max", "jet_power",
-                 "jet_opening_angle", "accretion_rate", "angular_momentum_z", "energy_kinetic", "energy_thermal",
+                 "jet_opening_angle", "jet_opening_angle_north", "jet_opening_angle_south", "jet_mean_angle",
+                 "jet_poloidal_speed", "jet_unbound_fraction", "mass_loading", "accretion_rate", "angular_momentum_z",
+                 "energy_kinetic", "energy_thermal",
                  "energy_potential", "energy_total", "energy_error", "momentum", "aspect_ratio",
                  "surface_density", "dt_min", "dt_max", "n_steps", "wall_time", "particle_updates_per_second"):
         assert name in ds, name
