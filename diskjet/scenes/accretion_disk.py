@@ -39,6 +39,8 @@ flung out along them where they lean out, leaves the star's potential, and
 follows them where they turn vertical.  With the field and the infall off the
 scene is a quiet viscous disk.
 """
+import warnings
+
 import numpy as np
 
 from ..diagnostics import disk_row
@@ -90,6 +92,11 @@ PARAMETERS = (
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
     Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
               doc="thickness of the slabs about z = +-jet_height that measure the outflow rates"),
+    Parameter("jet_slab_lower", "length", "10 AU", minimum=0, strict=True,
+              doc="lower |z| of the slabs where the jet's opening angle is measured (10 R_in of the default disk)"),
+    Parameter("jet_slab_upper", "length", "20 AU", minimum=0, strict=True, doc="upper |z| of those slabs"),
+    Parameter("accretion_window", "time", "0.5 yr", minimum=0, strict=True,
+              doc="accretion_rate and mass_loading are averaged over the diagnostics rows within this time"),
     Parameter("escape_radius", "length", "40 AU", minimum=0, strict=True,
               doc="gas beyond this is removed (well beyond the 10-20 R_in where the jet is measured)"),
     Parameter("n_radial_bins", "integer", 24, minimum=2, doc="radius bins of the surface-density profile"),
@@ -101,12 +108,19 @@ PARAMETERS = (
 )
 
 
-def complete_values(values):
-    """The scene's validated values, checked and with the field model's defaults filled in (a new dict).
+#: above this fraction of the weight carried by pressure in the midplane at R0, (p + q + 3/2) (H/R)^2, the
+#: thin-disk initial conditions are poor and the scene warns
+THICK_DISK_SUPPORT = 0.5
 
-    Refuses a ``star_velocity`` that is not three components (or 0), and one
-    given with ``initial_conditions`` (whose velocities are the dump's); then
-    :func:`~diskjet.scenes.disk_field.model_values`.
+
+def check_star_velocity(values):
+    """Refuse a ``star_velocity`` that is not three components (or 0), or one given with ``initial_conditions``.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and the value given: the dump's velocities are
+        its own, so the scene moves only its own star, disk and infall ring.
     """
     velocity = values["star_velocity"]
     if velocity.shape not in ((3,), ()) or (velocity.shape == () and velocity.value != 0):
@@ -116,6 +130,46 @@ def complete_values(values):
         raise ValueError(f"accretion_disk.star_velocity ({velocity}) moves the scene's own star, disk and infall "
                          f"ring; with initial_conditions the velocities are the dump's: set star_velocity = "
                          f"\"[0.0, 0.0, 0.0] km / s\"")
+
+
+def complete_values(values):
+    """The validated values with the field model's defaults filled in (:func:`model_values`), or an error.
+
+    Raises
+    ------
+    ValueError
+        If ``aspect_ratio`` is 1 or more, the jet slabs are empty
+        (``jet_slab_lower >= jet_slab_upper``) or start at or beyond the escape radius,
+        or ``star_velocity`` is refused (:func:`check_star_velocity`).
+
+    Warns
+    -----
+    UserWarning
+        If pressure carries more than :data:`THICK_DISK_SUPPORT` of the weight in the midplane at R0, or
+        the jet slabs reach beyond the escape radius.
+    """
+    check_star_velocity(values)
+    h = values["aspect_ratio"]
+    if not h < 1.0:
+        raise ValueError(f"accretion_disk.aspect_ratio ({h!r}) must be below 1: the initial disk is a thin disk in "
+                         f"vertical hydrostatic balance, H = c_s / Omega, whose pressure at H/R >= 1 outweighs "
+                         f"gravity (aspect_ratio = 5 failed with non-finite values after about a hundred steps); "
+                         f"give H/R at R0 well below 1, e.g. 0.05-0.3")
+    support = (values["surface_density_index"] + values["sound_speed_index"] + 1.5) * h * h
+    if support > THICK_DISK_SUPPORT:
+        warnings.warn(f"accretion_disk.aspect_ratio ({h!r}) makes a thick disk: pressure carries {support:.0%} of "
+                      f"the weight in the midplane at R0, and the initial conditions (a Gaussian vertical profile) "
+                      f"assume H/R << 1; expect the disk to readjust at the start", UserWarning, stacklevel=2)
+    lower, upper, escape = values["jet_slab_lower"], values["jet_slab_upper"], values["escape_radius"]
+    if not lower < upper:
+        raise ValueError(f"accretion_disk.jet_slab_lower ({lower}) must be below jet_slab_upper ({upper}): the "
+                         f"opening angle is measured in the slabs between them")
+    if not lower < escape:
+        raise ValueError(f"accretion_disk.jet_slab_lower ({lower}) must be below escape_radius ({escape}): gas beyond "
+                         f"the escape radius is removed, so the jet slabs would be empty")
+    if upper > escape:
+        warnings.warn(f"accretion_disk.jet_slab_upper ({upper}) lies beyond escape_radius ({escape}): the jet slabs "
+                      f"hold gas up to the escape radius only", UserWarning, stacklevel=2)
     return model_values(values)
 
 
@@ -170,7 +224,8 @@ def build_accretion_disk(values, units, timestepping=None):
     else:
         pos, vel, mass, c0 = disk_setup(values, units)
     L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
-    values = complete_values(values)
+    values = model_values(values)
+    check_star_velocity(values)
     boost = np.broadcast_to(units.to_code(values["star_velocity"], "velocity", "star_velocity"), (3,))
     moving = bool(np.any(boost != 0.0))
     gas_position = pos if dump is None else units.to_code(dump.particles.position, "length", "position")
