@@ -112,7 +112,7 @@ def test_no_field_in_either_model():
     (['ionised_radius="1 AU"'], "ionised_radius"),
     # the hourglass field's lines anchored beyond the disk, in the infall ring (4-6 au) and empty space
     (['ionised_radius="5 AU"'], r"ionised_radius \(5.0 AU\) is beyond outer_radius \(4.0 AU\)"),
-    (['outer_radius="1.5 AU"', 'infall_outer_radius="3 AU"'], r"ionised_radius \(1.6 AU, the default 1.6 inner"),
+    (['outer_radius="1.5 AU"', 'infall_outer_radius="3 AU"'], r"ionised_radius \(1.6 AU: the default, 1.6 inner"),
     # or in gas inside the star's accretion radius only
     (['accretion_radius="1.2 AU"', 'ionised_radius="1.1 AU"'], r"ionised_radius \(1.1 AU\) must lie beyond "
                                                                r"accretion_radius \(1.2 AU\)"),

@@ -132,9 +132,10 @@ def model_values(values):
         raise ValueError(f"accretion_disk.ionised_radius ({ionised}) must lie beyond accretion_radius "
                          f"({values['accretion_radius']}), or be 0 AU for all gas: the charged gas would be inside "
                          f"the star's accretion radius, and the field's lines anchored in gas the star accretes")
+    # a disk whose inner edge is not inside its outer edge is refused for that, by name, when it is built
     if (model == "hourglass" and ionised.value != 0 and ionised > values["outer_radius"]
-            and values.get("initial_conditions") is None):
-        given = "" if values["ionised_radius"] is not None else f", the default {IONISED_RADIUS} inner_radius,"
+            and values["inner_radius"] < values["outer_radius"] and values.get("initial_conditions") is None):
+        given = "" if values["ionised_radius"] is not None else f": the default, {IONISED_RADIUS} inner_radius"
         raise ValueError(f"accretion_disk.ionised_radius ({ionised}{given}) is beyond outer_radius "
                          f"({values['outer_radius']}): the hourglass field's lines would be anchored outside the "
                          f"disk, in the infall ring and empty space; give an ionised_radius between inner_radius "
