@@ -413,7 +413,8 @@ class Simulation:
                 if threads is not None and piece is not self.hydro:  # the hydro passes switch for themselves
                     threads.heavy() if piece.heavy_pass else threads.light()
                 piece.accelerate(self, request.velocity)
-                clock = self.profile.lap(piece.profile_name, clock)
+                clock = (wallclock.perf_counter() if piece.times_itself
+                         else self.profile.lap(piece.profile_name, clock))
         finally:
             self.evaluation = None
 

@@ -6,6 +6,7 @@ import pytest
 
 from diskjet.cli import main
 from diskjet.profiling import PASSES, PassTimer
+from diskjet.scenes.registry import load_scene
 
 
 def test_timer_adds_laps_and_tabulates_them():
@@ -54,3 +55,22 @@ def test_run_prints_the_table_and_writes_it_into_the_diagnostics(tmp_path, capsy
     printed_total = float(rows[-1][1])
     assert rows[-1][0] == "total" and printed_total <= wall
     assert sum(float(row[1]) for row in rows[:-1]) == pytest.approx(printed_total, abs=1e-3 * len(rows))
+
+
+@pytest.mark.parametrize("block", [False, True])
+def test_each_pass_of_a_step_is_counted_once(block):
+    # The passes timed inside the steps add up to at most the steps' own wall time: a pass timed twice
+    # (the hydro passes timed by themselves and again by the force evaluation around them) exceeds it.
+    # The lower bound says the timed passes are most of a step (the rest is Python between the passes).
+    scene = load_scene("accretion_disk", overrides=["n_particles=1500", f"run.block={str(block).lower()}",
+                                                    "run.threads=1"])
+    sim = scene.build()
+    sim.initialise()
+    sim.step()  # compiles what the first step needs
+    before, wall_before = sum(sim.profile.seconds.values()), sim.wall_time
+    for _ in range(5):
+        sim.step()
+    timed, wall = sum(sim.profile.seconds.values()) - before, sim.wall_time - wall_before
+    print(f"block={block}: timed passes {timed:.4f} s of {wall:.4f} s in the steps")
+    assert timed <= wall * (1 + 1e-9)
+    assert timed >= 0.5 * wall

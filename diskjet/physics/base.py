@@ -73,6 +73,10 @@ class PhysicsPiece(Piece):
     #: the pass of :class:`diskjet.profiling.PassTimer` this piece's hooks are timed under (any name)
     profile_name = "gravity"
 
+    #: whether :meth:`accelerate` times its own passes into ``sim.profile`` (the caller then adds nothing,
+    #: so that no second counts them again)
+    times_itself = False
+
     #: whether :meth:`accelerate` is a neighbour pass or tree walk (block steps run it on every thread)
     heavy_pass = False
 

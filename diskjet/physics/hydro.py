@@ -230,8 +230,11 @@ class Hydro(PhysicsPiece):
         #: the passes bound to a Simulation (:class:`diskjet.physics.sph.SPHPasses`; None before binding)
         self.passes = None
 
-    #: the density and force passes time themselves (tree, density, forces)
+    #: its other hooks are timed as "forces"
     profile_name = "forces"
+
+    #: the density and force passes time themselves (tree, density, forces)
+    times_itself = True
 
     @property
     def bound(self):
