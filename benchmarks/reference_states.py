@@ -13,7 +13,9 @@ cores: ``shock_tube`` (defaults), ``sedov`` (``n_side = 16``), ``evrard``
 disk of :mod:`benchmarks.bench_timesteps` (N = 3000 for 0.6 yr), both with the
 disk scene's settings of the code the states were first written with
 (:data:`SEED_DISK`: the seed proposal's toroidal field model, since the scene's
-defaults have changed).
+defaults have changed), and the time stepping of then (:data:`FIRST_STEPPING`:
+the leapfrog and global steps, since the defaults are now the Kepler drift about
+a central mass and block steps in the disk scene).
 Run on one thread (``NUMBA_NUM_THREADS=1``): the passes make no cross-thread
 reductions, but one thread is the safe statement.
 """
@@ -42,13 +44,28 @@ CASES = {
 }
 
 
+#: the time stepping of the code the states were first written with, where the code running now has other
+#: defaults: the leapfrog (not the Kepler drift) about a central mass, global steps unless a case asks for block steps
+FIRST_STEPPING = {"integrator": "leapfrog", "block": "false"}
+
+
+def pinned_stepping(overrides):
+    """``overrides`` plus the [run] settings of :data:`FIRST_STEPPING` that this code knows and the case leaves open."""
+    from diskjet.scenes import registry
+
+    known = {p.name for p in registry.RUN_PARAMETERS}
+    given = {item.split("=", 1)[0] for item in overrides}
+    return list(overrides) + [f"run.{key}={value}" for key, value in FIRST_STEPPING.items()
+                              if key in known and f"run.{key}" not in given]
+
+
 def final_state(scene_name, overrides, t_end):
     """Code-unit arrays of the final state (a dict), after evolving the scene to ``t_end``."""
     import astropy.units as u
 
     from diskjet.scenes import load_scene
 
-    scene = load_scene(scene_name, overrides=list(overrides))
+    scene = load_scene(scene_name, overrides=pinned_stepping(overrides))
     sim = scene.build()
     sim.evolve(u.Quantity(t_end) if t_end is not None else scene.t_end)
     state = sim.state if hasattr(sim, "state") else sim._state  # the code before the public state

@@ -217,7 +217,9 @@ class Particles:
     pressure = property(lambda self: self._get("pressure"), doc="Pressure, Quantity [pressure] (N,).")
     sound_speed = property(lambda self: self._get("sound_speed"), doc="Sound speed, Quantity [velocity] (N,).")
     acceleration = property(lambda self: self._get("acceleration"),
-                            doc="Acceleration at the last force evaluation, Quantity [acceleration] (N, 3).")
+                            doc="Acceleration at the last force evaluation, Quantity [acceleration] (N, 3): what the kicks "
+                                "carry, so with the Kepler drift (the default about a CentralMass) without the "
+                                "central sink's point-mass pull, which the drift integrates.")
 
     def __repr__(self):
         return f"<Particles: {len(self)} particles, units {self.units!r}>"

@@ -34,15 +34,17 @@ class TimeStepping(Piece):
         Block steps: a particle's bin is at most this many levels above the
         largest bin among its neighbours (Saitoh & Makino 2009; 2 allows a
         step 4 times the shortest neighbouring one).
-    integrator : {"leapfrog", "kepler"}
-        "leapfrog" (the default): kick-drift-kick with straight-line drifts.
+    integrator : {"auto", "leapfrog", "kepler"}
+        "leapfrog": kick-drift-kick with straight-line drifts.
         "kepler": the drift moves every particle (and every other sink)
         exactly along its Kepler orbit about the most massive sink of the
         :class:`~diskjet.CentralMass`, and the kicks carry every other force
         (Wisdom & Holman 1991; :mod:`diskjet.integrators.kepler`); needs a
-        CentralMass.  Either works with global and with block steps.
+        CentralMass.  "auto" (the default): "kepler" where the Simulation
+        has a CentralMass, "leapfrog" where it has none.  Each works with
+        global and with block steps.
     kepler_orbit_fraction : float or None
-        With ``integrator="kepler"``: the fraction of the orbital period about
+        With the kepler integrator: the fraction of the orbital period about
         the central sink that a step may take (criterion (6.3) for that sink;
         the other sinks keep the CentralMass's ``orbit_fraction``).  None: the
         CentralMass's ``orbit_fraction``.
@@ -63,8 +65,9 @@ class TimeStepping(Piece):
                   doc="block steps: number of bins (shortest step = longest / 2**(max_levels - 1)), at most 40"),
         Parameter("limiter_levels", "integer", 2, minimum=1,
                   doc="block steps: largest number of bins between a particle and its neighbours"),
-        Parameter("integrator", "choice", "leapfrog", choices=("leapfrog", "kepler"),
-                  doc="leapfrog: straight-line drifts; kepler: drifts along the Kepler orbits about the central sink"),
+        Parameter("integrator", "choice", "auto", choices=("auto", "leapfrog", "kepler"),
+                  doc="leapfrog: straight-line drifts; kepler: drifts along the Kepler orbits about the central sink; "
+                      "auto: kepler where there is a central mass, else leapfrog"),
         Parameter("kepler_orbit_fraction", "number", None, minimum=0.0, strict=True,
                   doc="kepler integrator: largest fraction of the orbital period about the central sink per step "
                       "(None: the CentralMass's orbit_fraction)"),
@@ -77,9 +80,9 @@ class TimeStepping(Piece):
         if self.max_levels > MAX_LEVELS:
             raise ValueError(f"TimeStepping.max_levels must be at most {MAX_LEVELS} (the bins live on a 64-bit "
                              f"integer time line), got {self.max_levels}")
-        if self.kepler_orbit_fraction is not None and self.integrator != "kepler":
-            raise ValueError(f"TimeStepping.kepler_orbit_fraction ({self.kepler_orbit_fraction}) applies to "
-                             f"integrator='kepler' only, got integrator={self.integrator!r}")
+        if self.kepler_orbit_fraction is not None and self.integrator == "leapfrog":
+            raise ValueError(f"TimeStepping.kepler_orbit_fraction ({self.kepler_orbit_fraction}) applies to the "
+                             f"kepler integrator only, got integrator={self.integrator!r}")
         if self.block and self.fixed_step is not None:
             raise ValueError(f"TimeStepping(block=True) gives each particle its own step and fixed_step "
                              f"({self.fixed_step}) gives all the same one: choose one of them")

@@ -39,7 +39,9 @@ def one_thread():
 
 
 def kepler_run(eccentricity, steps_per_orbit, orbits, outputs=None):
-    scene = load_scene("kepler", overrides=[f"eccentricity={eccentricity}"])
+    # the leapfrog's own convergence: with a central mass the default is the Kepler drift, exact for this
+    # orbit (tests/test_kepler_drift.py checks it against the same references)
+    scene = load_scene("kepler", overrides=[f"eccentricity={eccentricity}", "run.integrator=leapfrog"])
     sim = scene.build()
     period = 2 * math.pi * math.sqrt(1.0 / (1.0 + 1e-3))  # code units: a = 1, G (M + m) = 1.001
     T = sim.units.unit("time")

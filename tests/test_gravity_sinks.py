@@ -147,7 +147,10 @@ def test_sink_softening_is_kernel_inside_and_newtonian_outside(one_thread):
     sink = diskjet.CentralMass(mass=1 * u.M_sun, softening_length=0.2 * u.AU, fixed=True)
     r = np.array([0.05, 0.1, 0.15, 0.2, 0.3])
     pos = np.column_stack([r, np.zeros(5), np.zeros(5)])
-    sim = diskjet.Simulation(bodies(pos, np.zeros((5, 3)), 1e-9), units=AU_MSUN, central_mass=sink)
+    # the leapfrog kicks the whole pull (the Kepler drift, the default about a central mass, leaves the
+    # point-mass part of it to the drift): the state's acceleration is then the force law itself
+    sim = diskjet.Simulation(bodies(pos, np.zeros((5, 3)), 1e-9), units=AU_MSUN, central_mass=sink,
+                             timestepping=diskjet.TimeStepping(integrator="leapfrog"))
     sim.initialise()
     order = np.argsort(sim.state["ids"])
     ax = sim.state["acceleration"][order, 0]

@@ -214,16 +214,18 @@ def test_particle_about_a_fixed_central_mass_keeps_its_orbit_at_the_defaults():
     e = 0.5
     vp = math.sqrt((1 + e) / (1 - e))
     runs = {}
-    for integrator in ("kepler", "leapfrog"):
+    for integrator in ("default", "leapfrog"):
         p = diskjet.Particles(position=[[1 - e, 0, 0]] * u.AU, velocity=[[0, vp, 0]] * UNITS.unit("velocity"),
                               mass=1e-10 * u.M_sun, units=UNITS)
+        stepping = diskjet.TimeStepping() if integrator == "default" else diskjet.TimeStepping(integrator=integrator)
         sim = diskjet.Simulation(p, units=UNITS, central_mass=diskjet.CentralMass(mass=1 * u.M_sun, fixed=True),
-                                 timestepping=diskjet.TimeStepping(integrator=integrator))
+                                 timestepping=stepping)
+        assert sim.integrator.name == ("kepler" if integrator == "default" else "global")
         errors = orbit_run(sim, 2 * math.pi)
         miss = np.linalg.norm(sim.state["position"][0] - exact_after(sim, [1 - e, 0, 0], [0, vp, 0], 1.0))
         runs[integrator] = errors, miss
         print(f"\n{integrator}: max |dE/E| {errors.max():.2e}, final distance from the exact orbit {miss:.2e} AU")
-    errors, miss = runs["kepler"]
+    errors, miss = runs["default"]  # the default about a central mass is the Kepler drift
     assert errors.max() < 1e-12  # the target is 1e-4 with no secular growth: round-off has none to show
     assert miss < 1e-8  # target 0.01 AU
     errors, miss = runs["leapfrog"]
@@ -563,7 +565,12 @@ def test_kepler_needs_a_central_mass():
 
 def test_bad_settings_name_the_parameter():
     with pytest.raises(ValueError, match="kepler_orbit_fraction"):
-        diskjet.TimeStepping(kepler_orbit_fraction=0.1)
+        diskjet.TimeStepping(integrator="leapfrog", kepler_orbit_fraction=0.1)
+    # "auto" is the leapfrog without a central mass, where the fraction has no orbit to apply to
+    with pytest.raises(ValueError, match="kepler_orbit_fraction.*CentralMass"):
+        diskjet.Simulation(diskjet.Particles(position=[[1.0, 0, 0]] * u.AU, velocity=[[0, 1.0, 0]] * u.km / u.s,
+                                             mass=[1e-9] * u.solMass),
+                           timestepping=diskjet.TimeStepping(kepler_orbit_fraction=0.1))
     with pytest.raises(ValueError, match="integrator"):
         diskjet.TimeStepping(integrator="rk4")
     with pytest.raises(ValueError, match="kepler_orbit_fraction"):

@@ -34,10 +34,16 @@ from ..physics.gravity import CentralMass
 from .block import BlockSteps
 from .leapfrog import GlobalLeapfrog
 
-__all__ = ["KeplerLeapfrog", "KeplerBlockSteps", "REDUCED_MASS"]
+__all__ = ["KeplerLeapfrog", "KeplerBlockSteps", "REDUCED_MASS", "has_central_mass"]
 
 #: the reduced-mass form of the democratic heliocentric drift (two-body exact); False: the plain form
 REDUCED_MASS = True
+
+
+def has_central_mass(sim):
+    """Whether ``sim`` has one :class:`~diskjet.CentralMass` whose most massive sink has a positive mass to orbit."""
+    found = [piece for piece in sim.pieces if isinstance(piece, CentralMass)]
+    return len(found) == 1 and found[0].mass_code.size > 0 and float(found[0].mass_code.max()) > 0.0
 
 
 def central_mass_of(sim):

@@ -135,7 +135,7 @@ def disk_setup(values, units):
                         "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
                         "surface_density": "g/cm2"},
           default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state),
-          complete=model_values)
+          complete=model_values, run_defaults={"block": True})
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
     dump = None

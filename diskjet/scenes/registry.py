@@ -102,11 +102,15 @@ class SceneSpec:
     diagnostics: object = None
     #: ``complete(values) -> values``: fills in defaults that depend on other parameters (None: none do)
     complete: object = None
+    #: ``[run]`` settings whose default differs for this scene (e.g. block steps for the disk scenes)
+    run_defaults: dict = None
 
     def describe(self):
         """Multi-line reference: the scene's doc and every parameter with its default."""
         lines = [f"{self.name}: {self.doc}", f"  default units: {self.default_units}",
                  f"  default t_end: {self.default_t_end}"]
+        if self.run_defaults:
+            lines.append(f"  default [run]: {', '.join(f'{k} = {v!r}' for k, v in self.run_defaults.items())}")
         lines += [f"  {p.describe()}" for p in self.parameters]
         return "\n".join(lines)
 
@@ -115,7 +119,7 @@ SCENES = {}
 
 
 def register(name, doc, parameters, default_units, output_units, default_t_end, diagnostics=None,
-             complete=None):
+             complete=None, run_defaults=None):
     """Decorator that registers a builder ``build(values, units, timestepping) -> Simulation`` as a scene.
 
     ``diagnostics(sim, values, state) -> dict`` (code units, names in
@@ -123,12 +127,17 @@ def register(name, doc, parameters, default_units, output_units, default_t_end, 
     diagnostics time series.  ``complete(values) -> values`` fills in the
     parameters declared with default None whose defaults depend on others (it
     may raise ValueError for combinations that cannot work); the resolved scene
-    then holds them.
+    then holds them.  ``run_defaults`` are the scene's own defaults of
+    ``[run]`` settings (names of :data:`RUN_PARAMETERS`), which a scene file or
+    ``--set`` still overrides.
     """
+    unknown = set(run_defaults or {}) - {p.name for p in RUN_PARAMETERS}
+    if unknown:
+        raise ValueError(f"register({name!r}): run_defaults has no [run] setting {sorted(unknown)}")
 
     def decorate(build):
         SCENES[name] = SceneSpec(name, doc, tuple(parameters), build, dict(default_units), dict(output_units),
-                                 default_t_end, diagnostics, complete)
+                                 default_t_end, diagnostics, complete, dict(run_defaults or {}))
         return build
 
     return decorate
@@ -299,7 +308,7 @@ def scene_from_document(document, text="", source="", overrides=()):
     parameters = resolve(spec.parameters, document.get("parameters", {}), f"{name}.parameters")
     if spec.complete is not None:
         parameters = spec.complete(parameters)
-    run = resolve(RUN_PARAMETERS, document.get("run", {}), "run")
+    run = resolve(RUN_PARAMETERS, {**(spec.run_defaults or {}), **document.get("run", {})}, "run")
     if run["t_end"] is None:
         run["t_end"] = u.Quantity(spec.default_t_end)
     title = document.get("title", f"diskjet {name}")
