@@ -12,9 +12,10 @@ Regions (relative to the centre of mass and velocity of the central mass):
   counters kept by the pieces that removed the particles.
 
 ``disk + jet_north + jet_south + other + accreted + escaped`` is the initial gas
-mass to round-off at every row.  Fluxes through the planes ``|z| = jet_height``
-use the particles in a slab of thickness ``flux_slab`` about each plane:
-``Mdot = sum m v_z sign(z) / flux_slab`` (positive outwards).
+mass to round-off at every row.  Fluxes through the planes ``|z| = flux_height``
+(5 R_in by default: above the disk's atmosphere, where the gas that crosses is
+the jet's) use the particles in a slab of thickness ``flux_slab`` about each
+plane: ``Mdot = sum m v_z sign(z) / flux_slab`` (positive outwards).
 
 What measures the jet (velocities split about the z axis through the centre
 into ``v_R``, ``v_phi`` and ``v_z``; the rotation ``v_phi`` never counts as jet
@@ -120,7 +121,7 @@ def regions(pos, vel, mass, centre, centre_velocity, gm, jet_height):
                                          np.ascontiguousarray(vel, dtype=np.float64), np.asarray(mass, np.float64),
                                          none, none, np.asarray(centre, np.float64),
                                          np.asarray(centre_velocity, np.float64), float(gm), float(jet_height), 0.0,
-                                         math.inf, math.inf, 1.0, np.array([0.0, 1.0]))
+                                         0.0, math.inf, math.inf, 1.0, np.array([0.0, 1.0]))
     return region == core.DISK, region == core.NORTH, region == core.SOUTH, region == core.OTHER
 
 
@@ -142,7 +143,7 @@ def half_mass_angle(pos, mass, centre, selected, mean_height):
     return math.atan2(half_mass_radius(np.hypot(dx, dy), mass[selected]), mean_height)
 
 
-def disk_jet_row(pos, vel, mass, internal_energy, enthalpy, centre, centre_velocity, gm, jet_height, slab,
+def disk_jet_row(pos, vel, mass, internal_energy, enthalpy, centre, centre_velocity, gm, jet_height, flux,
                  slab_bounds, radius_edges, reference_radius):
     """The gas part of a diagnostics row (code units); see :data:`VARIABLES`.
 
@@ -159,8 +160,11 @@ def disk_jet_row(pos, vel, mass, internal_energy, enthalpy, centre, centre_veloc
         Position and velocity of the centre of the central mass(es).
     gm : float
         ``G M`` of the central mass(es) [code units].
-    jet_height, slab : float
-        Height of the jet planes and thickness of the flux slabs about them [code length].
+    jet_height : float
+        Height above which outflowing gas is jet, and below which bound gas is disk [code length].
+    flux : (float, float)
+        ``(flux_height, flux_slab)``: height of the flux planes and thickness of the slabs about them
+        [code length].
     slab_bounds : (float, float)
         ``(jet_slab_lower, jet_slab_upper)``: the heights between which the opening angles are measured
         [code length].
@@ -181,9 +185,10 @@ def disk_jet_row(pos, vel, mass, internal_energy, enthalpy, centre, centre_veloc
     enthalpy = none if enthalpy is None else enthalpy
     centre = np.asarray(centre, np.float64)
     lower, upper = (float(b) for b in slab_bounds)
+    flux_height, slab = (float(f) for f in flux)
     sums, annulus_mass, _, slab_side = core.disk_jet_sums(
         pos, vel, mass, internal_energy, enthalpy, centre, np.asarray(centre_velocity, np.float64), float(gm),
-        float(jet_height), float(slab), lower, upper, float(reference_radius), np.asarray(radius_edges, np.float64))
+        float(jet_height), flux_height, slab, lower, upper, float(reference_radius), np.asarray(radius_edges, np.float64))
     jet_mass = sums[core.MASS_NORTH] + sums[core.MASS_SOUTH]
     slab_north, slab_south = sums[core.SLAB_MASS_NORTH], sums[core.SLAB_MASS_SOUTH]
     height_north, height_south = sums[core.SLAB_MASS_HEIGHT_NORTH], sums[core.SLAB_MASS_HEIGHT_SOUTH]
@@ -340,7 +345,7 @@ def disk_row(sim, values, state):
     edges = radius_edges(values, units)
     row, sums = disk_jet_row(s["position"], s["velocity"], s["mass"], specific_internal_energy(sim),
                              specific_enthalpy(sim), centre, centre_velocity, gm, length("jet_height"),
-                             length("flux_slab"), (length("jet_slab_lower"), length("jet_slab_upper")), edges, r0)
+                             (length("flux_height"), length("flux_slab")), (length("jet_slab_lower"), length("jet_slab_upper")), edges, r0)
     accreted = float(central.accreted_mass_code.sum())
     escaped = sim.boundary.escaped_mass_code if hasattr(sim.boundary, "escaped_mass_code") else 0.0
     row["mass_accreted"] = accreted

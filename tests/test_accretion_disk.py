@@ -18,7 +18,8 @@ from diskjet.cli import main
 
 SMALL = ["n_particles=3000", "run.n_snapshots=2", 'run.t_end="2 yr"']
 #: the seed proposal's model, one setting away from the default: the toroidal field alone, every particle charged
-SEED = ['field_model="toroidal"']
+#: (its fountain stays below the default flux planes at 5 au: it is measured at 1 au, where it rises)
+SEED = ['field_model="toroidal"', 'flux_height="1 AU"', 'flux_slab="0.1 AU"']
 #: the default jet at a test's size (N = 2000 to the default 4 yr)
 JET = ["n_particles=2000", 'run.t_end="4 yr"']
 

@@ -20,7 +20,7 @@ EDGES = np.linspace(0.5, 6.0, 12)
 def row_of(pos, vel, mass, enthalpy=None, centre=(0.0, 0.0, 0.0), centre_velocity=(0.0, 0.0, 0.0)):
     row, _ = disk_jet_row(np.ascontiguousarray(pos, dtype=np.float64), np.ascontiguousarray(vel, dtype=np.float64),
                           np.asarray(mass, dtype=np.float64), None, enthalpy, np.asarray(centre, np.float64),
-                          np.asarray(centre_velocity, np.float64), GM, JET_HEIGHT, FLUX_SLAB, SLABS, EDGES, 1.0)
+                          np.asarray(centre_velocity, np.float64), GM, JET_HEIGHT, (JET_HEIGHT, FLUX_SLAB), SLABS, EDGES, 1.0)
     return row
 
 
@@ -188,7 +188,7 @@ def test_a_window_shorter_than_a_row_interval_uses_the_previous_row():
 SMALL_DISK = ["n_particles=400", 'inner_radius="0.6 AU"', 'outer_radius="1 AU"', 'infall_outer_radius="1.3 AU"',
               "infall_rotation=0.0", 'run.t_end="0.25 yr"']
 REAL = SMALL_DISK + ["run.n_snapshots=2", "run.diagnostics_per_snapshot=5", 'jet_height="0.05 AU"',
-                     'flux_slab="0.02 AU"', 'jet_slab_lower="0.1 AU"', 'jet_slab_upper="0.2 AU"',
+                     'flux_height="0.05 AU"', 'flux_slab="0.02 AU"', 'jet_slab_lower="0.1 AU"', 'jet_slab_upper="0.2 AU"',
                      'accretion_window="0.06 yr"']
 
 

@@ -31,7 +31,7 @@ NO_SLAB, SLAB_NORTH, SLAB_SOUTH = 0, 1, 2
 
 # indices of the sums
 MASS_DISK, MASS_NORTH, MASS_SOUTH, MASS_OTHER = 0, 1, 2, 3
-FLUX_NORTH, FLUX_SOUTH = 4, 5            # sum m v_out over the flux slabs about z = +-jet_height
+FLUX_NORTH, FLUX_SOUTH = 4, 5            # sum m v_out over the flux slabs about z = +-flux_height
 POWER = 6                                # sum m (v_R^2 + v_z^2)/2 v_out over both flux slabs, where v_out > 0
 JET_MASS_AXIAL = 7                       # sum over jet particles of m v_z sign(z)
 JET_AXIAL_MAX = 8                        # largest v_z sign(z) of the jet particles (0 without any)
@@ -51,11 +51,11 @@ N_SUMS = 25
 
 @njit(cache=True)
 def disk_jet_sums(position, velocity, mass, internal_energy, enthalpy, centre, centre_velocity, gm, jet_height,
-                  slab, slab_lower, slab_upper, reference_radius, radius_edges):
+                  flux_height, slab, slab_lower, slab_upper, reference_radius, radius_edges):
     """Sums (length :data:`N_SUMS`), annulus masses of the disk, regions and slabs of the particles.
 
     ``internal_energy`` and ``enthalpy`` are per unit mass (code units);
-    ``slab`` is the thickness of the flux slabs about ``z = +-jet_height``;
+    ``slab`` is the thickness of the flux slabs about ``z = +-flux_height``;
     ``radius_edges`` must be increasing.  Returns ``(sums, annulus_mass,
     region, slab_side)`` with ``annulus_mass`` of length ``len(radius_edges) - 1``.
     """
@@ -90,11 +90,11 @@ def disk_jet_sums(position, velocity, mass, internal_energy, enthalpy, centre, c
         region[i] = kind
         sums[MASS_DISK + kind] += m
         v_out = vz if z >= 0.0 else -vz
-        if abs(z - jet_height) < 0.5 * slab:
+        if abs(z - flux_height) < 0.5 * slab:
             sums[FLUX_NORTH] += m * v_out
             if v_out > 0.0:
                 sums[POWER] += 0.5 * m * poloidal2 * v_out
-        elif abs(z + jet_height) < 0.5 * slab:
+        elif abs(z + flux_height) < 0.5 * slab:
             sums[FLUX_SOUTH] += m * v_out
             if v_out > 0.0:
                 sums[POWER] += 0.5 * m * poloidal2 * v_out

@@ -84,8 +84,11 @@ PARAMETERS = (
     *FIELD_PARAMETERS,
     Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
-    Parameter("flux_slab", "length", "0.1 AU", minimum=0, strict=True,
-              doc="thickness of the slabs about z = +-jet_height that measure the outflow rates"),
+    Parameter("flux_height", "length", "5 AU", minimum=0, strict=True,
+              doc="|z| of the planes through which the outflow rates and the jet power are measured (5 R_in of the "
+                  "default disk: above its atmosphere)"),
+    Parameter("flux_slab", "length", "1 AU", minimum=0, strict=True,
+              doc="thickness of the slabs about z = +-flux_height that measure the outflow rates"),
     Parameter("jet_slab_lower", "length", "10 AU", minimum=0, strict=True,
               doc="lower |z| of the slabs where the jet's opening angle is measured (10 R_in of the default disk)"),
     Parameter("jet_slab_upper", "length", "20 AU", minimum=0, strict=True, doc="upper |z| of those slabs"),
@@ -114,7 +117,8 @@ def complete_values(values):
     ------
     ValueError
         If ``aspect_ratio`` is 1 or more, or the jet slabs are empty
-        (``jet_slab_lower >= jet_slab_upper``) or start at or beyond the escape radius.
+        (``jet_slab_lower >= jet_slab_upper``) or start at or beyond the escape radius, or the flux slabs
+        reach the escape radius or overlap at the midplane.
 
     Warns
     -----
@@ -140,6 +144,14 @@ def complete_values(values):
     if not lower < escape:
         raise ValueError(f"accretion_disk.jet_slab_lower ({lower}) must be below escape_radius ({escape}): gas beyond "
                          f"the escape radius is removed, so the jet slabs would be empty")
+    flux_height, flux_slab = values["flux_height"], values["flux_slab"]
+    if not flux_height + 0.5 * flux_slab < escape:
+        raise ValueError(f"accretion_disk.flux_height ({flux_height}) plus half of flux_slab ({flux_slab}) must be "
+                         f"below escape_radius ({escape}): gas beyond the escape radius is removed, so no outflow "
+                         f"would be measured")
+    if not flux_slab < 2.0 * flux_height:
+        raise ValueError(f"accretion_disk.flux_slab ({flux_slab}) must be below twice flux_height ({flux_height}): "
+                         f"the slabs about z = +-flux_height would overlap at the midplane")
     if upper > escape:
         warnings.warn(f"accretion_disk.jet_slab_upper ({upper}) lies beyond escape_radius ({escape}): the jet slabs "
                       f"hold gas up to the escape radius only", UserWarning, stacklevel=2)
