@@ -38,8 +38,11 @@ def assert_same_scene(first, again):
     for kind in ("length", "mass", "time", "velocity", "density", "magnetic_field", "charge_to_mass"):
         assert again.units.unit(kind).to_string() == first.units.unit(kind).to_string(), kind
     # and the builder sees the same code-unit floats
-    assert (vars(to_code_values(first.spec.parameters, first.parameters, first.units))
-            == vars(to_code_values(again.spec.parameters, again.parameters, again.units)))
+    code_first = vars(to_code_values(first.spec.parameters, first.parameters, first.units))
+    code_again = vars(to_code_values(again.spec.parameters, again.parameters, again.units))
+    assert code_first.keys() == code_again.keys()
+    for name, value in code_first.items():  # vector parameters (star_velocity) are arrays
+        assert np.array_equal(np.asarray(value, dtype=object), np.asarray(code_again[name], dtype=object)), name
 
 
 def written(scene, tmp_path):
