@@ -51,14 +51,21 @@ CASES = {
 FIRST_STEPPING = {"integrator": "leapfrog", "block": "false"}
 
 
-def pinned_stepping(overrides):
-    """``overrides`` plus the [run] settings of :data:`FIRST_STEPPING` that this code knows and the case leaves open."""
+def pinned_stepping(scene_name, overrides):
+    """The case's ``overrides`` that this code knows, plus the [run] settings of :data:`FIRST_STEPPING` it knows
+    and the case leaves open.
+
+    A scene parameter that this code does not have yet (``field_model``, ``field_centre`` in the code the
+    states were first written with) is left out: before it existed, its pinned value was the only behaviour.
+    """
     from diskjet.scenes import registry
 
+    parameters = {p.name for p in registry.SCENES[scene_name].parameters}
     known = {p.name for p in registry.RUN_PARAMETERS}
-    given = {item.split("=", 1)[0] for item in overrides}
-    return list(overrides) + [f"run.{key}={value}" for key, value in FIRST_STEPPING.items()
-                              if key in known and f"run.{key}" not in given]
+    kept = [item for item in overrides if item.startswith("run.") or item.split("=", 1)[0] in parameters]
+    given = {item.split("=", 1)[0] for item in kept}
+    return kept + [f"run.{key}={value}" for key, value in FIRST_STEPPING.items()
+                   if key in known and f"run.{key}" not in given]
 
 
 def final_state(scene_name, overrides, t_end):
@@ -67,7 +74,7 @@ def final_state(scene_name, overrides, t_end):
 
     from diskjet.scenes import load_scene
 
-    scene = load_scene(scene_name, overrides=pinned_stepping(overrides))
+    scene = load_scene(scene_name, overrides=pinned_stepping(scene_name, overrides))
     sim = scene.build()
     sim.evolve(u.Quantity(t_end) if t_end is not None else scene.t_end)
     state = sim.state if hasattr(sim, "state") else sim._state  # the code before the public state
