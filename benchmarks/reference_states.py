@@ -50,6 +50,9 @@ CASES = {
 #: defaults: the leapfrog (not the Kepler drift) about a central mass, global steps unless a case asks for block steps
 FIRST_STEPPING = {"integrator": "leapfrog", "block": "false"}
 
+#: [run] names of now -> their names in the code the states were first written with
+FORMER_RUN_NAMES = {"block": "block_steps"}
+
 
 def pinned_stepping(scene_name, overrides):
     """The case's ``overrides`` that this code knows, plus the [run] settings of :data:`FIRST_STEPPING` it knows
@@ -62,7 +65,14 @@ def pinned_stepping(scene_name, overrides):
 
     parameters = {p.name for p in registry.SCENES[scene_name].parameters}
     known = {p.name for p in registry.RUN_PARAMETERS}
-    kept = [item for item in overrides if item.startswith("run.") or item.split("=", 1)[0] in parameters]
+    kept = []
+    for item in overrides:
+        key, value = item.split("=", 1)
+        name = key[len("run."):] if key.startswith("run.") else None
+        if name is not None and name not in known and FORMER_RUN_NAMES.get(name) in known:
+            kept.append(f"run.{FORMER_RUN_NAMES[name]}={value}")  # the code of then calls it so
+        elif name is not None or key in parameters:
+            kept.append(item)
     given = {item.split("=", 1)[0] for item in kept}
     return kept + [f"run.{key}={value}" for key, value in FIRST_STEPPING.items()
                    if key in known and f"run.{key}" not in given]
