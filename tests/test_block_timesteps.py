@@ -17,8 +17,11 @@ from diskjet.scenes import load_scene
 from diskjet.validation.riemann import exact_riemann
 
 # on the disk scene's seed model (static toroidal field, former infall and sink), on which the tolerances were set
-WIDE_DISK = ['field_model="toroidal"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"',
-             'outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 AU"', 'escape_radius="100 AU"']
+# the wide disk these tests were measured on: the seed model's toroidal field held at the origin, with the
+# leapfrog (the Kepler drift, now the default about the star, is compared with block steps in test_kepler_drift.py)
+WIDE_DISK = ['field_model="toroidal"', 'field_centre="origin"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"',
+             'outer_radius="30 AU"', 'inner_radius="1 AU"', 'infall_outer_radius="40 AU"', 'escape_radius="100 AU"',
+             "run.integrator=leapfrog"]
 
 
 def build(name, overrides, block, **timestepping):
@@ -415,7 +418,7 @@ def test_restart_with_block_steps_is_bitwise_identical(tmp_path):
     for name in sim.state:
         assert np.array_equal(sim.state[name], older.state[name]), name
     # a global-step simulation does not take a block-step checkpoint
-    other = load_scene("accretion_disk", overrides=overrides[:-2] + ["run.n_snapshots=3"]).build()
+    other = load_scene("accretion_disk", overrides=overrides[:-2] + ["run.block=false", "run.n_snapshots=3"]).build()
     with pytest.raises(ValueError, match="block time steps"):
         other.load_checkpoint(tmp_path / "c.npz")
 

@@ -131,7 +131,7 @@ def test_a_central_mass_among_the_pieces_is_followed_too():
     sim = system(static_field(), 3.0, 0.8, boost=BOOST)
     star = diskjet.CentralMass(mass=1 * u.M_sun, velocity=BOOST * code("velocity"))
     among = diskjet.Simulation(sim.particles, units=UNITS, pieces=[star],
-                               timestepping=diskjet.TimeStepping(fixed_step=0.01 * code("time")),
+                               timestepping=diskjet.TimeStepping(fixed_step=0.01 * code("time"), integrator="leapfrog"),
                                field=diskjet.Lorentz(static_field(), gyration_factor=0.1, centre="central_mass"))
     for s in (sim, among):
         s.evolve(t_end=1.0 * code("time"))

@@ -1,5 +1,6 @@
 """Scene files: validation, suggestions for typos, overrides, defaults documented."""
 import astropy.units as u
+import numpy as np
 import pytest
 
 from diskjet.parameters import PLAIN_KINDS, Parameter, Piece, resolve, to_code_values
@@ -140,7 +141,10 @@ def test_one_call_converts_every_value_of_a_scene_to_code_units(name):
             assert getattr(code, p.name) is value, p.name
         else:
             expected = scene.units.to_code(value, p.kind, p.name)
-            assert type(getattr(code, p.name)) is float and getattr(code, p.name) == expected, p.name
+            if np.ndim(expected):  # a vector parameter (star_velocity): a float64 array
+                assert np.array_equal(getattr(code, p.name), expected), p.name
+            else:
+                assert type(getattr(code, p.name)) is float and getattr(code, p.name) == expected, p.name
 
 
 def test_code_values_name_the_parameter_of_a_wrong_dimension():
