@@ -31,8 +31,10 @@ __all__ += ["MagneticField", "UniformField", "ToroidalField", "VerticalField", "
 
 from .physics.gravity import CentralMass, SelfGravity, Sink  # noqa: E402
 from .physics.cooling import BetaCooling  # noqa: E402
+from .physics.ionisation import Ionisation  # noqa: E402
+from .physics.supply import MassSupply  # noqa: E402
 
-__all__ += ["Sink", "CentralMass", "SelfGravity", "BetaCooling"]
+__all__ += ["Sink", "CentralMass", "SelfGravity", "BetaCooling", "MassSupply", "Ionisation"]
 
 from .io.runs import open_run  # noqa: E402  (also registers the ``diskjet`` xarray accessors)
 from .io.snapshots import open_snapshots  # noqa: E402

@@ -12,7 +12,7 @@ Regions (relative to the centre of mass and velocity of the central mass):
   counters kept by the pieces that removed the particles.
 
 ``disk + jet_north + jet_south + other + accreted + escaped`` is the initial gas
-mass to round-off at every row.  Fluxes through the planes ``|z| = jet_height``
+mass plus ``mass_supplied`` (a mass supply's) to round-off at every row.  Fluxes through the planes ``|z| = jet_height``
 use the particles in a slab of thickness ``flux_slab`` about each plane:
 ``Mdot = sum m v_z sign(z) / flux_slab`` (positive outwards).
 
@@ -38,7 +38,8 @@ VARIABLES = {
     "mass_accreted": ("mass", "gas mass accreted onto the central mass"),
     "mass_escaped": ("mass", "gas mass removed through the open boundary"),
     "mass_central": ("mass", "mass of the central object(s)"),
-    "mass_total": ("mass", "gas + accreted + escaped mass (conserved)"),
+    "mass_total": ("mass", "gas + accreted + escaped mass (conserved but for mass_supplied)"),
+    "mass_supplied": ("mass", "gas mass added by a mass supply (mass_total - mass_supplied: the initial gas mass)"),
     "outflow_rate_north": ("mass_rate", "mass flux outwards through z = +jet height"),
     "outflow_rate_south": ("mass_rate", "mass flux outwards through z = -jet height"),
     "accretion_rate": ("mass_rate", "accretion rate onto the central mass since the previous row"),
@@ -156,6 +157,7 @@ def disk_row(sim, values, state):
     row["mass_escaped"] = escaped
     row["mass_central"] = float(sinks_mass.sum())
     row["mass_total"] = float(s["mass"].sum()) + accreted + escaped
+    row["mass_supplied"] = sum(getattr(piece, "supplied_mass_code", 0.0) for piece in sim.pieces)
     dt_rows = sim.time_code - state.get("time", 0.0)
     row["accretion_rate"] = (accreted - state.get("accreted", 0.0)) / dt_rows if dt_rows > 0 else 0.0
     row["angular_momentum_z"] = float(sums[core.LZ]) + float(central.angular_momentum_code()[2])

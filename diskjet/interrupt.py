@@ -205,7 +205,7 @@ class LastGoodState:
         self._scalars = {"time": sim.time_code, "dt_next": sim.integrator.next_step(),
                          "initialised": sim.initialised, "steps_taken": sim.steps_taken,
                          "particle_updates": sim.particle_updates, "wall_time": sim.wall_time,
-                         "step_range": list(sim.step_range)}
+                         "step_range": list(sim.step_range), "next_id": sim.next_id}
         self.time_code = sim.time_code
         self.steps = sim.steps_taken
 

@@ -376,7 +376,9 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
         sim.initialise()  # densities and smoothing lengths exist from the first snapshot on
     except SimulationError as error:
         raise ValueError(f"scene {scene.name!r}: the initial conditions cannot be evolved: {error}") from error
-    n_ids = int(sim.state["ids"].max()) + 1
+    # room for the ids of the particles that pieces add (a mass supply) until the end
+    t_end = sim.units.to_code(scene.t_end, "time", "t_end")
+    n_ids = int(sim.state["ids"].max()) + 1 + sum(piece.particles_to_add(sim, t_end) for piece in sim.pieces)
     time_unit = output_unit(scene, "time", sim.units)
     command = " ".join(sys.argv) if sys.argv and sys.argv[0] else "diskjet.run_scene"
     attrs = {

@@ -252,6 +252,11 @@ class Simulation:
         self._active_mask = mask
 
     @property
+    def next_id(self):
+        """The id that the next particle added (:meth:`add_particles`) gets (int)."""
+        return self._next_id
+
+    @property
     def pieces(self):
         """The physics pieces, in the order their hooks are called (tuple)."""
         return tuple(self._pieces)
@@ -427,8 +432,14 @@ class Simulation:
         self.integrator.initialise()
         self._initialised = True
 
-    def restore_progress(self, time, dt_next, initialised, steps_taken, particle_updates, wall_time, step_range):
-        """Put back the clock and counters of a saved state (checkpoints, rollbacks); times in code units."""
+    def restore_progress(self, time, dt_next, initialised, steps_taken, particle_updates, wall_time, step_range,
+                         next_id=None):
+        """Put back the clock and counters of a saved state (checkpoints, rollbacks); times in code units.
+
+        ``next_id`` is the id the next added particle gets (None: one above the highest id present).
+        """
+        if next_id is not None:
+            self._next_id = max(int(next_id), int(self._state["ids"].max()) + 1 if self.n else 0)
         self.set_time(time)
         self.integrator.set_next_step(dt_next)
         self.mark_initialised(initialised)

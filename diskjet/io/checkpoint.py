@@ -47,6 +47,7 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
         "particle_updates": sim.particle_updates,
         "wall_time": sim.wall_time,
         "step_range": [float(x) if np.isfinite(x) else None for x in sim.step_range],
+        "next_id": sim.next_id,
         "units": sim.units.to_dict(),
         "time_steps": sim.integrator.name,
         "profile": sim.profile.to_dict(),
@@ -101,7 +102,8 @@ def restore(sim, header, state, pieces):
     sim.replace_state({name: np.array(values) for name, values in state.items()})
     low, high = header.get("step_range", [None, 0.0])
     sim.restore_progress(header["time"], header["dt_next"], header["initialised"], header["steps_taken"],
-                         header["particle_updates"], header["wall_time"], [np.inf if low is None else low, high])
+                         header["particle_updates"], header["wall_time"], [np.inf if low is None else low, high],
+                         header.get("next_id"))
     from ..profiling import PassTimer
 
     sim.profile = PassTimer(header.get("profile"))

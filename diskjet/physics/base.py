@@ -154,6 +154,13 @@ class PhysicsPiece(Piece):
         """
         return np.inf
 
+    def particles_to_add(self, sim, until):
+        """At most how many particles the piece adds from now until ``until`` [code time] (a mass supply; 0: none).
+
+        A run keeps room for their ids in its snapshot file.
+        """
+        return 0
+
     def potential_energy(self, sim):
         """Potential energy in code units (0 for non-conservative or non-gravitational pieces)."""
         return 0.0

@@ -22,6 +22,8 @@ The scene (and the default of ``diskjet run``):
   inner disk tied to it, which launch a collimated magnetocentrifugal jet;
   ``field_model = "toroidal"`` is the seed proposal's toroidal field alone, a fountain;
 - an open boundary at ``escape_radius``;
+- optionally (``supply_rate`` > 0), a mass supply that adds gas to the infall
+  ring at a steady rate (:mod:`diskjet.scenes.disk_supply`);
 - or, with ``initial_conditions`` (a Phantom dump), the dump's gas, sinks and
   equation of state in place of the disk, star and infall ring
   (:mod:`diskjet.io.phantom`), under the same field, charges and boundary.
@@ -48,8 +50,9 @@ from ..physics.gravity import CentralMass, SelfGravity
 from ..physics.hydro import Adiabatic, ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
 from .disk_field import PARAMETERS as FIELD_PARAMETERS
-from .disk_field import disk_field, model_values
+from .disk_field import disk_field, inflow_ionisation, model_values
 from .disk_ic import disk_particles
+from .disk_supply import disk_supply
 from .registry import register
 
 PARAMETERS = (
@@ -79,6 +82,9 @@ PARAMETERS = (
     Parameter("infall_rotation", "number", 0.2, minimum=0.0,
               doc="rotation of the infall ring as a fraction of the equilibrium speed (0.2: most of it falls "
                   "within the accretion radius)"),
+    Parameter("supply_rate", "mass_rate", "0 solMass/yr", minimum=0,
+              doc="gas added to the infall ring per unit time, with its rotation and the disk's particle mass "
+                  "(0: none; see diskjet.scenes.disk_supply)"),
     *FIELD_PARAMETERS,
     Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
@@ -174,11 +180,15 @@ def build_accretion_disk(values, units, timestepping=None):
                              f"its isothermal profile; with initial_conditions the dump's EOS is kept: set "
                              f"cooling_beta = 0")
         particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
+    supply = disk_supply(values, units, float(mass[0]) if dump is None else None,
+                         gamma=values["adiabatic_index"] if values["cooling_beta"] > 0 else None)
+    ionisation = inflow_ionisation(values, units)
     hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping, central_mass=central_mass,
                      field=Lorentz(field, gyration_factor=gyration_factor) if field is not None else None,
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
-                     boundary=OpenBoundary(escape_radius=values["escape_radius"]), pieces=cooling)
+                     boundary=OpenBoundary(escape_radius=values["escape_radius"]),
+                     pieces=cooling + [piece for piece in (supply, ionisation) if piece is not None])
     return sim
 
 

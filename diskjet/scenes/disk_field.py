@@ -25,8 +25,10 @@ import numpy as np
 
 from ..parameters import Parameter
 from ..physics.fields import HourglassField, ToroidalField, charge_to_mass_for_magnetisation
+from ..physics.ionisation import Ionisation
 
-__all__ = ["FIELD_MODELS", "MODEL_DEFAULTS", "PARAMETERS", "model_values", "disk_field"]
+__all__ = ["FIELD_MODELS", "MODEL_DEFAULTS", "PARAMETERS", "model_values", "disk_field", "charge_rule", "ChargeRule",
+           "inflow_ionisation"]
 
 #: the field models of the scene
 FIELD_MODELS = ("hourglass", "toroidal")
@@ -65,6 +67,9 @@ PARAMETERS = (
     Parameter("ionised_radius", "length", None, minimum=0,
               doc="only gas within this cylindrical radius at t = 0 is charged, an ionised inner disk (default "
                   "1.6 inner_radius for the hourglass model, all gas for the toroidal model; 0 AU: all gas)"),
+    Parameter("ionised_inflow", "number", 0.0, minimum=0.0,
+              doc="fraction (by particle id, 0 .. 1) of the neutral gas entering ionised_radius after t = 0 that is "
+                  "charged there (0: only the gas within it at t = 0 is charged)"),
     Parameter("gyration_factor", "number", None, minimum=0, strict=True,
               doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (default 3 for the hourglass "
                   "model, whose strongly tied gas follows its lines without resolving the gyration; 0.3 for the "
@@ -139,6 +144,32 @@ def disk_field(values, units, position):
     charge_to_mass : Quantity [C/kg], shape (N,), or None
     gyration_factor : float
     """
+    field, charges = _field_and_charges(values, units)
+    if charges is None:
+        return None, None, values["gyration_factor"]
+    return field, charges(position) * (u.C / u.kg), values["gyration_factor"]
+
+
+def charge_rule(values, units):
+    """The scene's charges as a function of position, for gas placed later (a mass supply).
+
+    Parameters
+    ----------
+    values, units
+        As for :func:`disk_field`.
+
+    Returns
+    -------
+    ChargeRule or None
+        ``rule(position) -> q/m`` [C/kg], float64 (k,), of gas at ``position``
+        (k, 3) [code length]: the model's q/m within the ionised radius, 0 beyond;
+        None when nothing is charged.
+    """
+    return _field_and_charges(values, units)[1]
+
+
+def _field_and_charges(values, units):
+    """The field (or None) and the charge rule (or None when no gas is charged)."""
     model = values["field_model"]
     strength = values["field_strength"]
     toroidal = poloidal = None
@@ -165,15 +196,53 @@ def disk_field(values, units, position):
             toroidal = toroidal_field(values["toroidal_field_strength"])
     parts = [part for part in (toroidal, poloidal) if part is not None]
     if not parts or values["magnetisation"] == 0:
-        return None, None, values["gyration_factor"]
+        return None, None
     # the components are summed toroidal first; the magnetisation is given in the model's own field (the
     # toroidal model's toroidal field when it has one)
     field = sum(parts)
     reference = poloidal if model == "hourglass" else parts[0]
     qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"], values["reference_radius"],
-                                          reference)
-    charge = np.full(position.shape[0], qm.to_value(u.C / u.kg))
-    ionised = units.to_code(values["ionised_radius"], "length", "ionised_radius")
-    if ionised > 0:
-        charge[np.hypot(position[:, 0], position[:, 1]) >= ionised] = 0.0
-    return field, charge * (u.C / u.kg), values["gyration_factor"]
+                                          reference).to_value(u.C / u.kg)
+    return field, ChargeRule(qm, units.to_code(values["ionised_radius"], "length", "ionised_radius"))
+
+
+class ChargeRule:
+    """The scene's charges: ``charge_to_mass`` [C/kg] within the cylindrical ``ionised_radius`` [code length], 0 beyond.
+
+    ``ionised_radius`` 0 charges all gas.  Called with positions (k, 3) [code
+    length], it gives the q/m of gas there [C/kg], float64 (k,).
+    """
+
+    def __init__(self, charge_to_mass, ionised_radius):
+        self.charge_to_mass, self.ionised_radius = charge_to_mass, ionised_radius
+
+    def __call__(self, position):
+        charge = np.full(position.shape[0], self.charge_to_mass)
+        if self.ionised_radius > 0:
+            charge[np.hypot(position[:, 0], position[:, 1]) >= self.ionised_radius] = 0.0
+        return charge
+
+
+def inflow_ionisation(values, units):
+    """The :class:`~diskjet.physics.ionisation.Ionisation` of gas entering the ionised radius, or None.
+
+    None when ``ionised_inflow`` is 0 or nothing is charged.
+
+    Raises
+    ------
+    ValueError
+        ``ionised_inflow`` above 1, or given where all gas is charged already (``ionised_radius`` 0).
+    """
+    fraction = values["ionised_inflow"]
+    if fraction == 0:
+        return None
+    if fraction > 1:
+        raise ValueError(f"accretion_disk.ionised_inflow must be a fraction from 0 to 1, got {fraction!r}")
+    rule = charge_rule(values, units)
+    if rule is None:
+        return None
+    if rule.ionised_radius == 0:
+        raise ValueError(f"accretion_disk.ionised_inflow ({fraction!r}) charges gas that enters ionised_radius; with "
+                         f"ionised_radius = 0 AU all gas is charged already: set ionised_inflow = 0")
+    return Ionisation(radius=values["ionised_radius"], charge_to_mass=rule.charge_to_mass * (u.C / u.kg),
+                      fraction=fraction)

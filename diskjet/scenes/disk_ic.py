@@ -17,6 +17,7 @@ the radial mass fraction, the vertical Gaussian quantile and the azimuth), a
 low-discrepancy set with far less shot noise in the surface density than
 independent random draws, reproducible from ``seed``.
 """
+import functools
 import math
 
 import numpy as np
@@ -38,9 +39,13 @@ def radical_inverse(indices, base):
 
 def halton(n, seed=0):
     """``n`` points of a Cranley-Patterson shifted 3D Halton sequence in [0, 1)^3."""
+    return halton_points(np.arange(1, n + 1), seed)
+
+
+def halton_points(index, seed=0):
+    """The points ``index`` (int, from 1) of the shifted 3D Halton sequence of :func:`halton`, in [0, 1)^3."""
     rng = np.random.default_rng(seed)
     shift = rng.random(3)
-    index = np.arange(1, n + 1)
     points = np.column_stack([radical_inverse(index, base) for base in (2, 3, 5)])
     return (points + shift) % 1.0
 
@@ -58,10 +63,18 @@ def inverse_normal(u):
     numpy.ndarray
         Heights (dimensionless, in units of the scale height), by interpolation on a fine table.
     """
+    x, cdf = _normal_table()
+    return np.interp(u, cdf, x)
+
+
+@functools.lru_cache(maxsize=1)
+def _normal_table():
+    # heights and the cut Gaussian's CDF at them, once per process (a mass supply places particles every step)
     x = np.linspace(-_Z_MAX, _Z_MAX, 40001)
     cdf = 0.5 * (1.0 + np.array([math.erf(v / math.sqrt(2.0)) for v in x]))
     cdf = (cdf - cdf[0]) / (cdf[-1] - cdf[0])
-    return np.interp(u, cdf, x)
+    x.flags.writeable = cdf.flags.writeable = False
+    return x, cdf
 
 
 def enclosed_disk_mass(radius, r_in, r_out, disk_mass, p):
@@ -135,36 +148,77 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
         ``position`` (n, 3), ``velocity`` (n, 3), ``mass`` (n,), ``sound_speed_r0``
         (c_s at r0), ``scale_height`` (H of each particle) in code units.
     """
-    u = halton(n, seed)
-    if taper > 0.0:
-        grid, shape, slope_grid = _tapered_profile(r_in, r_out, p, q, aspect_ratio, r0, taper)
-        dm = 2.0 * math.pi * grid * shape
-        cdf = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
-        cdf /= cdf[-1]
-        radius = np.interp(u[:, 0], cdf, grid)
-        slope = np.interp(radius, grid, slope_grid)
-        enclosed = disk_mass * np.interp(radius, grid, cdf)
-    else:
-        radius = sample_radii(u[:, 0], r_in, r_out, p)
-        slope = np.full(n, -float(p))
-        enclosed = enclosed_disk_mass(radius, r_in, r_out, disk_mass, p)
-    omega0 = math.sqrt(gm_central / r0 ** 3)
-    c0 = aspect_ratio * omega0 * r0
-    c_s = c0 * (radius / r0) ** (-q)
-    omega = np.sqrt(gm_central / radius ** 3)
-    height = c_s / omega
-    z = height * inverse_normal(u[:, 1])
-    phi = 2.0 * math.pi * u[:, 2]
-    position = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
-    gm = gm_central + (G * enclosed if self_gravity else 0.0)
-    gravity = gm * radius ** 2 / (radius ** 2 + z ** 2) ** 1.5
-    dlnp = slope - q - 1.5 + (1.5 - q) * (z / height) ** 2
-    v_phi = np.sqrt(np.maximum(gravity + c_s ** 2 * dlnp, 0.0))
-    velocity = np.column_stack([-v_phi * np.sin(phi), v_phi * np.cos(phi), np.zeros(n)])
+    placed = DiskPlacement(r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central, G=G,
+                           self_gravity=self_gravity, taper=taper).place(halton(n, seed))
     return {
-        "position": position,
-        "velocity": velocity,
+        "position": placed["position"],
+        "velocity": placed["velocity"],
         "mass": np.full(n, disk_mass / n),
-        "sound_speed_r0": c0,
-        "scale_height": height,
+        "sound_speed_r0": placed["sound_speed_r0"],
+        "scale_height": placed["scale_height"],
     }
+
+
+class DiskPlacement:
+    """Where and how fast the gas of the disk of :func:`disk_particles` is, at points of the unit cube.
+
+    The profile (with tapered edges, a table of the enclosed mass) is made
+    once; :meth:`place` maps points ``(radial mass fraction, vertical
+    quantile, azimuth)`` to positions and equilibrium velocities.  A mass
+    supply places its particles on the same profile, a few at a time.
+    The parameters are those of :func:`disk_particles` (code units).
+    """
+
+    def __init__(self, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central, G=1.0, self_gravity=False,
+                 taper=0.0):
+        self.r_in, self.r_out, self.disk_mass, self.p, self.q = r_in, r_out, disk_mass, p, q
+        self.aspect_ratio, self.r0, self.gm_central, self.G = aspect_ratio, r0, gm_central, G
+        self.self_gravity, self.taper = self_gravity, taper
+        if taper > 0.0:
+            grid, shape, slope_grid = _tapered_profile(r_in, r_out, p, q, aspect_ratio, r0, taper)
+            dm = 2.0 * math.pi * grid * shape
+            cdf = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
+            cdf /= cdf[-1]
+            self._grid, self._slope_grid, self._cdf = grid, slope_grid, cdf
+
+    @property
+    def extent(self):
+        """The largest cylindrical radius and height [code length] at which gas is placed."""
+        r_max = self._grid[-1] if self.taper > 0.0 else self.r_out
+        return r_max, _Z_MAX * self.aspect_ratio * self.r0 * (r_max / self.r0) ** (1.5 - self.q)
+
+    def place(self, u):
+        """Positions, velocities and scale heights of the gas at points ``u`` (k, 3) of the unit cube.
+
+        Returns
+        -------
+        dict
+            ``position`` (k, 3), ``velocity`` (k, 3), ``scale_height`` (k,), ``radius`` (k,)
+            and ``sound_speed_r0`` (c_s at r0), code units.
+        """
+        n = u.shape[0]
+        p, q, r0, gm_central = self.p, self.q, self.r0, self.gm_central
+        if self.taper > 0.0:
+            grid, cdf = self._grid, self._cdf
+            radius = np.interp(u[:, 0], cdf, grid)
+            slope = np.interp(radius, grid, self._slope_grid)
+            enclosed = self.disk_mass * np.interp(radius, grid, cdf)
+        else:
+            radius = sample_radii(u[:, 0], self.r_in, self.r_out, p)
+            slope = np.full(n, -float(p))
+            enclosed = enclosed_disk_mass(radius, self.r_in, self.r_out, self.disk_mass, p)
+        omega0 = math.sqrt(gm_central / r0 ** 3)
+        c0 = self.aspect_ratio * omega0 * r0
+        c_s = c0 * (radius / r0) ** (-q)
+        omega = np.sqrt(gm_central / radius ** 3)
+        height = c_s / omega
+        z = height * inverse_normal(u[:, 1])
+        phi = 2.0 * math.pi * u[:, 2]
+        position = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
+        gm = gm_central + (self.G * enclosed if self.self_gravity else 0.0)
+        gravity = gm * radius ** 2 / (radius ** 2 + z ** 2) ** 1.5
+        dlnp = slope - q - 1.5 + (1.5 - q) * (z / height) ** 2
+        v_phi = np.sqrt(np.maximum(gravity + c_s ** 2 * dlnp, 0.0))
+        velocity = np.column_stack([-v_phi * np.sin(phi), v_phi * np.cos(phi), np.zeros(n)])
+        return {"position": position, "velocity": velocity, "scale_height": height, "radius": radius,
+                "sound_speed_r0": c0}
