@@ -186,7 +186,8 @@ def scene_reference():
 
     lines = ["## The file", "",
              "A scene file is TOML. Top-level keys: " + ", ".join(f"`{k}`" for k in TOP_LEVEL_KEYS) + ".",
-             "`scene` names a built-in scene (below); `[parameters]` holds that scene's parameters, `[run]` "
+             "`scene` names a built-in scene (below), `variant` one of its variants (named settings listed with "
+             "the scene, under the file's own); `[parameters]` holds that scene's parameters, `[run]` "
              "the run settings shared by every scene and `[units]` the code units "
              "(keys " + ", ".join(f"`{k}`" for k in UNIT_KEYS) + "; omit `time` for G = 1). "
              "Physical values are Quantity strings in any unit of the right dimension (`\"1.5 AU\"`, "
@@ -210,6 +211,16 @@ def scene_reference():
                   f"- diagnostics time series (`diagnostics.nc`): {'yes' if spec.diagnostics else 'no'}", ""]
         lines += _table(["parameter", "kind", "default", "accepts", "meaning"], _parameter_rows(spec.parameters))
         lines.append("")
+        if spec.variants:
+            lines += [f"(scene-{name}-variants)=", f"### Variants of `{name}`", "",
+                      f"Named settings (`variant = \"NAME\"` in the file, `diskjet run --variant NAME`, "
+                      f"`make_scene(\"{name}\", variant=\"NAME\")`; the file's own values win):", ""]
+            lines += _table(["variant", "runs", "sets"],
+                            [(f"`{v.name}`", v.doc, ", ".join(_code(f"{key} = {value!r}") for key, value in
+                                                              {**v.parameters, **{f"run.{k}": x for k, x in
+                                                                                  v.run.items()}}.items()))
+                             for v in spec.variants.values()])
+            lines.append("")
     return "\n".join(lines) + "\n"
 
 

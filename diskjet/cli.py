@@ -12,8 +12,9 @@ def _cmd_run(args):
     from .scenes import load_scene
 
     if args.restart:
-        if args.scene or args.set or args.output or args.from_phantom:
-            raise ValueError("--restart OUTDIR continues a run as it was set up; give no scene, -o or --set with it")
+        if args.scene or args.set or args.output or args.from_phantom or args.variant:
+            raise ValueError("--restart OUTDIR continues a run as it was set up; give no scene, -o, --set or "
+                             "--variant with it")
         result = restart_run(args.restart, progress=not args.quiet)
         name = result.simulation.__class__.__name__
     else:
@@ -26,7 +27,7 @@ def _cmd_run(args):
                                  "with it (its parameters go with --set)")
             overrides = run_overrides(args.from_phantom) + overrides  # the user's --set come last and win
         # the default scene is the disk and its jet
-        scene = load_scene(args.scene or "accretion_disk", overrides=overrides)
+        scene = load_scene(args.scene or "accretion_disk", overrides=overrides, variant=args.variant)
         outdir = args.output or "diskjet-run"
         result = run_scene(scene, outdir, overwrite=args.overwrite, progress=not args.quiet)
         name = scene.name
@@ -147,6 +148,9 @@ def build_parser():
     run.add_argument("-o", "--output", help="output directory (default: ./diskjet-run)")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a parameter, e.g. --set n_x=128 --set 'run.t_end=\"0.1 s\"'")
+    run.add_argument("--variant", metavar="NAME",
+                     help="one of the scene's variants (see 'diskjet scenes'), e.g. --variant long; --set wins "
+                          "over its settings")
     run.add_argument("--overwrite", action="store_true", help="replace existing output in the directory")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures at the end")

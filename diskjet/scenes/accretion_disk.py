@@ -101,6 +101,15 @@ PARAMETERS = (
 )
 
 
+#: named settings of the scene (``diskjet run --variant NAME``); the values of a run's own file and ``--set`` win
+VARIANTS = {
+    "long": {"doc": "a sustained jet: 20 orbits at R_in, fed by the mass supply, with the inflow ionised in "
+                    "ionised_radius (disk and jet quasi-steady; docs/disk.md)",
+             "parameters": {"supply_rate": "1e-3 solMass/yr", "ionised_inflow": 0.2},
+             "run": {"t_end": "20 yr", "n_snapshots": 80, "block": True}},
+}
+
+
 def disk_setup(values, units):
     """Particles, hydro and the code-unit numbers of the scene (used by the builder and the diagnostics)."""
     code = to_code_values(PARAMETERS, values, units)
@@ -141,7 +150,7 @@ def disk_setup(values, units):
                         "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
                         "surface_density": "g/cm2"},
           default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state),
-          complete=model_values)
+          complete=model_values, variants=VARIANTS)
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
     dump = None

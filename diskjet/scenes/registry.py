@@ -22,6 +22,12 @@ A scene file is TOML; quantities are strings::
     [run]                            # how long and how often to write
     t_end = "0.2 s"
     n_snapshots = 10
+
+A scene may register named *variants*: parameter and ``[run]`` settings that
+set up a run of another kind (``variant = "long"`` in a file,
+``diskjet run --variant long``, ``make_scene(name, variant="long")``).  A
+variant's settings come first; the file's own tables and ``--set`` come after
+and win.
 """
 import difflib
 import tomllib
@@ -84,7 +90,10 @@ def _current_run_table(table, where):
     return {run_key(key, where): value for key, value in table.items()}
 
 
-TOP_LEVEL_KEYS = ("scene", "title", "units", "parameters", "run")
+TOP_LEVEL_KEYS = ("scene", "title", "variant", "units", "parameters", "run")
+
+#: the tables a variant may set
+VARIANT_TABLES = ("parameters", "run")
 UNIT_KEYS = ("length", "mass", "time", "magnetic_field")
 
 
@@ -102,20 +111,76 @@ class SceneSpec:
     diagnostics: object = None
     #: ``complete(values) -> values``: fills in defaults that depend on other parameters (None: none do)
     complete: object = None
+    #: name -> :class:`Variant`: named settings for runs of another kind (``variant = "long"``)
+    variants: dict = field(default_factory=dict)
 
     def describe(self):
-        """Multi-line reference: the scene's doc and every parameter with its default."""
+        """Multi-line reference: the scene's doc, every parameter with its default, and the variants."""
         lines = [f"{self.name}: {self.doc}", f"  default units: {self.default_units}",
                  f"  default t_end: {self.default_t_end}"]
         lines += [f"  {p.describe()}" for p in self.parameters]
+        for variant in self.variants.values():
+            lines.append(f"  variant {variant.describe()}")
         return "\n".join(lines)
+
+    def variant(self, name, where="variant"):
+        """The :class:`Variant` ``name``; an unknown name raises ValueError naming ``where`` and the valid ones."""
+        if not isinstance(name, str) or name not in self.variants:
+            valid = ", ".join(self.variants) if self.variants else "none"
+            hint = _suggest(name, self.variants) if isinstance(name, str) else ""
+            raise ValueError(f"{where}: scene {self.name!r} has no variant {name!r}{hint} (its variants: {valid})")
+        return self.variants[name]
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Named settings of a scene: TOML values of its ``[parameters]`` and ``[run]`` tables.
+
+    Attributes
+    ----------
+    name : str
+    doc : str
+        One line: what the variant runs.
+    parameters, run : dict
+        Values as a scene file writes them (quantities as strings, ``"20 yr"``).
+    """
+
+    name: str
+    doc: str
+    parameters: dict = field(default_factory=dict)
+    run: dict = field(default_factory=dict)
+
+    def describe(self):
+        """One line: the name, what it runs and its settings."""
+        settings = [f"{key} = {value!r}" for key, value in {**self.parameters,
+                                                              **{f"run.{k}": v for k, v in self.run.items()}}.items()]
+        return f"{self.name!r}: {self.doc} ({', '.join(settings)})"
+
+
+def _variants(scene, parameters, variants):
+    """The scene's variants as :class:`Variant` objects, their keys checked against its parameters."""
+    out = {}
+    names = {p.name for p in parameters}
+    run_names = {p.name for p in RUN_PARAMETERS}
+    for name, given in (variants or {}).items():
+        tables = {key: dict(value) for key, value in given.items() if key != "doc"}
+        for table, values in tables.items():
+            valid = names if table == "parameters" else run_names if table == "run" else None
+            if valid is None:
+                raise ValueError(f"scene {scene!r}, variant {name!r}: unknown table {table!r} (a variant sets "
+                                 f"{', '.join(VARIANT_TABLES)})")
+            unknown = sorted(set(values) - valid)
+            if unknown:
+                raise ValueError(f"scene {scene!r}, variant {name!r}: [{table}] has no {', '.join(unknown)}")
+        out[name] = Variant(name, given.get("doc", ""), tables.get("parameters", {}), tables.get("run", {}))
+    return out
 
 
 SCENES = {}
 
 
 def register(name, doc, parameters, default_units, output_units, default_t_end, diagnostics=None,
-             complete=None):
+             complete=None, variants=None):
     """Decorator that registers a builder ``build(values, units, timestepping) -> Simulation`` as a scene.
 
     ``diagnostics(sim, values, state) -> dict`` (code units, names in
@@ -123,12 +188,14 @@ def register(name, doc, parameters, default_units, output_units, default_t_end, 
     diagnostics time series.  ``complete(values) -> values`` fills in the
     parameters declared with default None whose defaults depend on others (it
     may raise ValueError for combinations that cannot work); the resolved scene
-    then holds them.
+    then holds them.  ``variants`` maps names to ``{"doc": one line,
+    "parameters": {...}, "run": {...}}`` with values as a scene file writes them.
     """
+    checked = _variants(name, parameters, variants)
 
     def decorate(build):
         SCENES[name] = SceneSpec(name, doc, tuple(parameters), build, dict(default_units), dict(output_units),
-                                 default_t_end, diagnostics, complete)
+                                 default_t_end, diagnostics, complete, checked)
         return build
 
     return decorate
@@ -161,6 +228,8 @@ class Scene:
     title : str
     text : str
         The scene file as written (stored in output files).
+    variant : str or None
+        The scene's variant whose settings were applied (None: none).
     source : str
         Where the scene came from (a path, ``built-in:NAME``, ``make_scene``).
     overrides : list of str
@@ -175,6 +244,7 @@ class Scene:
     text: str
     source: str = ""
     overrides: list = field(default_factory=list)
+    variant: object = None
 
     def resolved_document(self):
         """The fully resolved scene as a document (dict) of TOML values.
@@ -183,13 +253,16 @@ class Scene:
         defaults included (Quantities as written by :func:`diskjet.scenes.toml.toml_value`),
         and the ``[units]`` table (``time`` only where it was given: else it
         follows from G = 1).  Settings that are None (off, or "all cores") are
-        left out, which reads back as None.
+        left out, which reads back as None.  A variant is named too (its values
+        are in the tables already).
         """
         units = {key: value for key, value in self.units.to_dict().items()
                  if key in UNIT_KEYS and not (key == "time" and self.units.time_from_G)}
+        variant = {} if self.variant is None else {"variant": self.variant}
         return {
             "scene": self.name,
             "title": self.title,
+            **variant,
             "units": units,
             "parameters": {p.name: self.parameters[p.name] for p in self.spec.parameters
                            if self.parameters[p.name] is not None},
@@ -266,8 +339,29 @@ def apply_overrides(document, overrides, spec):
     return document
 
 
-def scene_from_document(document, text="", source="", overrides=()):
-    """Validate a scene document (the parsed TOML) and return a :class:`Scene`."""
+def apply_variant(document, spec, name, where="variant"):
+    """The document with the settings of ``spec``'s variant ``name`` under its own tables (a new dict).
+
+    The document's values (its ``[run]`` keys under their current names) win
+    over the variant's; an unknown variant raises ValueError naming ``where``,
+    the name given and the scene's variants.
+    """
+    variant = spec.variant(name, where)
+    out = dict(document, variant=name)
+    for table in VARIANT_TABLES:
+        given = document.get(table, {})
+        if not isinstance(given, dict):
+            continue  # refused below, as for any document
+        out[table] = {**getattr(variant, table), **given}
+    return out
+
+
+def scene_from_document(document, text="", source="", overrides=(), variant=None):
+    """Validate a scene document (the parsed TOML) and return a :class:`Scene`.
+
+    ``variant`` names one of the scene's variants (as ``variant = "..."`` in
+    the document does; both given: they must agree).
+    """
     for key in document:
         if key not in TOP_LEVEL_KEYS:
             raise ValueError(f"scene file {source or ''} has an unknown key {key!r}{_suggest(key, TOP_LEVEL_KEYS)} "
@@ -285,8 +379,14 @@ def scene_from_document(document, text="", source="", overrides=()):
         raise ValueError(f"unknown scene {name!r}{_suggest(name, SCENES)} (built-in scenes: {', '.join(SCENES)})")
     spec = SCENES[name]
     document = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
+    written = document.get("variant")
+    if variant is not None and written is not None and variant != written:
+        raise ValueError(f"variant: {variant!r} was asked for, but the scene file {source} is variant {written!r}")
+    chosen = variant if variant is not None else written
     if isinstance(document.get("run"), dict):
         document["run"] = _current_run_table(document["run"], f"scene file {source} [run]" if source else "[run]")
+    if chosen is not None:
+        document = apply_variant(document, spec, chosen, "--variant" if variant is not None else "variant")
     apply_overrides(document, overrides, spec)
     for table in ("units", "parameters", "run"):
         if table in document and not isinstance(document[table], dict):
@@ -304,7 +404,7 @@ def scene_from_document(document, text="", source="", overrides=()):
         run["t_end"] = u.Quantity(spec.default_t_end)
     title = document.get("title", f"diskjet {name}")
     scene = Scene(spec=spec, parameters=parameters, run=run, units=units, title=title, text=text, source=source,
-                  overrides=list(overrides))
+                  overrides=list(overrides), variant=chosen)
     try:
         scene.timestepping()  # settings that exclude each other fail here, before anything is built
     except ValueError as error:
@@ -312,7 +412,7 @@ def scene_from_document(document, text="", source="", overrides=()):
     return scene
 
 
-def load_scene(path_or_name, overrides=()):
+def load_scene(path_or_name, overrides=(), variant=None):
     """Load a scene file (TOML) or a built-in scene by name, with optional ``key=value`` overrides.
 
     Parameters
@@ -321,6 +421,8 @@ def load_scene(path_or_name, overrides=()):
         A ``.toml`` file, or the name of a built-in scene (its defaults).
     overrides : sequence of str
         ``key=value`` strings as given to ``diskjet run --set``.
+    variant : str, optional
+        One of the scene's variants (``diskjet run --variant``), under the file's values and the overrides.
 
     Returns
     -------
@@ -341,13 +443,14 @@ def load_scene(path_or_name, overrides=()):
             document = tomllib.loads(text)
         except tomllib.TOMLDecodeError as error:
             raise ValueError(f"scene file {str(path)!r} is not valid TOML: {error}") from None
-        return scene_from_document(document, text=text, source=str(path), overrides=overrides)
+        return scene_from_document(document, text=text, source=str(path), overrides=overrides, variant=variant)
     name = str(path_or_name)
     if name not in SCENES:
         raise ValueError(f"{name!r} is neither a scene file nor a built-in scene{_suggest(name, SCENES)} "
                          f"(built-in scenes: {', '.join(SCENES)})")
     text = f'scene = "{name}"\n'
-    return scene_from_document({"scene": name}, text=text, source=f"built-in:{name}", overrides=overrides)
+    return scene_from_document({"scene": name}, text=text, source=f"built-in:{name}", overrides=overrides,
+                               variant=variant)
 
 
 def _document_value(value, key):
@@ -363,7 +466,7 @@ def _document_value(value, key):
                      f"{value!r}")
 
 
-def make_scene(name, t_end=None, title=None, units=None, run=None, **parameters):
+def make_scene(name, t_end=None, title=None, units=None, run=None, variant=None, **parameters):
     """A built-in scene from Python values: Quantities where the parameter has units.
 
     The same validation as a scene file applies (a plain number where units
@@ -382,6 +485,8 @@ def make_scene(name, t_end=None, title=None, units=None, run=None, **parameters)
         Code units, e.g. ``{"length": "1 AU"}`` (default: the scene's).
     run : dict, optional
         ``[run]`` settings (``n_snapshots``, ``threads`` ...).
+    variant : str, optional
+        One of the scene's variants (``diskjet scenes`` lists them); the values given here win over its own.
     **parameters
         Scene parameters, e.g. ``disk_mass=0.02 * u.solMass``.
 
@@ -395,6 +500,8 @@ def make_scene(name, t_end=None, title=None, units=None, run=None, **parameters)
     document = {"scene": name}
     if title is not None:
         document["title"] = title
+    if variant is not None:
+        document["variant"] = variant
     if units:
         document["units"] = {k: _document_value(v, f"units.{k}") for k, v in units.items()}
     if parameters:
