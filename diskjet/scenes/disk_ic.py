@@ -23,11 +23,23 @@ import math
 import numpy as np
 
 _Z_MAX = 4.0  # vertical cut in units of H (the mass beyond is below 1e-4)
+_FEW = 16  # up to this many indices the radical inverse loops in Python: faster than array passes
 
 
 def radical_inverse(indices, base):
     """Van der Corput radical inverse of integer ``indices`` in ``base`` (values in [0, 1))."""
     indices = np.asarray(indices, dtype=np.int64).copy()
+    if indices.size <= _FEW:
+        # a few points (a mass supply's, every step): the same sums, digit by digit, in plain floats
+        out = np.zeros(indices.shape)
+        for k, index in enumerate(indices.flat):
+            index, value, scale = int(index), 0.0, 1.0 / base
+            while index > 0:
+                value += (index % base) * scale
+                index //= base
+                scale /= base
+            out.flat[k] = value
+        return out
     result = np.zeros(indices.shape)
     scale = 1.0 / base
     while np.any(indices > 0):
