@@ -23,7 +23,10 @@ The scene (and the default of ``diskjet run``):
   ``field_model = "toroidal"`` is the seed proposal's toroidal field alone, a fountain;
 - an open boundary at ``escape_radius``;
 - optionally (``supply_rate`` > 0), a mass supply that adds gas to the infall
-  ring at a steady rate (:mod:`diskjet.scenes.disk_supply`);
+  ring at a steady rate (:mod:`diskjet.scenes.disk_supply`), and
+  (``ionised_inflow`` > 0) the ionisation of that fraction of the gas that
+  enters ``ionised_radius`` later (:class:`~diskjet.physics.ionisation.Ionisation`):
+  with both the jet lasts (the variant ``long``);
 - or, with ``initial_conditions`` (a Phantom dump), the dump's gas, sinks and
   equation of state in place of the disk, star and infall ring
   (:mod:`diskjet.io.phantom`), under the same field, charges and boundary.
@@ -103,10 +106,10 @@ PARAMETERS = (
 
 #: named settings of the scene (``diskjet run --variant NAME``); the values of a run's own file and ``--set`` win
 VARIANTS = {
-    "long": {"doc": "a sustained jet: 20 orbits at R_in, fed by the mass supply, with the inflow ionised in "
-                    "ionised_radius (disk and jet quasi-steady; docs/disk.md)",
-             "parameters": {"supply_rate": "1e-3 solMass/yr", "ionised_inflow": 0.2},
-             "run": {"t_end": "20 yr", "n_snapshots": 80, "block": True}},
+    "long": {"doc": "a sustained jet: 40 orbits at R_in, fed by the mass supply, with a tenth of the inflow "
+                    "ionised in ionised_radius (disk and jet quasi-steady in the second half; docs/disk.md)",
+             "parameters": {"supply_rate": "1e-3 solMass/yr", "ionised_inflow": 0.1},
+             "run": {"t_end": "40 yr", "n_snapshots": 160, "block": True}},
 }
 
 
