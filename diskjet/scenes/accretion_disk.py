@@ -107,7 +107,7 @@ PARAMETERS = (
 #: named settings of the scene (``diskjet run --variant NAME``); the values of a run's own file and ``--set`` win
 VARIANTS = {
     "long": {"doc": "a sustained jet: 40 orbits at R_in, fed by the mass supply, with a tenth of the inflow "
-                    "ionised in ionised_radius (disk and jet quasi-steady in the second half; docs/disk.md)",
+                    "ionised in ionised_radius (a steady jet over the second half; docs/disk.md)",
              "parameters": {"supply_rate": "1e-3 solMass/yr", "ionised_inflow": 0.1},
              "run": {"t_end": "40 yr", "n_snapshots": 160, "block": True}},
 }
