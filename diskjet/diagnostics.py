@@ -12,7 +12,8 @@ Regions (relative to the centre of mass and velocity of the central mass):
   counters kept by the pieces that removed the particles.
 
 ``disk + jet_north + jet_south + other + accreted + escaped`` is the initial gas
-mass to round-off at every row.  Fluxes through the planes ``|z| = flux_height``
+mass plus ``mass_supplied`` (a mass supply's) to round-off at every row.  Fluxes through the
+planes ``|z| = flux_height``
 (5 R_in by default: above the disk's atmosphere, where the gas that crosses is
 the jet's) use the particles in a slab of thickness ``flux_slab`` about each
 plane: ``Mdot = sum m v_z sign(z) / flux_slab`` (positive outwards).
@@ -72,7 +73,8 @@ VARIABLES = {
     "mass_accreted": ("mass", "gas mass accreted onto the central mass"),
     "mass_escaped": ("mass", "gas mass removed through the open boundary"),
     "mass_central": ("mass", "mass of the central object(s)"),
-    "mass_total": ("mass", "gas + accreted + escaped mass (conserved)"),
+    "mass_total": ("mass", "gas + accreted + escaped mass (conserved but for mass_supplied)"),
+    "mass_supplied": ("mass", "gas mass added by a mass supply (mass_total - mass_supplied: the initial gas mass)"),
     "outflow_rate_north": ("mass_rate", "mass flux outwards through z = +jet height"),
     "outflow_rate_south": ("mass_rate", "mass flux outwards through z = -jet height"),
     "accretion_rate": ("mass_rate", "accretion rate onto the central mass over the rows within accretion_window"),
@@ -352,6 +354,7 @@ def disk_row(sim, values, state):
     row["mass_escaped"] = escaped
     row["mass_central"] = float(sinks_mass.sum())
     row["mass_total"] = float(s["mass"].sum()) + accreted + escaped
+    row["mass_supplied"] = sum(getattr(piece, "supplied_mass_code", 0.0) for piece in sim.pieces)
     window = units.to_code(values["accretion_window"], "time", "accretion_window")
     history = record_window(state.setdefault("window", []), sim.time_code, accreted,
                             row["outflow_rate_north"] + row["outflow_rate_south"], window)

@@ -25,6 +25,11 @@ The scene (and the default of ``diskjet run``):
 - optionally (``star_velocity``), the star, its disk and its infall ring all
   moving at one velocity: the system drifts as a whole, and its jet with it;
 - an open boundary at ``escape_radius``;
+- optionally (``supply_rate`` > 0), a mass supply that adds gas to the infall
+  ring at a steady rate (:mod:`diskjet.scenes.disk_supply`), and
+  (``ionised_inflow`` > 0) the ionisation of that fraction of the gas that
+  enters ``ionised_radius`` later (:class:`~diskjet.physics.ionisation.Ionisation`):
+  with both the jet lasts (the variant ``long``);
 - or, with ``initial_conditions`` (a Phantom dump), the dump's gas, sinks and
   equation of state in place of the disk, star and infall ring
   (:mod:`diskjet.io.phantom`), under the same field, charges and boundary.
@@ -53,8 +58,9 @@ from ..physics.gravity import CentralMass, SelfGravity
 from ..physics.hydro import Adiabatic, ArtificialViscosity, Hydro, LocallyIsothermal
 from ..simulation import Simulation
 from .disk_field import PARAMETERS as FIELD_PARAMETERS
-from .disk_field import disk_field, model_values
+from .disk_field import disk_field, inflow_ionisation, model_values
 from .disk_ic import disk_particles
+from .disk_supply import disk_supply
 from .registry import register
 
 PARAMETERS = (
@@ -87,6 +93,9 @@ PARAMETERS = (
     Parameter("infall_rotation", "number", 0.2, minimum=0.0,
               doc="rotation of the infall ring as a fraction of the equilibrium speed (0.2: most of it falls "
                   "within the accretion radius)"),
+    Parameter("supply_rate", "mass_rate", "0 solMass/yr", minimum=0,
+              doc="gas added to the infall ring per unit time, with its rotation and the disk's particle mass "
+                  "(0: none; see diskjet.scenes.disk_supply)"),
     *FIELD_PARAMETERS,
     Parameter("jet_height", "length", "1 AU", minimum=0, strict=True,
               doc="|z| above which gas moving away from the midplane (z v_z > 0) is jet"),
@@ -185,6 +194,15 @@ def complete_values(values):
     return model_values(values)
 
 
+#: named settings of the scene (``diskjet run --variant NAME``); the values of a run's own file and ``--set`` win
+VARIANTS = {
+    "long": {"doc": "a sustained jet: 40 orbits at R_in, fed by the mass supply, with a tenth of the inflow "
+                    "ionised in ionised_radius (a steady jet over the second half; docs/disk.md)",
+             "parameters": {"supply_rate": "1e-3 solMass/yr", "ionised_inflow": 0.1},
+             "run": {"t_end": "40 yr", "n_snapshots": 160, "block": True}},
+}
+
+
 def disk_setup(values, units):
     """Particles, hydro and the code-unit numbers of the scene (used by the builder and the diagnostics)."""
     code = to_code_values(PARAMETERS, values, units)
@@ -225,7 +243,7 @@ def disk_setup(values, units):
                         "momentum": "solMass km/s", "angular_momentum": "solMass AU km/s",
                         "surface_density": "g/cm2"},
           default_t_end="4 yr", diagnostics=lambda sim, values, state: disk_row(sim, values, state),
-          complete=complete_values, run_defaults={"block": True})
+          complete=complete_values, run_defaults={"block": True}, variants=VARIANTS)
 def build_accretion_disk(values, units, timestepping=None):
     """Simulation of the disk-and-jet scene from validated parameters."""
     dump = None
@@ -277,12 +295,16 @@ def build_accretion_disk(values, units, timestepping=None):
                              f"its isothermal profile; with initial_conditions the dump's EOS is kept: set "
                              f"cooling_beta = 0")
         particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
+    supply = disk_supply(values, units, float(mass[0]) if dump is None else None,
+                         gamma=values["adiabatic_index"] if values["cooling_beta"] > 0 else None)
+    ionisation = inflow_ionisation(values, units)
     hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
     sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping, central_mass=central_mass,
                      field=(Lorentz(field, gyration_factor=gyration_factor, centre=values["field_centre"])
                             if field is not None else None),
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
-                     boundary=OpenBoundary(escape_radius=values["escape_radius"]), pieces=cooling)
+                     boundary=OpenBoundary(escape_radius=values["escape_radius"]),
+                     pieces=cooling + [piece for piece in (supply, ionisation) if piece is not None])
     return sim
 
 

@@ -32,8 +32,10 @@ import numpy as np
 
 from ..parameters import Parameter
 from ..physics.fields import HourglassField, ToroidalField, charge_to_mass_for_magnetisation
+from ..physics.ionisation import Ionisation
 
-__all__ = ["FIELD_MODELS", "MODEL_DEFAULTS", "PARAMETERS", "model_values", "disk_field"]
+__all__ = ["FIELD_MODELS", "MODEL_DEFAULTS", "PARAMETERS", "model_values", "disk_field", "charge_rule", "ChargeRule",
+           "inflow_ionisation"]
 
 #: the field models of the scene
 FIELD_MODELS = ("hourglass", "toroidal")
@@ -78,6 +80,9 @@ PARAMETERS = (
               doc="central_mass: the field is centred on the star and moves with it (the electric field of its "
                   "motion included); origin: the field stays at the origin, whatever the star does (its axis is "
                   "along z either way)"),
+    Parameter("ionised_inflow", "number", 0.0, minimum=0.0,
+              doc="fraction (by particle id, 0 .. 1) of the neutral gas entering ionised_radius after t = 0 that is "
+                  "charged there (0: only the gas within it at t = 0 is charged)"),
     Parameter("gyration_factor", "number", None, minimum=0, strict=True,
               doc="C_g of the gyration step dt <= C_g / |omega_c| of the charged gas (default 3 for the hourglass "
                   "model, whose strongly tied gas follows its lines without resolving the gyration; 0.3 for the "
@@ -180,6 +185,36 @@ def disk_field(values, units, position, centre=None):
     charge_to_mass : Quantity [C/kg], shape (N,), or None
     gyration_factor : float
     """
+    field, charges = _field_and_charges(values, units)
+    if charges is None:
+        return None, None, values["gyration_factor"]
+    charge = charges(position, centre)
+    if charges.ionised_radius > 0 and not np.any(charge != 0.0):
+        raise ValueError(f"accretion_disk.ionised_radius ({values['ionised_radius']}): no gas lies within it "
+                         f"at t = 0, so none would be charged; give a larger ionised_radius, or 0 AU for all gas")
+    return field, charge * (u.C / u.kg), values["gyration_factor"]
+
+
+def charge_rule(values, units):
+    """The scene's charges as a function of position, for gas placed later (a mass supply).
+
+    Parameters
+    ----------
+    values, units
+        As for :func:`disk_field`.
+
+    Returns
+    -------
+    ChargeRule or None
+        ``rule(position) -> q/m`` [C/kg], float64 (k,), of gas at ``position``
+        (k, 3) [code length]: the model's q/m within the ionised radius, 0 beyond;
+        None when nothing is charged.
+    """
+    return _field_and_charges(values, units)[1]
+
+
+def _field_and_charges(values, units):
+    """The field (or None) and the charge rule (or None when no gas is charged)."""
     model = values["field_model"]
     strength = values["field_strength"]
     toroidal = poloidal = None
@@ -206,21 +241,56 @@ def disk_field(values, units, position, centre=None):
             toroidal = toroidal_field(values["toroidal_field_strength"])
     parts = [part for part in (toroidal, poloidal) if part is not None]
     if not parts or values["magnetisation"] == 0:
-        return None, None, values["gyration_factor"]
+        return None, None
     # the components are summed toroidal first; the magnetisation is given in the model's own field (the
     # toroidal model's toroidal field when it has one)
     field = sum(parts)
     reference = poloidal if model == "hourglass" else parts[0]
     qm = charge_to_mass_for_magnetisation(values["magnetisation"], values["star_mass"], values["reference_radius"],
-                                          reference)
-    charge = np.full(position.shape[0], qm.to_value(u.C / u.kg))
-    ionised = units.to_code(values["ionised_radius"], "length", "ionised_radius")
-    if ionised > 0:
-        x, y = (position[:, 0], position[:, 1]) if centre is None else (position[:, 0] - centre[0],
-                                                                        position[:, 1] - centre[1])
-        outside = np.hypot(x, y) >= ionised
-        if np.all(outside):
-            raise ValueError(f"accretion_disk.ionised_radius ({values['ionised_radius']}): no gas lies within it "
-                             f"at t = 0, so none would be charged; give a larger ionised_radius, or 0 AU for all gas")
-        charge[outside] = 0.0
-    return field, charge * (u.C / u.kg), values["gyration_factor"]
+                                          reference).to_value(u.C / u.kg)
+    return field, ChargeRule(qm, units.to_code(values["ionised_radius"], "length", "ionised_radius"))
+
+
+class ChargeRule:
+    """The scene's charges: ``charge_to_mass`` [C/kg] within the cylindrical ``ionised_radius`` [code length], 0 beyond.
+
+    ``ionised_radius`` 0 charges all gas.  Called with positions (k, 3) [code
+    length], it gives the q/m of gas there [C/kg], float64 (k,).
+    """
+
+    def __init__(self, charge_to_mass, ionised_radius):
+        self.charge_to_mass, self.ionised_radius = charge_to_mass, ionised_radius
+
+    def __call__(self, position, centre=None):
+        """q/m [C/kg] of gas at ``position`` (k, 3) [code length], the radius measured from ``centre`` (default 0)."""
+        charge = np.full(position.shape[0], self.charge_to_mass)
+        if self.ionised_radius > 0:
+            x, y = (position[:, 0], position[:, 1]) if centre is None else (position[:, 0] - centre[0],
+                                                                            position[:, 1] - centre[1])
+            charge[np.hypot(x, y) >= self.ionised_radius] = 0.0
+        return charge
+
+
+def inflow_ionisation(values, units):
+    """The :class:`~diskjet.physics.ionisation.Ionisation` of gas entering the ionised radius, or None.
+
+    None when ``ionised_inflow`` is 0 or nothing is charged.
+
+    Raises
+    ------
+    ValueError
+        ``ionised_inflow`` above 1, or given where all gas is charged already (``ionised_radius`` 0).
+    """
+    fraction = values["ionised_inflow"]
+    if fraction == 0:
+        return None
+    if fraction > 1:
+        raise ValueError(f"accretion_disk.ionised_inflow must be a fraction from 0 to 1, got {fraction!r}")
+    rule = charge_rule(values, units)
+    if rule is None:
+        return None
+    if rule.ionised_radius == 0:
+        raise ValueError(f"accretion_disk.ionised_inflow ({fraction!r}) charges gas that enters ionised_radius; with "
+                         f"ionised_radius = 0 AU all gas is charged already: set ionised_inflow = 0")
+    return Ionisation(radius=values["ionised_radius"], charge_to_mass=rule.charge_to_mass * (u.C / u.kg),
+                      fraction=fraction)
