@@ -19,9 +19,10 @@ L, V, M, E = u.cm, u.cm / u.s, u.g, u.erg / u.g
 
 #: the disk scene's seed model (a static toroidal field fixed at the origin, the former infall, sink and boundary), on
 #: which these conservation checks were written: the default hourglass field's lines rotate and do work on the gas,
-#: and a field carried by the moving star exerts a torque about the origin's axis (r_* x F) and does work (-v_* x B)
+#: and a field carried by the moving star exerts a torque about the origin's axis (r_* x F) and does work (-v_* x B);
+#: with the time stepping of then, global leapfrog steps (block steps keep L_z to 1e-6, not round-off)
 SEED_DISK = ['field_model="toroidal"', 'field_centre="origin"', "infall_rotation=0.5", 'accretion_radius="0.3 AU"',
-             'escape_radius="20 AU"']
+             'escape_radius="20 AU"', "run.block=false", "run.integrator=leapfrog"]
 
 def conserved(sim):
     """Energy, z angular momentum and momentum of gas + sinks + what escaped (code units).

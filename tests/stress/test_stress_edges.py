@@ -55,8 +55,11 @@ def test_hydro_with_one_or_two_particles_is_refused(tmp_path, n):
 @pytest.mark.parametrize("where", ["accreted", "escaped"])
 def test_all_gas_removed(tmp_path, where, stress_report):
     out = tmp_path / where
-    change = 'accretion_radius="10 AU"' if where == "accreted" else 'escape_radius="0.5 AU"'
-    sets = SEED_DISK + ["n_particles=500", "run.n_snapshots=2", 'run.t_end="0.2 yr"', change]
+    # an escape radius inside the disk takes measuring planes and slabs inside it too
+    change = (['accretion_radius="10 AU"'] if where == "accreted" else
+              ['escape_radius="0.5 AU"', 'jet_slab_lower="0.2 AU"', 'jet_slab_upper="0.4 AU"', 'flux_height="0.2 AU"',
+               'flux_slab="0.1 AU"'])
+    sets = SEED_DISK + ["n_particles=500", "run.n_snapshots=2", 'run.t_end="0.2 yr"'] + change
     scene = load_scene("accretion_disk", overrides=sets)
     sim = scene.build()
     before, mass0 = conserved(sim), float(sim.state["mass"].sum())
