@@ -29,10 +29,11 @@ finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 @st.composite
 def disk_documents(draw):
     """Valid accretion-disk scene documents with random values."""
-    r_in = draw(st.floats(0.05, 10.0))
+    # the radii come together: the ionised inner disk (1.6 inner_radius by default) must lie beyond the
+    # accretion radius (0.5 AU) and within outer_radius, which the scene checks when it is loaded
+    r_in = draw(st.floats(0.35, 10.0))
+    radii = {"inner_radius": f"{r_in!r} AU", "outer_radius": f"{r_in * draw(st.floats(1.7, 20.0))!r} AU"}
     params = {
-        "inner_radius": f"{r_in!r} AU",
-        "outer_radius": f"{r_in * draw(st.floats(1.01, 20.0))!r} AU",
         "aspect_ratio": draw(st.floats(1e-3, 0.5)),
         "magnetisation": draw(finite.filter(lambda x: abs(x) < 1e6)),
         "field_strength": f"{draw(st.floats(-100, 100))!r} mG",
@@ -42,8 +43,10 @@ def disk_documents(draw):
     }
     keys = draw(st.lists(st.sampled_from(sorted(params)), unique=True))
     run = {"t_end": f"{draw(st.floats(1e-6, 1e6))!r} yr", "n_snapshots": draw(st.integers(1, 1000))}
-    return {"scene": "accretion_disk", "title": draw(st.text(max_size=20)),
-            "parameters": {k: params[k] for k in keys}, "run": run}
+    chosen = {k: params[k] for k in keys}
+    if draw(st.booleans()):
+        chosen.update(radii)
+    return {"scene": "accretion_disk", "title": draw(st.text(max_size=20)), "parameters": chosen, "run": run}
 
 
 @QUICK

@@ -159,7 +159,8 @@ def test_the_diagnostics_count_the_supplied_mass(tmp_path):
 @pytest.mark.parametrize("overrides, message", [
     ({"supply_rate": -1e-3 * u.solMass / u.yr}, "supply_rate must be at least 0"),
     ({"supply_rate": 1e-3 * u.kg}, "supply_rate"),
-    ({"supply_rate": 1e-3 * u.solMass / u.yr, "escape_radius": 6 * u.AU}, "escape_radius .* inside the supplied gas"),
+    ({"supply_rate": 1e-3 * u.solMass / u.yr, "escape_radius": 6 * u.AU, "jet_slab_lower": 2 * u.AU,
+      "jet_slab_upper": 4 * u.AU, "flux_height": 3 * u.AU}, "escape_radius .* inside the supplied gas"),
     ({"supply_rate": 1e-3 * u.solMass / u.yr, "infall_fraction": 0.0, "infall_outer_radius": 3 * u.AU},
      "infall_outer_radius .* must exceed outer_radius"),
     ({"supply_rate": 1.0 * u.solMass / u.yr}, "supply_rate .* more than the scene's whole gas"),
