@@ -90,6 +90,45 @@ def test_periodic_minimum_image():
         assert set(idx[:nf]) == brute_force_symmetric(pos, i, radii, period)
 
 
+@pytest.mark.parametrize("symmetric", [False, True])
+def test_leaf_gather_in_a_thin_periodic_box(symmetric):
+    """Leaves as wide as a short periodic axis: each particle still finds every neighbour, at its minimum image.
+
+    The box is 0.25 across y and z against support radii up to 0.12, so a leaf's
+    half-extent plus the reach exceeds half the period and the gather lists a
+    candidate once per image (``tree.gather_leaf``); a particle's pairs are the
+    candidates within its reach, and each neighbour must be there exactly once,
+    at the distance of the minimum image (exact sets, distances to round-off).
+    """
+    rng = np.random.default_rng(11)
+    n = 3000
+    period = np.array([2.0, 0.25, 0.25])
+    pos = rng.random((n, 3)) * period
+    radii = 0.06 + 0.06 * rng.random(n)
+    pos, radii, t = sorted_tree(pos, radii, period, leaf_size=32)
+    leaves = np.nonzero(t.next == np.arange(1, t.n_nodes + 1))[0]
+    half_extent = 0.5 * (t.upper[leaves] - t.lower[leaves]).max(axis=0)
+    assert radii.max() + half_extent[1] >= 0.5 * period[1]  # the old condition on a leaf fails here
+    idx = np.empty(4 * n, dtype=np.int64)
+    dx = np.empty((3, 4 * n))
+    for leaf in leaves[::5]:
+        reach = t.rmax[leaf]
+        found = tree.gather_leaf(leaf, reach, symmetric, pos, radii, t.start, t.count, t.next, t.lower, t.upper,
+                                 t.rmax, t.period, idx, dx)
+        centre = 0.5 * (t.lower[leaf] + t.upper[leaf])
+        for i in range(t.start[leaf], t.start[leaf] + t.count[leaf]):
+            offsets = (pos[i] - centre)[:, None] - dx[:, :found]
+            r2 = (offsets ** 2).sum(axis=0)
+            limit = np.maximum(radii[i], radii[idx[:found]]) if symmetric else np.full(found, reach)
+            inside = r2 < limit ** 2
+            expected = brute_force_symmetric(pos, i, radii, period) if symmetric else brute_force(pos, i, reach,
+                                                                                                  period)
+            assert sorted(idx[:found][inside]) == sorted(expected)
+            d = pos[idx[:found][inside]] - pos[i]
+            d -= period * np.round(d / period)
+            assert np.allclose(r2[inside], (d ** 2).sum(axis=1), rtol=1e-12, atol=1e-15)
+
+
 def test_buffer_overflow_reports_true_count():
     rng = np.random.default_rng(5)
     pos = rng.random((500, 3))

@@ -349,6 +349,9 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     hx = 0.5 * (upper[leaf, 0] - lower[leaf, 0])
     hy = 0.5 * (upper[leaf, 1] - lower[leaf, 1])
     hz = 0.5 * (upper[leaf, 2] - lower[leaf, 2])
+    if _thin_axes(hx, hy, hz, max(reach, rmax[0]) if symmetric else reach, period):
+        return _gather_leaf_images(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax,
+                                   period, out_idx, out_dx)
     found = 0
     n_nodes = start.size
     node = 0
@@ -372,6 +375,73 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
                             out_dx[1, found] = dy
                             out_dx[2, found] = dz
                         found += 1
+                node = nxt[node]
+            else:
+                node += 1
+        else:
+            node = nxt[node]
+    return found
+
+
+@njit(inline="always", cache=True)
+def _thin_axes(hx, hy, hz, reach, period):
+    # whether a periodic axis is so short that two images of one candidate can lie within reach of the leaf
+    # (half the period below the reach plus half the leaf): bit k set for axis k
+    thin = 0
+    half = (hx, hy, hz)
+    for k in range(3):
+        if period[k] > 0.0 and reach + half[k] >= 0.5 * period[k]:
+            thin |= 1 << k
+    return thin
+
+
+@njit(cache=True)
+def _gather_leaf_images(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
+                        out_idx, out_dx):
+    # gather_leaf for a leaf across which a periodic axis is short: the minimum image of a candidate as seen
+    # from the leaf's centre need not be the one a particle at the leaf's edge sees, so each candidate is
+    # listed once per image within reach of the leaf's box (both images of a thin axis when the candidate lies
+    # near half a period from the centre).  A particle's pairs then take the image within its own reach: with
+    # every support radius below half the period there is only one.
+    cap = out_idx.size
+    centre = node_centre(lower, upper, leaf)
+    half = (0.5 * (upper[leaf, 0] - lower[leaf, 0]), 0.5 * (upper[leaf, 1] - lower[leaf, 1]),
+            0.5 * (upper[leaf, 2] - lower[leaf, 2]))
+    thin = _thin_axes(half[0], half[1], half[2], max(reach, rmax[0]) if symmetric else reach, period)
+    base = np.empty(3)
+    other = np.empty(3)
+    offset = np.empty(3)
+    found = 0
+    n_nodes = start.size
+    node = 0
+    while node < n_nodes:
+        r = max(reach, rmax[node]) if symmetric else reach
+        if box_box_distance2(lower, upper, leaf, node, period) < r * r:
+            if nxt[node] == node + 1:
+                for j in range(start[node], start[node] + count[node]):
+                    rj = max(reach, radius[j]) if symmetric else reach
+                    alternatives = 0
+                    for k in range(3):
+                        base[k] = min_image(pos[j, k] - centre[k], period[k])
+                        other[k] = base[k]
+                        if thin & (1 << k) and abs(base[k]) > 0.5 * period[k] - half[k]:
+                            other[k] = base[k] - period[k] if base[k] > 0.0 else base[k] + period[k]
+                            alternatives |= 1 << k
+                    for combination in range(8):
+                        if combination & ~alternatives:
+                            continue
+                        g2 = 0.0
+                        for k in range(3):
+                            offset[k] = other[k] if combination & (1 << k) else base[k]
+                            g = max(abs(offset[k]) - half[k], 0.0)
+                            g2 += g * g
+                        if g2 < rj * rj:
+                            if found < cap:
+                                out_idx[found] = j
+                                out_dx[0, found] = offset[0]
+                                out_dx[1, found] = offset[1]
+                                out_dx[2, found] = offset[2]
+                            found += 1
                 node = nxt[node]
             else:
                 node += 1

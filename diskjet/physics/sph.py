@@ -165,7 +165,7 @@ class SPHPasses:
         tree.update_radii(s["support_radius"], request.leaf_flags)  # the positions have not moved since the fit
         sim.tree = tree
         if sim.periodic:
-            self.check_minimum_image(sim, tree)
+            self.check_minimum_image(sim)
         clock = sim.profile.lap("tree", clock)
         core_eos.eos_pass(eos_targets, self.eos_kind, self.eos_params, s["position"], s["density"],
                           internal_energy, s["pressure"], s["sound_speed"])
@@ -217,21 +217,20 @@ class SPHPasses:
                               f"that no h resolves, or Hydro.h_tolerance ({self.hydro.h_tolerance:.3g}) "
                               f"below round-off.", ids=s["ids"][bad], cause="smoothing-length")
 
-    def check_minimum_image(self, sim, tree):
+    def check_minimum_image(self, sim):
         """Raise SimulationError unless each pair has a single periodic image inside the kernel support."""
-        # R + half a leaf < L / 2 along every periodic axis
+        # every support radius below half the period; a leaf that is wide across a short axis lists both
+        # images of a candidate (diskjet.core.tree.gather_leaf), and a particle's pairs take the one in reach
         s = sim.state
-        leaves = tree.leaves
-        extent = (tree.upper[leaves] - tree.lower[leaves]).max(axis=0)
         reach = float(s["support_radius"].max())
         period = sim.period
         for k in np.nonzero(period > 0)[0]:
-            if reach + 0.5 * extent[k] >= 0.5 * period[k]:
+            if reach >= 0.5 * period[k]:
                 worst = s["ids"][np.argmax(s["support_radius"])]
                 raise SimulationError(
                     f"the kernel support ({reach:.4g} code lengths, particle id {worst}) is too large for the "
-                    f"periodic box: axis {'xyz'[k]} has period {period[k]:.4g}, and the support plus "
-                    f"half a tree leaf must stay below half of it; use a larger box or more particles",
+                    f"periodic box: axis {'xyz'[k]} has period {period[k]:.4g}, and the support must stay below "
+                    f"half of it; use a larger box or more particles",
                     ids=[worst], cause="minimum-image")
 
     # ------------------------------------------------------------ time steps
