@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from diskjet.validation.riemann import exact_riemann, star_state
+from diskjet.validation.riemann import binned_l1, exact_riemann, star_state
 
 GAMMA = 1.4
 SOD = (1.0, 0.0, 1.0, 0.125, 0.0, 0.1)
@@ -288,3 +288,57 @@ def test_other_gamma_strong_shock_limit():
     assert rho[0] == pytest.approx((gamma + 1.0) / (gamma - 1.0), rel=1e-3)
     p_ref, u_ref = _reference_star_pressure(*data, gamma=gamma)
     assert p_star == pytest.approx(p_ref, rel=1e-10)
+
+
+def _bin_means_by_quadrature(edges, t):
+    """Exact bin averages of the Sod density, integrating piece by piece between the waves (scipy quad)."""
+    from scipy.integrate import quad
+
+    p_star, u_star = star_state(*SOD, GAMMA)
+    c_l = _sound_speed(1.0, 1.0)
+    c_star = c_l * p_star ** ((GAMMA - 1.0) / (2.0 * GAMMA))
+    waves = [-c_l * t, (u_star - c_star) * t, u_star * t, 1.75216 * t]
+
+    def rho(x):
+        return exact_riemann(np.array([x]), t, *SOD, GAMMA)[0][0]
+
+    return np.array([quad(rho, a, b, points=[w for w in waves if a < w < b] or None, limit=200)[0] / (b - a)
+                     for a, b in zip(edges[:-1], edges[1:])])
+
+
+def test_binned_l1_of_the_exact_solution_is_its_floor():
+    """The measure of the benchmark, applied to the exact solution itself: what it cannot resolve.
+
+    Each bin's mean is compared with the exact value at the bin centre, so a
+    bin that holds a jump contributes up to half the jump: the floor is at most
+    sum |jumps| w / (4 reach) (0.0019 in density for the 0.01 bins over
+    |x| < 0.4; first order in the bin width w), and the smooth rarefaction adds
+    O(w^2).  The measure of densely sampled exact profiles must equal the
+    floor computed from exact bin averages (quadrature), to the sampling's
+    accuracy.
+    """
+    t = 0.2
+    x = np.linspace(-0.5, 0.5, 2_000_001)
+    exact = exact_riemann(x, t, *SOD, GAMMA)
+    floor = binned_l1(x, exact, t, SOD, GAMMA)
+    edges = -0.4 + 0.01 * np.arange(81)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    by_quadrature = np.mean(np.abs(_bin_means_by_quadrature(edges, t) - exact_riemann(centres, t, *SOD, GAMMA)[0]))
+    # the dense sampling puts 2500 points in a bin: its mean is the bin average to about 1/2500 of a jump
+    assert floor[0] == pytest.approx(by_quadrature, rel=1e-3)
+    jumps = (0.42632 - 0.26557) + (0.26557 - 0.125)  # contact and shock
+    for width in (0.02, 0.01, 0.005):
+        rho_floor = binned_l1(x, exact, t, SOD, GAMMA, bin_width=width)[0]
+        assert rho_floor <= jumps * width / (4 * 0.4) + 2 * width ** 2
+    assert floor[0] < 0.0097 / 5  # far below the benchmark's targets
+
+
+def test_binned_l1_leaves_out_empty_bins_and_checks_its_bins():
+    # three planes of particles in 80 bins: only their three bins count
+    x = np.repeat([-0.305, 0.0, 0.305], 4)
+    rho = np.full(x.size, 1.0)
+    exact = exact_riemann(np.array([-0.305, 0.005, 0.305]), 0.2, *SOD, GAMMA)[0]
+    # x = 0 lies on a bin edge: it belongs to the bin [0, 0.01), compared at its centre 0.005
+    assert binned_l1(x, (rho,), 0.2, SOD, GAMMA) == (pytest.approx(np.mean(np.abs(1.0 - exact)), rel=1e-12),)
+    with pytest.raises(ValueError, match="reach"):
+        binned_l1(x, (rho,), 0.2, SOD, GAMMA, bin_width=0.03)

@@ -58,7 +58,7 @@ import math
 
 import numpy as np
 
-__all__ = ["star_state", "exact_riemann"]
+__all__ = ["star_state", "exact_riemann", "binned_l1"]
 
 
 def _check_states(rho_l, p_l, rho_r, p_r, gamma):
@@ -266,3 +266,57 @@ def exact_riemann(x, t, rho_l, u_l, p_l, rho_r, u_r, p_r, gamma, x0=0.0):
         p[m_fan] = p_r * (c / c_r) ** (2.0 * gamma / (gamma - 1.0))
 
     return rho, u, p
+
+
+def binned_l1(x, values, t, states, gamma, x0=0.0, bin_width=0.01, reach=0.4):
+    """L1 errors of particle profiles against the exact solution, in bins along the tube.
+
+    The particles with ``|x - x0| < reach`` are binned in bins of width
+    ``bin_width`` starting at ``x0 - reach``; in each bin that holds a
+    particle, the mean of the particles' values is compared with the exact
+    solution at the bin's centre, and the L1 error is the mean of the absolute
+    differences over those bins.  Empty bins (a lattice's planes can be further
+    apart than a bin) are left out.  Comparing with the centre value puts a
+    floor under the error where a bin holds a discontinuity: with the bins of
+    Sod's problem (0.01 over 0.8) it is about 0.001 in density
+    (``tests/test_validation_riemann.py``), first order in ``bin_width``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Particle positions along the tube (code units of the states).
+    values : sequence of numpy.ndarray
+        Density, velocity and pressure of the particles (any of the three may
+        be left out from the end: one, two or three arrays).
+    t : float
+        Time of the state.
+    states : tuple
+        ``(rho_l, u_l, p_l, rho_r, u_r, p_r)`` of the initial discontinuity.
+    gamma : float
+        Adiabatic index.
+    x0 : float
+        Position of the initial discontinuity.
+    bin_width, reach : float
+        Width of a bin and half-width of the binned region (lengths).
+
+    Returns
+    -------
+    tuple of float
+        One L1 error per array of ``values``, in its units.
+    """
+    x = np.asarray(x, dtype=float)
+    n_bins = int(round(2.0 * reach / bin_width))
+    if n_bins < 1 or abs(n_bins * bin_width - 2.0 * reach) > 1e-9 * reach:
+        raise ValueError(f"reach ({reach}) must be a whole number of half bins (bin_width {bin_width})")
+    edges = x0 - reach + bin_width * np.arange(n_bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    inside = np.abs(x - x0) < reach
+    index = np.clip(np.searchsorted(edges, x[inside], side="right") - 1, 0, n_bins - 1)
+    counts = np.bincount(index, minlength=n_bins)
+    filled = counts > 0
+    exact = exact_riemann(centres[filled], t, *states, gamma, x0=x0)
+    errors = []
+    for value, ref in zip(values, exact):
+        mean = np.bincount(index, np.asarray(value, dtype=float)[inside], minlength=n_bins)[filled] / counts[filled]
+        errors.append(float(np.mean(np.abs(mean - ref))))
+    return tuple(errors)
