@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from diskjet.validation.sedov import sedov_constant, sedov_profile, sedov_radius
+from diskjet.validation.sedov import (displacement_radius, sedov_constant, sedov_displacement, sedov_profile,
+                                     sedov_radius)
 
 CASES = [
     # gamma, energy, density, time
@@ -233,3 +234,32 @@ def test_profile_shape_follows_input():
     out = sedov_profile(r, 1.0, 1.0, 1.0, 5.0 / 3.0)
     assert all(a.shape == (3, 4) for a in out)
     assert math.isclose(out[0][0, 0], 0.0, abs_tol=1e-300)
+
+
+@pytest.mark.parametrize("gamma", [5.0 / 3.0, 1.4, 1.2])
+def test_displacement_of_the_swept_gas(gamma):
+    """The mass-weighted radial displacement against an independent integral on a radial grid.
+
+    On a grid of 400001 radii (trapezoidal rule, second order: 1e-8 relative on
+    this profile) each shell's radius before the blast follows from the mass
+    inside it; the closed form's s-grid integral must agree to 1e-6, and the
+    mass swept inside the shock must be the ambient mass of its sphere.
+    """
+    energy, density, time = 1.0, 1.3, 0.7
+    big_r = sedov_radius(energy, density, time, gamma)
+    r = np.linspace(0.0, big_r, 400001)
+    rho, _, _ = sedov_profile(r, time, energy, density, gamma)
+    dm = 4.0 * np.pi * r ** 2 * rho
+    mass = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(r))])
+    assert mass[-1] == pytest.approx(4.0 / 3.0 * np.pi * big_r ** 3 * density, rel=1e-6)
+    r0 = np.cbrt(3.0 * mass / (4.0 * np.pi * density))
+    integral = np.trapezoid((r - r0) * dm, r)
+    assert sedov_displacement(big_r, density, gamma) == pytest.approx(integral, rel=1e-6)
+    # a shock at R moves the gas by R^4: twice the radius, 16 times the displacement; and the inverse
+    assert sedov_displacement(2 * big_r, density, gamma) == pytest.approx(16 * integral, rel=1e-6)
+    assert displacement_radius(integral, density, gamma) == pytest.approx(big_r, rel=1e-6)
+
+
+def test_displacement_radius_needs_gas_moved_outwards():
+    with pytest.raises(ValueError, match="displacement must be positive"):
+        displacement_radius(-1.0, 1.0, 5.0 / 3.0)

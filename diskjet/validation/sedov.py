@@ -86,11 +86,13 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["sedov_constant", "sedov_radius", "sedov_profile"]
+__all__ = ["sedov_constant", "sedov_radius", "sedov_profile", "sedov_displacement", "displacement_radius"]
 
 _SIGMA = {1: 1.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}
 _N_QUAD = 400
 _N_TABLE = 4001
+#: points of the uniform grid in s of the displacement integral (trapezoidal rule on a smooth integrand)
+_N_DISPLACEMENT = 20001
 
 
 @dataclass(frozen=True)
@@ -298,3 +300,71 @@ def sedov_profile(r, time, energy, density, gamma):
         v[inside] = u2 * x1 * lam_target
         p[inside] = p2 * h
     return rho, v, p
+
+
+@lru_cache(maxsize=16)
+def _displacement_coefficient(gamma: float) -> float:
+    """c in ``integral (r - r0) dm = 4 pi rho0 c R^4`` (3D), and the mass fraction swept inside R (should be 1)."""
+    k = _coefficients(gamma, 3)
+    s = np.linspace(0.0, 1.0, _N_DISPLACEMENT)
+    lam, _, g, _, dlam_ds = _similarity(s, k)
+    compression = (gamma + 1.0) / (gamma - 1.0) * g  # rho / rho0
+    dmass = 3.0 * compression * lam**2 * dlam_ds  # d(lambda0^3)/ds: mass conservation
+    mass = np.concatenate([[0.0], np.cumsum(0.5 * (dmass[1:] + dmass[:-1]) * np.diff(s))])
+    lam0 = np.cbrt(mass / mass[-1])  # the last value is 1 to the quadrature's accuracy
+    integrand = (lam - lam0) * dmass / 3.0
+    return float(np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(s))), float(mass[-1])
+
+
+def sedov_displacement(radius, density, gamma):
+    """Mass-weighted radial displacement ``integral (r - r0) dm`` of the gas swept by a 3D Sedov-Taylor blast.
+
+    Each shell of gas, at ``r0`` before the explosion, sits at ``r`` inside the
+    shock of radius ``R``, with the mass inside ``r`` equal to that inside
+    ``r0`` before (the flow is spherical and shells do not cross); gas beyond
+    ``R`` has not moved.  The integral is ``4 pi rho0 c R^4`` with ``c`` from
+    the self-similar profile (0.0532 for gamma = 5/3, 0.0617 for 1.4).  For
+    SPH particles it is ``sum m_i (|x_i| - |x_i(0)|)``: it uses the particles'
+    positions only, not their smoothed densities, and a shock spread over a
+    few smoothing lengths moves as much mass across a radius as a sharp one,
+    so it measures where the shock is without the kernel's bias.
+
+    Parameters
+    ----------
+    radius : float
+        Shock radius ``R`` (code units, consistent with ``density``).
+    density : float
+        Uniform ambient density ``rho0``.
+    gamma : float
+        Adiabatic index.
+
+    Returns
+    -------
+    float
+        ``integral (r - r0) dm`` [mass length].
+    """
+    c, _ = _displacement_coefficient(float(gamma))
+    return 4.0 * math.pi * float(density) * c * float(radius) ** 4
+
+
+def displacement_radius(displacement, density, gamma):
+    """Shock radius of the Sedov-Taylor blast whose swept gas has the given displacement (:func:`sedov_displacement`).
+
+    Parameters
+    ----------
+    displacement : float
+        ``integral (r - r0) dm`` of the gas [mass length] (positive).
+    density : float
+        Uniform ambient density ``rho0``.
+    gamma : float
+        Adiabatic index.
+
+    Returns
+    -------
+    float
+        ``R = (displacement / (4 pi rho0 c))^(1/4)`` [length].
+    """
+    if not displacement > 0.0:
+        raise ValueError(f"displacement must be positive (the blast moves gas outwards), got {displacement!r}")
+    c, _ = _displacement_coefficient(float(gamma))
+    return (float(displacement) / (4.0 * math.pi * float(density) * c)) ** 0.25
