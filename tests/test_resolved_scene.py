@@ -83,7 +83,7 @@ def test_given_values_units_and_overrides_are_kept_exactly(tmp_path):
 
 def test_a_run_from_the_written_scene_file_repeats_the_run(tmp_path):
     # a tiny shock tube: the run of OUTDIR/scene.toml, with no overrides, gives the same bits
-    overrides = ["n_x=12", "n_yz=10", 'run.t_end="0.02 s"', "run.n_snapshots=2", "gamma=1.6", 'left_pressure="2 Ba"']
+    overrides = ["n_x=12", "n_yz=16", 'run.t_end="0.02 s"', "run.n_snapshots=2", "gamma=1.6", 'left_pressure="2 Ba"']
     first = run_scene(load_scene("shock_tube", overrides=overrides), tmp_path / "first", progress=False,
                       handle_signals=False)
     again = run_scene(load_scene(tmp_path / "first" / "scene.toml"), tmp_path / "again", progress=False,
@@ -100,7 +100,7 @@ def test_a_checkpoint_with_its_scene_rebuilds_the_simulation(tmp_path):
     # the checkpoint holds the resolved scene: the rebuilt simulation continues to the same bits
     from diskjet import from_checkpoint
 
-    scene = load_scene("shock_tube", overrides=["n_x=12", "n_yz=10", "gamma=1.6"])
+    scene = load_scene("shock_tube", overrides=["n_x=12", "n_yz=16", "gamma=1.6"])
     sim = scene.build()
     sim.step()
     sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())

@@ -1,54 +1,113 @@
-"""3D Sod shock tube against the exact Riemann solution, at three resolutions."""
+"""3D Sod shock tube against the exact Riemann solution: the error falls with resolution at the order measured.
+
+The error is :func:`diskjet.validation.riemann.binned_l1` (bins of 0.01 cm over
+``|x| < 0.4 cm``, each bin's mean against the exact solution at the bin
+centre), the measure of ``docs/performance/shocks.md`` and of the benchmark.
+
+Expected order.  SPH spreads the shock and the contact over a few smoothing
+lengths, so the L1 error of a discontinuous solution falls at first order at
+best.  The set-up's discontinuity starts with a pressure blip at the contact
+whose waves run with the rarefaction and shrink more slowly than h, so the
+measured order from spacing 1/64 to 1/128 is 0.8 (cubic: L1 0.0142 to 0.0082;
+quintic 0.0137 to 0.0071, order 0.96).  Before the hcp lattice the fcc lattice's 7% error of
+the pressure gradient in the stretched rarefaction (an error that does not
+depend on resolution) held the order at 0.3, and the conductivity, which
+diffuses heat through the rarefaction, cost the rest.  The tests ask for an
+order of at least 0.6 (the measured 0.8 with room for the scatter of two
+points) and for the errors within 10% of those measured.
+"""
+import math
+
 import astropy.units as u
 import numpy as np
 import pytest
 
+from diskjet.cli import main
 from diskjet.scenes import load_scene
-from diskjet.validation.riemann import exact_riemann
+from diskjet.scenes.shock_tube import minimum_n_yz
+from diskjet.validation.riemann import binned_l1
+
+SOD = (1.0, 0.0, 1.0, 0.125, 0.0, 0.1)
 
 
-def sod_l1_errors(n_x):
-    """L1 errors of density, velocity and pressure at t = 0.2, binned along x over |x| < 0.5.
-
-    Bins are as wide as the light side's particle spacing; each bin compares the
-    mean of the particles with the mean of the exact solution at the same particles.
-    """
-    scene = load_scene("shock_tube", overrides=[f"n_x={n_x}"])
+def sod_run(n_x, *overrides):
+    """L1 errors of density, velocity and pressure at t = 0.2 s, and the simulation."""
+    scene = load_scene("shock_tube", overrides=[f"n_x={n_x}", *overrides])
     sim = scene.build()
     sim.evolve(scene.t_end)
     p = sim.particles
-    x = p.position[:, 0].to_value(u.cm)
-    sel = np.abs(x) < 0.5
-    exact = exact_riemann(x[sel], 0.2, 1.0, 0.0, 1.0, 0.125, 0.0, 0.1, 1.4)
-    values = (p.density.to_value(u.g / u.cm ** 3), p.velocity[:, 0].to_value(u.cm / u.s),
-              p.pressure.to_value(u.Ba))
-    n_bins = n_x // 2
-    index = np.digitize(x[sel], np.linspace(-0.5, 0.5, n_bins + 1)) - 1
-    counts = np.bincount(index, minlength=n_bins)
-    filled = counts > 0
-    errors = []
-    for value, ref in zip(values, exact):
-        diff = np.bincount(index, value[sel] - ref, minlength=n_bins)[filled] / counts[filled]
-        errors.append(float(np.mean(np.abs(diff))))
+    errors = binned_l1(p.position[:, 0].to_value(u.cm), (p.density.to_value(u.g / u.cm ** 3),
+                       p.velocity[:, 0].to_value(u.cm / u.s), p.pressure.to_value(u.Ba)), 0.2, SOD, 1.4)
     return errors, sim
 
 
-def test_sod_errors_fall_with_resolution():
-    results = {n: sod_l1_errors(n)[0] for n in (32, 64, 128)}
-    # measured (rho, v, P): 32: 0.018 0.039 0.021; 64: 0.012 0.023 0.011; 128: 0.010 0.016 0.008
-    for k in range(3):
-        assert results[32][k] > results[64][k] > results[128][k], results
-    assert results[128][0] < 0.012 and results[128][2] < 0.010, results
+def order(coarse, fine, ratio=2.0):
+    return math.log(coarse / fine) / math.log(ratio)
+
+
+def test_sod_error_falls_at_low_resolution():
+    # spacings 1/16 and 1/32 (N = 2592 and 5184, a few seconds); measured L1(rho) 0.0421 and 0.0220, order 0.94;
+    # the planes lie further apart than a bin here, so the bins sample the profile unevenly: 10% on each
+    (coarse, _, _), _ = sod_run(16)
+    (fine, _, _), sim = sod_run(32)
+    assert sim.n == 5184
+    assert coarse == pytest.approx(0.0421, rel=0.1) and fine == pytest.approx(0.0220, rel=0.1)
+    assert order(coarse, fine) >= 0.6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kernel, measured", [("cubic", (0.0142, 0.0082)), ("quintic", (0.0137, 0.0071))])
+def test_sod_error_order_and_target(kernel, measured):
+    # the benchmark's target: L1(rho) <= 0.0097 at spacing 1/128 (Phantom's error there), with either kernel
+    (coarse, _, _), _ = sod_run(64, f'kernel="{kernel}"')
+    (fine, _, pressure), _ = sod_run(128, f'kernel="{kernel}"')
+    assert coarse == pytest.approx(measured[0], rel=0.1) and fine == pytest.approx(measured[1], rel=0.1)
+    assert fine <= 0.0097
+    assert order(coarse, fine) >= 0.6
 
 
 def test_sod_star_state_and_units():
-    errors, sim = sod_l1_errors(64)
+    _, sim = sod_run(64)
     p = sim.particles
     assert p.density.unit == u.g / u.cm ** 3 and sim.time.unit == u.s
     x = p.position[:, 0].to_value(u.cm)
     plateau = (x > 0.22) & (x < 0.32)  # between contact (0.185) and shock (0.35)
-    # exact: p* = 0.30313, u* = 0.92745; SPH plateaus are noisy at this resolution: 5% and 8%
-    assert np.median(p.pressure.to_value(u.Ba)[plateau]) == pytest.approx(0.30313, rel=0.05)
-    assert np.median(p.velocity[:, 0].to_value(u.cm / u.s)[plateau]) == pytest.approx(0.92745, rel=0.08)
+    # exact: p* = 0.30313, u* = 0.92745; the post-shock lattice rings at this resolution: 3% and 5%
+    assert np.median(p.pressure.to_value(u.Ba)[plateau]) == pytest.approx(0.30313, rel=0.03)
+    assert np.median(p.velocity[:, 0].to_value(u.cm / u.s)[plateau]) == pytest.approx(0.92745, rel=0.05)
     shock = x[(p.density.to_value(u.g / u.cm ** 3) > 0.2) & (x > 0.2) & (x < 0.6)].max()
-    assert shock == pytest.approx(0.2 * 1.75216, abs=0.03)
+    assert shock == pytest.approx(0.2 * 1.75216, abs=0.02)
+
+
+@pytest.mark.parametrize("kernel", ["cubic", "quintic", "wendland_c4"])
+@pytest.mark.parametrize("lattice", ["hcp", "fcc"])
+def test_cross_section_holds_the_kernel_support(kernel, lattice):
+    # the default cross-section is wider than twice the largest support radius of the run on both periodic axes
+    # (the lighter state's here), at any resolution: the run's own check stays quiet for the first steps
+    for n_x in (12, 40):
+        scene = load_scene("shock_tube", overrides=[f"n_x={n_x}", f'kernel="{kernel}"', f'lattice="{lattice}"'])
+        assert scene.parameters["n_yz"] == minimum_n_yz(scene.parameters)
+        sim = scene.build()
+        for _ in range(3):
+            sim.step()
+        assert 2.0 * sim.state["support_radius"].max() < sim.period[1:].min()
+
+
+def test_quintic_at_spacing_1_128_runs():
+    # the quintic kernel stopped at its third step at n_x = 128 when the cross-section was 10 fcc cells (period
+    # 0.12 cm): it is sized to the kernel now (16 rows, N = 36864)
+    scene = load_scene("shock_tube", overrides=["n_x=128", 'kernel="quintic"'])
+    sim = scene.build()
+    for _ in range(5):
+        sim.step()
+    assert sim.n == 36864 and sim.steps_taken == 5
+
+
+def test_too_narrow_cross_section_is_refused_before_the_run(tmp_path, capsys):
+    out = tmp_path / "narrow"
+    assert main(["run", "shock_tube", "-o", str(out), "-q", "--set", "n_yz=8", "--set", 'kernel="quintic"']) == 2
+    message = capsys.readouterr().err
+    assert "n_yz = 8" in message and "n_yz >= 16" in message and "quintic" in message
+    assert not out.exists()
+    with pytest.raises(ValueError, match="n_yz = 13.*even.*n_yz = 14"):
+        load_scene("shock_tube", overrides=["n_yz=13"])
