@@ -6,6 +6,13 @@ gamma = 1.4) and Table 4.2 (exact star-region pressure, velocity and densities,
 tabulated to 5-6 significant figures).  Note that the star velocity of test 5
 in Table 4.2 is u* = 8.68975 (19.5975 is the left-state velocity of that test
 and the star velocity of test 3).
+
+The binned L1 error of the shock-tube benchmark (``binned_l1``) is tested on
+the exact solution itself: a bin that holds a jump differs from its centre
+value, so the measure has a floor of its own, first order in the bin width
+(the jumps do not move with resolution, the bins that hold them shrink), and
+second order where the solution is smooth; a simulation's error cannot be
+measured below it.
 """
 
 import math
