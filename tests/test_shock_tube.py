@@ -12,9 +12,12 @@ measured order from spacing 1/64 to 1/128 is 0.8 (cubic: L1 0.0142 to 0.0082;
 quintic 0.0137 to 0.0071, order 0.96).  Before the hcp lattice the fcc lattice's 7% error of
 the pressure gradient in the stretched rarefaction (an error that does not
 depend on resolution) held the order at 0.3, and the conductivity, which
-diffuses heat through the rarefaction, cost the rest.  The tests ask for an
-order of at least 0.6 (the measured 0.8 with room for the scatter of two
-points) and for the errors within 10% of those measured.
+diffuses heat through the rarefaction, cost the rest.  Beyond 1/128 the cubic
+kernel stalls again (0.0068 at 1/256): its gradient on the stretched hcp
+lattice still swings by +-1% with the stretch, a fan distortion that does not
+shrink; the quintic's swing is 0.1%.  The tests ask for an order of at least
+0.6 up to 1/128 (the measured 0.8 with room for the scatter of two points) and
+for the errors within 10% of those measured.
 """
 import math
 
@@ -86,7 +89,7 @@ def test_cross_section_holds_the_kernel_support(kernel, lattice):
     # (the lighter state's here), at any resolution: the run's own check stays quiet for the first steps
     for n_x in (12, 40):
         scene = load_scene("shock_tube", overrides=[f"n_x={n_x}", f'kernel="{kernel}"', f'lattice="{lattice}"'])
-        assert scene.parameters["n_yz"] == minimum_n_yz(scene.parameters)
+        assert scene.parameters["n_yz"] >= minimum_n_yz(scene.parameters)
         sim = scene.build()
         for _ in range(3):
             sim.step()
@@ -103,11 +106,21 @@ def test_quintic_at_spacing_1_128_runs():
     assert sim.n == 36864 and sim.steps_taken == 5
 
 
+def test_fewest_rows_that_hold_the_kernel_run():
+    # n_yz = 14 holds the quintic kernel (the default takes 16, for equal masses on both sides): the light side's
+    # 8 rows on a lattice squeezed into the cross-section are denser, their kernels narrower
+    scene = load_scene("shock_tube", overrides=["n_x=24", 'kernel="quintic"', "n_yz=14"])
+    sim = scene.build()
+    for _ in range(3):
+        sim.step()
+    assert 2.0 * sim.state["support_radius"].max() < sim.period[1:].min()
+
+
 def test_too_narrow_cross_section_is_refused_before_the_run(tmp_path, capsys):
     out = tmp_path / "narrow"
     assert main(["run", "shock_tube", "-o", str(out), "-q", "--set", "n_yz=8", "--set", 'kernel="quintic"']) == 2
     message = capsys.readouterr().err
-    assert "n_yz = 8" in message and "n_yz >= 16" in message and "quintic" in message
+    assert "n_yz = 8" in message and "n_yz >= 14" in message and "quintic" in message
     assert not out.exists()
     with pytest.raises(ValueError, match="n_yz = 13.*even.*n_yz = 14"):
         load_scene("shock_tube", overrides=["n_yz=13"])

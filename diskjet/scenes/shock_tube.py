@@ -86,8 +86,17 @@ PLANE_SPACING = {"hcp": (math.sqrt(3.0) / 2.0, math.sqrt(2.0 / 3.0)), "fcc": (1.
 SUPPORT_MARGIN = 1.05
 
 
+def _nearest(value):
+    # the nearest whole number, halves up; ratios of spacings that are whole in exact arithmetic stay whole
+    return math.floor(round(value, 9) + 0.5)
+
+
 def _even(value):
-    return max(2, 2 * int(round(0.5 * value)))
+    return max(2, 2 * _nearest(0.5 * value))
+
+
+def _even_up(value):
+    return max(2, 2 * math.ceil(0.5 * value - 1e-9))
 
 
 def _density_ratios(values):
@@ -117,10 +126,55 @@ def lowest_density(values):
     p_l, p_r = (values[k].to_value("Ba") for k in ("left_pressure", "right_pressure"))
     v_l, v_r = (values[k].to_value("cm/s") for k in ("left_velocity", "right_velocity"))
     states = (rho_l, v_l, p_l, rho_r, v_r, p_r, values["gamma"])
-    _, u_star = star_state(*states)
+    try:
+        _, u_star = star_state(*states)
+    except ValueError as error:
+        raise ValueError(f"shock_tube: the states left_* and right_* (velocities {values['left_velocity']} and "
+                         f"{values['right_velocity']}) have no solution without vacuum, which SPH particles "
+                         f"cannot represent: {error}") from None
     # both star densities, just either side of the contact (t = 1, the solution is self-similar)
     rho, _, _ = exact_riemann(np.array([u_star - 1e-9, u_star + 1e-9]), 1.0, *states)
     return float(min(rho.min(), rho_l, rho_r)) / dense
+
+
+def _counts(lattice, length, spacing, n_yz, dense_spacing):
+    """Lattice counts of one state: (cells or points along x, rows and layers across), and the points per cell."""
+    across = _even(n_yz * dense_spacing / spacing)
+    if lattice == "hcp":
+        return max(1, _nearest(length / spacing)), across, 1
+    # fcc: four points per cubic cell of edge sqrt(2) d, two planes per cell along each axis
+    return max(1, _nearest(length / (math.sqrt(2.0) * spacing))), across // 2, 4
+
+
+def _side(lattice, lower, upper, spacing, n_yz, dense_spacing):
+    """Lattice points of one state between ``lower`` and ``upper`` (code units) and the volume per point."""
+    along, across, _ = _counts(lattice, upper[0] - lower[0], spacing, n_yz, dense_spacing)
+    if lattice == "hcp":
+        return hexagonal_close_packed(lower, upper, (along, across, across))
+    return close_packed_lattice(lower, upper, (along, across, across))
+
+
+def _widest_support(values, n_yz):
+    """Largest support radius of the run and the narrower width of the cross-section, in dense-side spacings.
+
+    The particles' masses follow from the lattice counts of each state as they
+    will be built (rounding included); the largest support radius is that of
+    the heavier particles at the lowest density of the exact solution.
+    """
+    kernel = KERNEL_IDS[values["kernel"]]
+    h_fact = values["h_fact"] if values["h_fact"] is not None else float(DEFAULT_H_FACT[kernel])
+    rho_l, rho_r, dense = _density_ratios(values)
+    lattice = values["lattice"]
+    plane_y, plane_z = PLANE_SPACING[lattice]
+    n_x = values["n_x"]
+    heaviest = 0.0
+    for rho in (rho_l, rho_r):
+        spacing = (dense / rho) ** (1.0 / 3.0)
+        along, across, per_cell = _counts(lattice, n_x, spacing, n_yz, 1.0)
+        volume = n_x * (n_yz * plane_y) * (n_yz * plane_z) / (along * across * across * per_cell)
+        heaviest = max(heaviest, rho / dense * volume)
+    support = SUPPORT[kernel] * h_fact * (heaviest / lowest_density(values)) ** (1.0 / 3.0)
+    return support, n_yz * min(plane_y, plane_z)
 
 
 def minimum_n_yz(values):
@@ -129,7 +183,8 @@ def minimum_n_yz(values):
     Each periodic axis must be longer than twice the largest support radius
     (:meth:`diskjet.physics.sph.SPHPasses.check_minimum_image`), with the
     margin :data:`SUPPORT_MARGIN`.  The largest support radius is that of the
-    lowest density of the exact solution (:func:`lowest_density`).
+    lowest density of the exact solution (:func:`lowest_density`), for the
+    particle masses of the lattices as built.
 
     Parameters
     ----------
@@ -141,23 +196,46 @@ def minimum_n_yz(values):
     int
         An even number of rows.
     """
-    kernel = KERNEL_IDS[values["kernel"]]
-    h_fact = values["h_fact"] if values["h_fact"] is not None else float(DEFAULT_H_FACT[kernel])
+    n_yz = 2
+    while True:
+        support, width = _widest_support(values, n_yz)
+        if 2.0 * SUPPORT_MARGIN * support < width:
+            return n_yz
+        n_yz += 2
+
+
+def default_n_yz(values):
+    """The cross-section the scene takes when ``n_yz`` is not given: the fewest rows, or a few more.
+
+    The lighter side has ``n_yz`` divided by the cube root of the density ratio
+    rows, rounded to an even number, on a lattice stretched to fill the
+    cross-section, so its particles' mass is off by about the square of the
+    rounding; of the counts from :func:`minimum_n_yz` to a third above it, the
+    first that keeps the masses within 2% (Sod: exactly equal), else the closest.
+
+    Parameters
+    ----------
+    values : dict
+        Validated scene parameters.
+
+    Returns
+    -------
+    int
+    """
     rho_l, rho_r, dense = _density_ratios(values)
-    light_spacing = (dense / min(rho_l, rho_r)) ** (1.0 / 3.0)  # in the denser side's spacings
-    # support radius in the denser side's spacings: mean interparticle spacing of a close-packed lattice is
-    # (d^3 / sqrt 2)^(1/3), larger by (rho_dense / rho)^(1/3) at density rho
-    widest = SUPPORT[kernel] * h_fact * 2.0 ** (-1.0 / 6.0) * lowest_density(values) ** (-1.0 / 3.0)
-    needed = 2.0 * SUPPORT_MARGIN * widest / min(PLANE_SPACING[values["lattice"]])
-    # the lighter side has n_yz / light_spacing rows, rounded to an even number: when the ratio is a whole
-    # number k (Sod: 2), a multiple of 2 k keeps both sides' lattices ideal
-    whole = round(light_spacing)
-    step = 2 * whole if abs(light_spacing - whole) < 1e-9 else 2
-    return step * math.ceil(needed / step)
+    light_spacing = (dense / min(rho_l, rho_r)) ** (1.0 / 3.0)
+
+    def mismatch(n_yz):
+        rows = n_yz / light_spacing
+        return abs((_even(rows) / rows) ** 2 - 1.0)
+
+    fewest = minimum_n_yz(values)
+    candidates = range(fewest, _even_up(4.0 / 3.0 * fewest) + 1, 2)
+    return next((n for n in candidates if mismatch(n) < 0.02), min(candidates, key=mismatch))
 
 
 def complete_cross_section(values):
-    """The scene's values with ``n_yz`` filled in (None: :func:`minimum_n_yz`) or checked against it.
+    """The scene's values with ``n_yz`` filled in (None: :func:`default_n_yz`) or checked against the minimum.
 
     Raises
     ------
@@ -165,31 +243,20 @@ def complete_cross_section(values):
         If ``n_yz`` is odd, or too small for the kernel support (naming the value that would work).
     """
     out = dict(values)
-    needed = minimum_n_yz(values)
     if out["n_yz"] is None:
-        out["n_yz"] = needed
+        out["n_yz"] = default_n_yz(values)
     elif out["n_yz"] % 2:
         raise ValueError(f"shock_tube.n_yz = {out['n_yz']}: the lattice needs an even number of rows and layers "
                          f"across the tube; use n_yz = {out['n_yz'] + 1}")
-    elif out["n_yz"] < needed:
-        h_fact = values["h_fact"] if values["h_fact"] is not None else "the kernel's default"
-        raise ValueError(f"shock_tube.n_yz = {out['n_yz']} is too few rows for the {values['kernel']} kernel "
-                         f"(h_fact {h_fact}) on the {values['lattice']} lattice: the periodic cross-section must "
-                         f"be wider than twice the kernel support at the lowest density of the run; use "
-                         f"n_yz >= {needed} (or leave n_yz unset)")
+    else:
+        needed = minimum_n_yz(values)
+        if out["n_yz"] < needed:
+            h_fact = values["h_fact"] if values["h_fact"] is not None else "the kernel's default"
+            raise ValueError(f"shock_tube.n_yz = {out['n_yz']} is too few rows for the {values['kernel']} kernel "
+                             f"(h_fact {h_fact}) on the {values['lattice']} lattice: the periodic cross-section "
+                             f"must be wider than twice the kernel support at the lowest density of the run; use "
+                             f"n_yz >= {needed} (or leave n_yz unset)")
     return out
-
-
-def _side(lattice, lower, upper, spacing, n_yz, dense_spacing):
-    """Lattice points of one state between ``lower`` and ``upper`` (code units) and the volume per point."""
-    length = upper[0] - lower[0]
-    across = _even(n_yz * dense_spacing / spacing)
-    if lattice == "hcp":
-        along = max(1, int(round(length / spacing)))
-        return hexagonal_close_packed(lower, upper, (along, across, across))
-    cell = math.sqrt(2.0) * spacing  # fcc cell edge: two planes per cell along each axis
-    along = max(1, int(round(length / cell)))
-    return close_packed_lattice(lower, upper, (along, across // 2, across // 2))
 
 
 def shock_tube_particles(values, units):
