@@ -69,13 +69,18 @@ def test_in_process_families_write_report_and_figures(tmp_path):
                                       "work_precision_disk.png"])
     # the targets table: one row per target, a verdict for each
     targets = found[0]
-    assert targets[0][0] == "target" and len(targets[2]) == 8
+    assert targets[0][0] == "target" and len(targets[2]) == 11
     assert {row[-1].strip() for row in targets[2]} <= {"met", "not met", "not measured",
-                                                       "not judged (not measured at the target's N)"}
+                                                       "not judged (not measured at the target's N)",
+                                                       "not judged (Phantom's figures are for 2 threads)"}
     # the peer that cannot start is named, with the reason, in the shock-tube table
     assert "PySPH skipped: could not start /nonexistent/python" in text
-    sod = sections["shock_tube"].results["rows"][0]
-    assert sod["n"] == 9000 and sod["l1_density"] > 0 and sod["steps"] >= 1
+    sod = sections["shock_tube"].results["rows"]
+    # n_x = 32 with each kernel: the cross-section sized to the kernel (12 rows cubic, 16 quintic)
+    assert [(r["kernel"], r["n"]) for r in sod] == [("cubic", 5184), ("quintic", 9216)]
+    assert all(r["l1_density"] > 0 and r["steps"] >= 1 for r in sod)
+    # Phantom's figures: one comparison per Phantom run and kernel
+    assert len(sections["shock_tube"].results["phantom"]) == 4
     # the gravity rows: diskjet's tree and direct sum, REBOUND's tree and direct sum
     kinds = {(r["code"], r["method"]) for r in sections["gravity"].results["rows"]}
     assert kinds == {("diskjet", "tree"), ("diskjet", "direct"), ("REBOUND", "tree"), ("REBOUND", "direct")}

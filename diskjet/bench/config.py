@@ -73,7 +73,7 @@ class BenchConfig:
     repeats: int = 3
     run_repeats: int = 2
     threads: tuple = (1, 2)
-    sod_sizes: tuple = (32, 64, 128, 256)
+    sod_sizes: tuple = (32, 48, 64, 96, 128, 256)
     sod_t_end: float = 0.2
     pysph_sizes: tuple = (32, 64)
     pysph_python: str = None

@@ -21,6 +21,11 @@ TARGETS = {
     "memory": ("peak memory beyond the baseline, N = 1e6", "<= 1 KiB (1024 B) per particle"),
     "first_step": ("second run: process start to first completed step", "<= 5 s"),
     "pysph": ("shock tube: particle-update rate against PySPH at equal or smaller L1 error", ">= 10x"),
+    "sod_l1_128": ("shock tube: L1 density error at spacing 1/128 (n_x = 128), cubic and quintic",
+                   "<= 0.0097 g/cm3"),
+    "sod_l1_256": ("shock tube: L1 density error at spacing 1/256 (n_x = 256), cubic and quintic", "<= 0.006 g/cm3"),
+    "sod_phantom": ("shock tube: wall time at Phantom's L1 density errors (0.0172 in 22.6 s, 0.0097 in 83 s, "
+                    "2 threads)", "below Phantom's (ratio > 1)"),
     "rebound_tree": ("tree gravity against REBOUND's tree at equal or smaller force error", ">= 1x (no slower)"),
 }
 
@@ -110,6 +115,28 @@ def targets(sections):
         add("pysph", f"{ratio:.1f}x", "see table", shock.results["threads"], shock, ratio >= 10)
     else:
         add("pysph", shock.results.get("pysph_note", "-") if shock else "-", "-", "-", shock, None)
+    for key, n_x, threshold in (("sod_l1_128", 128, 0.0097), ("sod_l1_256", 256, 0.006)):
+        found = [r for r in shock.results["rows"] if r["n_x"] == n_x] if shock else []
+        text = ", ".join(f"{r.get('kernel', 'cubic')} {r['l1_density']:.4f} (N={r['n']})" for r in found) or "-"
+        add(key, text, n_x if found else "-", shock.results["threads"] if found else "-", shock,
+            all(r["l1_density"] <= threshold for r in found) if found else None)
+    compared = shock.results.get("phantom", []) if shock else []
+    if any(c["ratio"] is not None for c in compared):
+        by_spacing = {}
+        for c in compared:
+            by_spacing.setdefault(c["spacing"], []).append(c)
+        parts, met = [], True
+        for spacing, entries in by_spacing.items():
+            parts.append(f"1/{round(1.0 / spacing)}: " + ", ".join(
+                f"{c['kernel']} {c['ratio']:.1f}x" if c["ratio"] is not None else f"{c['kernel']} none as accurate"
+                for c in entries))
+            met = met and any(c["ratio"] is not None and c["ratio"] > 1.0 for c in entries)
+        same_threads = shock.results["threads"] == 2
+        add("sod_phantom", "; ".join(parts), "see table", shock.results["threads"], shock, met if same_threads else None)
+        if not same_threads:
+            rows[-1] = rows[-1][:-1] + ("not judged (Phantom's figures are for 2 threads)",)
+    else:
+        add("sod_phantom", "-", "-", "-", shock, None)
     grav = sections.get("gravity")
     if grav and grav.results["rebound_ratio"]:
         text = ", ".join(f"{r['ratio']:.1f}x (N={r['n']}, {r['threads']} thr.)" for r in grav.results["rebound_ratio"])

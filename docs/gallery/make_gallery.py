@@ -91,11 +91,16 @@ def sedov_blast(outdir, quick):
     fine_edges = np.linspace(0.0, 0.5, 126)   # 0.004 cm shells: the peak's position to ~1% of R at t >= 0.01 s
     fine_centres = 0.5 * (fine_edges[1:] + fine_edges[:-1])
     gamma = 5.0 / 3.0
-    times, radii = [], []
+    start = np.empty(sim.n)   # each particle's distance from the centre before the blast, by id
+    start[sim.state["ids"]] = np.linalg.norm(sim.state["position"], axis=1)
+    times, radii, moved = [], [], []
     for t in np.linspace(0.01, 0.05, 5):
         sim.evolve(t * u.s)
         times.append(sim.time.to_value(u.s))
-        radii.append(fine_centres[np.argmax(_blast_profile(sim, fine_edges))])   # the density peak sits at the shock
+        radii.append(fine_centres[np.argmax(_blast_profile(sim, fine_edges))])   # a smoothing length behind the shock
+        r = np.linalg.norm(sim.particles.position.to_value(u.cm), axis=1)
+        displacement = float(np.sum(sim.particles.mass.to_value(u.g) * (r - start[sim.state["ids"]])))
+        moved.append(sedov.displacement_radius(displacement, 1.0, gamma))
     profile = _blast_profile(sim, edges)
     fine = np.linspace(0.0, 0.5, 500)
     rho_exact = sedov.sedov_profile(fine, times[-1], 1.0, 1.0, gamma)[0]
@@ -107,9 +112,11 @@ def sedov_blast(outdir, quick):
     t_fine = np.linspace(0.005, 0.052, 100)
     right.plot(t_fine, [sedov.sedov_radius(1.0, 1.0, t, gamma) for t in t_fine], "k-", lw=0.9,
                label=r"$R = 1.152\,(E t^2/\rho)^{1/5}$")
-    right.plot(times, radii, "o", color="tab:blue", ms=4, label="SPH density peak")
-    worst = max(abs(r / sedov.sedov_radius(1.0, 1.0, t, gamma) - 1) for t, r in zip(times, radii))
-    right.set(xlabel="t [s]", ylabel="shock radius [cm]", title=f"largest radius error {100 * worst:.1f}%")
+    right.plot(times, moved, "o", color="tab:blue", ms=4, label="SPH, from the displaced mass")
+    right.plot(times, radii, "x", color="tab:orange", ms=4, label="SPH density peak")
+    worst = max(abs(r / sedov.sedov_radius(1.0, 1.0, t, gamma) - 1) for t, r in zip(times, moved))
+    right.set(xlabel="t [s]", ylabel="shock radius [cm]",
+              title=f"largest error of the displacement radius {100 * worst:.1f}%")
     right.legend(fontsize=7)
     fig.suptitle("Sedov-Taylor blast, E = 1 erg in gas of 1 g cm$^{-3}$, $\\gamma$ = 5/3", fontsize=9)
     return _save(fig, outdir / "sedov.png")
