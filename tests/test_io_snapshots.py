@@ -12,6 +12,7 @@ import netCDF4
 import numpy as np
 import pytest
 
+from diskjet.io import snapshots
 from diskjet.io.snapshots import (
     SCALAR,
     VECTOR,
@@ -170,6 +171,54 @@ def test_missing_particle_leaves_fill_values(tmp_path):
     assert set(first) == set(VARIABLES) | {"time"}
     with pytest.raises(IndexError):
         read_snapshot(path, 2)
+
+
+def test_written_in_chunks_reads_back_the_values(tmp_path, monkeypatch):
+    # 40 ids in chunks of 7, 33 present in a shuffled order: every chunk is gathered from scattered rows
+    monkeypatch.setattr(snapshots, "CHUNK_PARTICLES", 7)
+    n = 40
+    rng = np.random.default_rng(3)
+    ids = rng.permutation(n)[:33]
+    position = rng.normal(size=(33, 3)) * 50.0
+    density_si = rng.lognormal(size=33) * 1e-9  # kg m^-3; the file's unit is g cm^-3 (factor 1e-3)
+    variables = {"position": dict(kind=VECTOR, units="AU", long_name="position"),
+                 "density": dict(kind=SCALAR, units="g / cm3", long_name="density", dtype="f4"),
+                 "id": dict(kind=SCALAR, units="1", long_name="id", dtype="i8")}
+    path = tmp_path / "snapshots.nc"
+    with SnapshotWriter(path, n, variables, "yr", ATTRS) as w:
+        w.write(0.5, ids, {"position": position, "density": density_si, "id": ids}, scale={"density": 1e-3})
+    with netCDF4.Dataset(path) as nc:
+        assert nc.variables["position"].chunking() == [1, 7, 3] and nc.variables["density"].chunking() == [1, 7]
+    ds = open_snapshots(path).isel(snapshot=0)
+    assert ds["position"].dtype == np.float64 and ds["density"].dtype == np.float32
+    # float64 is written to the bit; float32 is the float32 of the scaled value (the cast is the only rounding)
+    np.testing.assert_array_equal(ds["position"].values[ids], position)
+    np.testing.assert_array_equal(ds["density"].values[ids], (density_si * 1e-3).astype(np.float32))
+    np.testing.assert_array_equal(ds["id"].values[ids], ids)
+    absent = np.setdiff1d(np.arange(n), ids)
+    assert np.all(np.isnan(ds["density"].values[absent])) and np.all(ds["id"].values[absent] == -1)
+    assert np.all(np.isnan(ds["position"].values[absent]))
+    # read back as float64 Quantities, in id order, only the particles present
+    snap = read_snapshot(path)
+    order = np.argsort(ids)
+    assert snap["density"].dtype == np.float64 and snap["density"].unit == u.g / u.cm ** 3
+    np.testing.assert_array_equal(snap["density"].value, (density_si[order] * 1e-3).astype(np.float32))
+    np.testing.assert_array_equal(snap["position"].value, position[order])
+
+
+def test_float32_overflow_is_refused_and_the_snapshot_not_counted(tmp_path):
+    variables = dict(VARIABLES, density=dict(kind=SCALAR, units="g / cm3", long_name="density", dtype="f4"))
+    path = tmp_path / "snapshots.nc"
+    with SnapshotWriter(path, N, variables, "yr", ATTRS) as w:
+        data = snapshot_data(0)
+        data["density"] = np.full(N, 1e39)  # finite in float64, beyond float32
+        with pytest.raises(ValueError, match="'density'.*float32"):
+            w.write(0.0, np.arange(N), data)
+        assert w.n_written == 0
+        w.write(1.0, np.arange(N), snapshot_data(0))
+    ds = open_snapshots(path)
+    assert ds["time"].values.tolist() == [1.0]
+    np.testing.assert_array_equal(ds["density"].values[0], snapshot_data(0)["density"].astype(np.float32))
 
 
 def test_refuses_to_overwrite_and_leaves_file_untouched(tmp_path):

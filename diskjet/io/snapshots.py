@@ -15,23 +15,34 @@ Coordinates: ``time(snapshot)`` float64 (``units``, ``long_name``,
 ``"x", "y", "z"``.
 
 Data variables: SCALAR variables are ``(snapshot, particle)``, VECTOR variables
-``(snapshot, particle, axis)``. Each has ``units`` (an astropy-parsable string)
+``(snapshot, particle, axis)``, float64 (``"f8"``), float32 (``"f4"``) or
+int64 (``"i8"``). Each has ``units`` (an astropy-parsable string)
 and ``long_name`` (and ``coordinates = "time"``, so that xarray shows
 ``time`` as a coordinate along ``snapshot``). Float variables use ``_FillValue = NaN``, integer variables
 ``_FillValue = -1``; a particle absent from a snapshot (e.g. accreted) keeps
 fill values in its column. Data variables are zlib-compressed (level 1) and
-chunked by one snapshot.
+chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
+
+Writing
+-------
+:meth:`SnapshotWriter.write` goes through the file one chunk of particle ids
+at a time: each chunk's values are gathered from the caller's arrays (rows in
+the order of its ids), scaled to the file's units and cast to the variable's
+type there, so a snapshot of N particles needs memory for one chunk, not for
+copies of the arrays.
 
 Reading
 -------
 :func:`open_snapshots` returns an in-memory :class:`xarray.Dataset` (times stay
 plain float64 with their ``units`` attribute, fill values stay visible as NaN /
 -1). :func:`quantity` turns a DataArray into an :class:`astropy.units.Quantity`
-and :func:`read_snapshot` returns one snapshot as a dict of Quantities.
+(float64, also for float32 variables) and :func:`read_snapshot` returns one
+snapshot as a dict of Quantities, reading only that snapshot.
 
-The readers take a copy of the file's bytes and decode that copy, so they
-neither wait for nor lock out the process that is writing the file (HDF5 file
-locking would otherwise refuse to open a file that a writer holds open).
+The readers open the file itself, which HDF5's file locking allows only while
+no process writes it; while one does (a running simulation) they take a copy
+of the file's bytes and decode that copy, so they neither wait for nor lock
+out the writer.
 """
 
 from __future__ import annotations
@@ -45,6 +56,7 @@ import numpy as np
 import netCDF4
 import xarray as xr
 import astropy.units as u
+from astropy.units.utils import is_effectively_unity
 
 __all__ = [
     "SCALAR",
@@ -64,8 +76,22 @@ _SNAPSHOT_DIM, _PARTICLE_DIM, _AXIS_DIM = "snapshot", "particle", "axis"
 _TIME_VAR = "time"
 _RESERVED_NAMES = frozenset({_SNAPSHOT_DIM, _PARTICLE_DIM, _AXIS_DIM, _TIME_VAR})
 
-_DTYPES = {"f8": np.dtype("f8"), "i8": np.dtype("i8")}
-_FILL_VALUES = {"f8": np.nan, "i8": -1}
+_DTYPES = {"f8": np.dtype("f8"), "f4": np.dtype("f4"), "i8": np.dtype("i8")}
+_FILL_VALUES = {"f8": np.nan, "f4": np.nan, "i8": -1}
+
+#: most particles in one chunk of a variable: a chunk is compressed and written as a whole (a vector of float64 is
+#: 1.5 MiB), so the writer's and the HDF5 chunk cache's buffers stay small whatever the number of particles
+CHUNK_PARTICLES = 65536
+
+#: HDF5 chunk cache of each variable [bytes]: one chunk (a chunk is written, or read, whole and once); netCDF's
+#: default of 64 MiB per variable kept about 50 MB per snapshot of 1e6 particles resident until the file was closed
+CHUNK_CACHE_BYTES = 2 << 20
+
+
+def _small_chunk_caches(ds):
+    """Give every variable of an open netCDF file a chunk cache of :data:`CHUNK_CACHE_BYTES`."""
+    for var in ds.variables.values():
+        var.set_var_chunk_cache(size=CHUNK_CACHE_BYTES, nelems=61, preemption=1.0)
 _SPEC_KEYS = frozenset({"kind", "units", "long_name", "dtype"})
 
 _COMPRESSION = dict(zlib=True, complevel=1, shuffle=True)
@@ -100,7 +126,7 @@ def _dtype_code(dtype: Any, name: str) -> str:
         if dt == ref:
             return code
     raise ValueError(
-        f"variable {name!r}: dtype must be 'f8' or 'i8', got {dtype!r}"
+        f"variable {name!r}: dtype must be 'f8', 'f4' or 'i8', got {dtype!r}"
     )
 
 
@@ -171,8 +197,8 @@ class SnapshotWriter:
     n_particles : int
         Size of the ``particle`` dimension (particle ids ``0 .. n_particles-1``).
     variables : dict
-        ``name -> dict(kind=SCALAR|VECTOR, units=str, long_name=str, dtype="f8"|"i8")``
-        (``dtype`` defaults to ``"f8"``). SCALAR variables are
+        ``name -> dict(kind=SCALAR|VECTOR, units=str, long_name=str, dtype="f8"|"f4"|"i8")``
+        (``dtype`` defaults to ``"f8"``; ``"f4"`` halves the file of values that are only output). SCALAR variables are
         ``(snapshot, particle)``, VECTOR variables ``(snapshot, particle, axis)``.
     time_units : str
         astropy-parsable unit of the time coordinate (``"s"``, ``"yr"``, ...).
@@ -242,6 +268,7 @@ class SnapshotWriter:
     # -- construction helpers ------------------------------------------------
 
     def _setup(self, ds, path, n_particles, specs, time_units, n_written):
+        _small_chunk_caches(ds)
         self._ds = ds
         self._path = path
         self._n_particles = n_particles
@@ -272,13 +299,14 @@ class SnapshotWriter:
         a.long_name = "cartesian axis"
         a[:] = np.array(AXIS_LABELS, dtype=object)
 
+        block = min(n_particles, CHUNK_PARTICLES)
         for name, spec in specs.items():
             if spec["kind"] == SCALAR:
                 dims = (_SNAPSHOT_DIM, _PARTICLE_DIM)
-                chunks = (1, n_particles)
+                chunks = (1, block)
             else:
                 dims = (_SNAPSHOT_DIM, _PARTICLE_DIM, _AXIS_DIM)
-                chunks = (1, n_particles, len(AXIS_LABELS))
+                chunks = (1, block, len(AXIS_LABELS))
             var = ds.createVariable(
                 name,
                 spec["dtype"],
@@ -406,7 +434,7 @@ class SnapshotWriter:
 
     # -- writing --------------------------------------------------------------
 
-    def write(self, time, ids, data) -> int:
+    def write(self, time, ids, data, scale=None) -> int:
         """Append one snapshot and sync the file.
 
         Parameters
@@ -419,27 +447,59 @@ class SnapshotWriter:
         data : dict
             Every declared variable: ``(n,)`` for SCALAR, ``(n, 3)`` for VECTOR,
             rows in the order of ``ids``. Plain arrays are taken to be in the
-            declared units; Quantities are converted to them.
+            declared units (after the factor ``scale[name]`` where given);
+            Quantities are converted to them.
+        scale : dict, optional
+            ``name -> float``: factors that turn plain arrays into the declared
+            units (e.g. from code units); applied chunk by chunk, so no
+            converted copy of an array is made.
 
         Returns the index of the snapshot written. Nothing is written if any
-        argument is invalid.
+        argument is invalid.  A float32 variable with finite values beyond
+        float32's range (3.4e38 in its units) raises ValueError naming it; that
+        snapshot is then not counted (its time is never set).
         """
         if self._ds is None:
             raise ValueError(f"cannot write to closed snapshot file {str(self._path)!r}")
 
         t = self._as_time(time)
-        ids = self._as_ids(ids)
-        rows = self._as_rows(ids, data)
+        row_of_id = self._rows_of_ids(ids)
+        columns = self._as_columns(row_of_id, data, dict(scale or {}))
 
         index = self._n_written
         ds = self._ds
-        for name, row in rows.items():
-            ds.variables[name][index, ...] = row
+        for name, (values, factor) in columns.items():
+            self._write_variable(ds.variables[name], name, index, row_of_id, values, factor)
         # time last: a snapshot whose time is set was written completely
         ds.variables[_TIME_VAR][index] = t
         ds.sync()
         self._n_written = index + 1
         return index
+
+    def _write_variable(self, var, name, index, row_of_id, values, factor):
+        """One variable of snapshot ``index``, one chunk of particle ids at a time."""
+        spec = self._specs[name]
+        dtype = _DTYPES[spec["dtype"]]
+        tail = () if spec["kind"] == SCALAR else (len(AXIS_LABELS),)
+        block = min(self._n_particles, CHUNK_PARTICLES)
+        buffer = np.empty((block,) + tail, dtype=dtype)
+        for first in range(0, self._n_particles, block):
+            rows = row_of_id[first:first + block]
+            present = rows >= 0
+            out = buffer[:rows.size]
+            out[...] = _FILL_VALUES[spec["dtype"]]
+            chunk = values[rows[present]]
+            if factor is not None:
+                chunk = chunk * factor
+            if dtype == np.float32 and chunk.dtype != np.float32:
+                with np.errstate(over="ignore"):
+                    narrow = chunk.astype(np.float32)
+                if np.count_nonzero(np.isfinite(narrow)) != np.count_nonzero(np.isfinite(chunk)):
+                    raise ValueError(f"variable {name!r} holds values beyond the float32 range (|x| > 3.4e38 "
+                                     f"{spec['units']}); declare it 'f8' or write it in a larger unit")
+                chunk = narrow
+            out[present] = chunk
+            var[index, first:first + rows.size, ...] = out
 
     def _as_time(self, time) -> float:
         if isinstance(time, u.Quantity):
@@ -455,15 +515,16 @@ class SnapshotWriter:
             raise ValueError(f"time must be finite, got {t}")
         return t
 
-    def _as_ids(self, ids) -> np.ndarray:
+    def _rows_of_ids(self, ids) -> np.ndarray:
+        """Row of ``ids`` that holds each particle id of the file, -1 for the ids absent (int64, n_particles)."""
         arr = np.asarray(ids)
         if arr.ndim != 1:
             raise ValueError(f"ids must be a 1-D array, got shape {arr.shape}")
+        row_of_id = np.full(self._n_particles, -1, dtype=np.int64)
         if arr.size == 0:
-            return arr.astype(np.int64)
+            return row_of_id
         if not np.issubdtype(arr.dtype, np.integer):
             raise ValueError(f"ids must be integers, got dtype {arr.dtype}")
-        arr = arr.astype(np.int64)
         if arr.size > self._n_particles:
             raise ValueError(f"{arr.size} ids given but the file has only {self._n_particles} particles")
         lo, hi = arr.min(), arr.max()
@@ -471,15 +532,18 @@ class SnapshotWriter:
             raise ValueError(
                 f"particle ids must lie in [0, {self._n_particles - 1}], got range [{lo}, {hi}]"
             )
-        if np.unique(arr).size != arr.size:
+        row_of_id[arr] = np.arange(arr.size, dtype=np.int64)
+        if np.count_nonzero(row_of_id >= 0) != arr.size:
             raise ValueError("particle ids must be unique")
-        return arr
+        return row_of_id
 
-    def _as_rows(self, ids, data) -> dict:
+    def _as_columns(self, row_of_id, data, scale) -> dict:
+        """``name -> (array, factor or None)`` of every declared variable, checked; nothing is copied."""
         if not isinstance(data, Mapping):
             raise TypeError(f"data must be a dict name -> array, got {type(data).__name__}")
         missing = [name for name in self._specs if name not in data]
         unknown = [name for name in data if name not in self._specs]
+        unknown += [name for name in scale if name not in self._specs and name not in unknown]
         if missing or unknown:
             parts = []
             if missing:
@@ -488,15 +552,21 @@ class SnapshotWriter:
                 parts.append(f"unknown variables {unknown} (declared: {list(self._specs)})")
             raise KeyError("; ".join(parts))
 
-        n = ids.size
-        rows = {}
+        n = int(np.count_nonzero(row_of_id >= 0))
+        columns = {}
         for name, spec in self._specs.items():
             value = data[name]
+            factor = scale.get(name)
             if isinstance(value, u.Quantity):
+                if factor is not None:
+                    raise ValueError(f"variable {name!r}: a scale applies to plain arrays, got a Quantity")
                 try:
-                    value = value.to_value(self._units[name])
+                    factor = value.unit.to(self._units[name])
                 except u.UnitConversionError as exc:
                     raise ValueError(f"variable {name!r}: {exc}") from None
+                if is_effectively_unity(factor):
+                    factor = None  # as Quantity.to_value: the values as they are
+                value = value.value
             arr = np.asarray(value)
             expected = (n,) if spec["kind"] == SCALAR else (n, len(AXIS_LABELS))
             if arr.shape != expected:
@@ -510,14 +580,14 @@ class SnapshotWriter:
                         raise ValueError(
                             f"variable {name!r} is an integer variable, got dtype {arr.dtype}"
                         )
+                if factor is not None and factor != 1:
+                    raise ValueError(f"variable {name!r} is an integer variable: it takes no scale")
+                factor = None
             elif not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
                 if arr.size:
                     raise ValueError(f"variable {name!r} must be real-valued, got dtype {arr.dtype}")
-            full_shape = (self._n_particles,) + expected[1:]
-            row = np.full(full_shape, _FILL_VALUES[spec["dtype"]], dtype=_DTYPES[spec["dtype"]])
-            row[ids] = arr
-            rows[name] = row
-        return rows
+            columns[name] = (arr, None if factor is None else float(factor))
+        return columns
 
     # -- closing --------------------------------------------------------------
 
@@ -564,11 +634,29 @@ def _read_consistent_bytes(path: Path) -> bytes:
     return buf
 
 
-def load_dataset(path, select=None) -> xr.Dataset:
-    """A netCDF file read whole into memory as an xarray Dataset, raw (fill values kept, no unit handling).
+def _decode(nc, select):
+    """The Dataset of an open netCDF file, raw (``select`` applied), loaded into memory."""
+    _small_chunk_caches(nc)
+    store = xr.backends.NetCDF4DataStore(nc)
+    with xr.open_dataset(
+        store,
+        decode_times=False,
+        decode_timedelta=False,
+        mask_and_scale=False,
+    ) as ds:
+        if select is not None:
+            ds = select(ds)
+        return ds.load()
 
-    The bytes are read until two reads agree, so a file that a running
-    simulation is appending to is never seen half-written.
+
+def load_dataset(path, select=None) -> xr.Dataset:
+    """A netCDF file read into memory as an xarray Dataset, raw (fill values kept, no unit handling).
+
+    The file is opened directly, so only what ``select`` keeps is read, unless
+    a process is writing it (HDF5's file locking then refuses the open): its
+    bytes are then read until two reads agree, so that a file a running
+    simulation is appending to is never seen half-written, and decoded from
+    memory.
 
     Parameters
     ----------
@@ -580,6 +668,16 @@ def load_dataset(path, select=None) -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"snapshot file {str(path)!r} does not exist")
+    try:
+        nc = netCDF4.Dataset(str(path), mode="r")
+    except OSError:
+        pass  # most likely a writer holds the file
+    else:
+        try:
+            return _decode(nc, select)
+        finally:
+            if nc.isopen():
+                nc.close()
     last_exc: Exception | None = None
     for _ in range(_READ_ATTEMPTS):
         buf = _read_consistent_bytes(path)
@@ -591,16 +689,7 @@ def load_dataset(path, select=None) -> xr.Dataset:
             _time.sleep(_READ_RETRY_DELAY_S)
             continue
         try:
-            store = xr.backends.NetCDF4DataStore(nc)
-            with xr.open_dataset(
-                store,
-                decode_times=False,
-                decode_timedelta=False,
-                mask_and_scale=False,
-            ) as ds:
-                if select is not None:
-                    ds = select(ds)
-                return ds.load()
+            return _decode(nc, select)
         finally:
             if nc.isopen():
                 nc.close()
@@ -622,7 +711,8 @@ def open_snapshots(path) -> xr.Dataset:
 def quantity(data_array) -> u.Quantity:
     """The values of a DataArray as an astropy Quantity in its ``units`` attribute.
 
-    Integer arrays keep their integer dtype. Raises ValueError naming the
+    Integer arrays keep their integer dtype; float arrays are float64 (a
+    float32 variable's values exactly, widened). Raises ValueError naming the
     variable if it has no (parsable) ``units`` attribute.
     """
     name = getattr(data_array, "name", None)
@@ -633,7 +723,7 @@ def quantity(data_array) -> u.Quantity:
     values = np.asarray(data_array.values)
     if np.issubdtype(values.dtype, np.integer):
         return u.Quantity(values, unit, dtype=values.dtype)
-    return u.Quantity(values, unit)
+    return u.Quantity(values, unit, dtype=np.float64)
 
 
 def _present_mask(snap: xr.Dataset, names: list[str]) -> np.ndarray:
