@@ -7,12 +7,18 @@ uses three things from here:
   step in progress is finished, a checkpoint of that state is written, the
   files are closed, and :class:`RunInterrupted` reaches the caller (a second
   signal stops at once; the checkpoint of the last output is then intact).
-- :class:`LastGoodState` keeps an in-memory copy of the complete state after
-  every step that passed the guards of :class:`diskjet.Simulation` (finite
-  values, no time-step collapse).  When a step fails, the copy is put back and
-  written as the checkpoint, so ``OUTDIR/checkpoint.npz`` holds the state just
-  before the failing step, not only the last output.  The copy costs one
-  ``memcpy`` of the state per step (about 25 float64 per particle).
+- :class:`LastGoodStep` records, after every step that passed the guards of
+  :class:`diskjet.Simulation` (finite values, no time-step collapse), where
+  that good state lies: its time and counters, and how many good moments
+  (steps and diagnostics rows) came since the last checkpoint.  When a step
+  fails, the run rebuilds the state of the last good moment from that
+  checkpoint by repeating the steps after it (the run is deterministic) and
+  writes it as the checkpoint, so ``OUTDIR/checkpoint.npz`` holds the state
+  just before the failing step, not only the last output.  A successful run
+  keeps no second copy of its state: the rebuilding costs time (at most one
+  output interval) only after a failure.  :class:`LastGoodState`, an
+  in-memory copy of the complete state, is the alternative for scripts that
+  drive a Simulation themselves.
 - :func:`write_failure_report` writes ``OUTDIR/failure.json``: the cause, the
   message, the particles concerned with their state at the failure, and where
   the last good state was checkpointed.
@@ -168,6 +174,62 @@ class StopSignals:
             raise RunInterrupted(self.received)
 
 
+class LastGoodStep:
+    """Where the last good state of a run lies: its time and counters, and the good moments since the last checkpoint.
+
+    A *good moment* is the end of a step that passed the guards, or a
+    diagnostics row (which resets the Simulation's step range).  The run
+    calls :meth:`capture` at each and :meth:`checkpointed` after each
+    checkpoint it writes; after a failure, repeating the run from that
+    checkpoint to its :attr:`moments`-th good moment gives the last good
+    state bit for bit (:func:`diskjet.run.run_scene`).  Nothing per particle
+    is kept.
+
+    Parameters
+    ----------
+    sim : diskjet.Simulation
+        Its state is the one just checkpointed.
+
+    Attributes
+    ----------
+    moments : int
+        Good moments since the last checkpoint (0: the checkpoint is the last good state).
+    time_code : float
+        Simulated time of the last good state [code time].
+    steps : int
+        Steps taken by then.
+    particle_updates : int
+        Particle updates by then.
+    wall_time : float
+        Wall-clock seconds of stepping by then [s].
+    """
+
+    def __init__(self, sim):
+        self.moments = 0
+        self._record(sim)
+
+    def _record(self, sim):
+        self.time_code = sim.time_code
+        self.steps = sim.steps_taken
+        self.particle_updates = sim.particle_updates
+        self.wall_time = sim.wall_time
+
+    def capture(self, sim):
+        """A good moment of ``sim`` (call only when its last step passed the guards)."""
+        self.moments += 1
+        self._record(sim)
+
+    def checkpointed(self, sim):
+        """``sim``'s current state was just written as the checkpoint the run continues from."""
+        self.moments = 0
+        self._record(sim)
+
+    def matches(self, sim):
+        """Whether ``sim`` has the time and step count of the last good state (a repeated run must)."""
+        return (sim.time_code == self.time_code and sim.steps_taken == self.steps
+                and sim.particle_updates == self.particle_updates)
+
+
 class LastGoodState:
     """An in-memory copy of a Simulation's complete state, refreshed after every good step.
 
@@ -283,8 +345,8 @@ def write_failure_report(path, error, sim, units_for, checkpoint, good, time_uni
         ``units_for(kind) -> astropy unit`` for the particle state.
     checkpoint : Path
         Where the last good state was (or will be) written.
-    good : LastGoodState
-        The last good state.
+    good : LastGoodStep or LastGoodState
+        Where the last good state lies (its ``time_code`` and ``steps``).
     time_unit : astropy unit
         Unit of the times in the report.
     command : str, optional
@@ -309,8 +371,8 @@ def write_failure_report(path, error, sim, units_for, checkpoint, good, time_uni
             "checkpoint": str(checkpoint),
             "time": [_plain(good.time_code * to_time), time_unit.to_string()],
             "steps_taken": int(good.steps),
-            "what": "the complete state after the last step that passed every guard (kept in memory "
-                    "before each step)",
+            "what": "the complete state after the last step that passed every guard (rebuilt from the "
+                    "last checkpoint by repeating the steps after it: the run is deterministic)",
         },
         "restart": command or f"diskjet run --restart {path.parent}",
         "restart_note": "a restart repeats the failing step exactly (the run is deterministic): use it to "

@@ -15,6 +15,10 @@ from .io.snapshots import SCALAR, VECTOR, SnapshotWriter
 
 SNAPSHOT_FILE = "snapshots.nc"
 
+#: type of the snapshots' float variables: values that are only output (checkpoints keep float64, to the bit), so
+#: single precision (7 digits) halves the file and the memory of reading a snapshot back
+SNAPSHOT_FLOAT = "f4"
+
 #: snapshot variable -> (kind, physical kind of its units, long name); written when the state has it
 SNAPSHOT_VARIABLES = {
     "position": (VECTOR, "length", "particle position"),
@@ -101,23 +105,26 @@ def _variables(sim, scene):
     for name in arrays:
         kind, physical, long_name = SNAPSHOT_VARIABLES[name]
         variables[name] = dict(kind=kind, units=unit_string(output_unit(scene, physical, sim.units)),
-                               long_name=long_name)
+                               long_name=long_name, dtype=SNAPSHOT_FLOAT)
     return variables
 
 
 def write_snapshot(writer, sim, scene):
-    """Append the current state of ``sim`` to an open SnapshotWriter (in the writer's units)."""
+    """Append the current state of ``sim`` to an open SnapshotWriter (in the writer's units).
+
+    The state's code-unit arrays are handed over as they are, with the factor
+    to each variable's unit: the writer scales them a chunk at a time, so no
+    converted copy of the state is made.
+    """
     import astropy.units as u
 
     clock = time.perf_counter()
-    arrays = snapshot_state(sim)
-    data = {"id": sim.state["ids"]}
-    for name, values in arrays.items():
-        physical = SNAPSHOT_VARIABLES[name][1]
-        target = u.Unit(writer.variables[name]["units"])
-        data[name] = sim.units.to_physical(values, physical).to_value(target)
+    data = {"id": sim.state["ids"], **snapshot_state(sim)}
+    variables = writer.variables
+    scale = {name: float(sim.units.unit(SNAPSHOT_VARIABLES[name][1]).to(u.Unit(variables[name]["units"])))
+             for name in data if name != "id"}
     time_unit = u.Unit(writer.time_units)
-    writer.write(float(sim.time.to_value(time_unit)), sim.state["ids"], data)
+    writer.write(float(sim.time.to_value(time_unit)), sim.state["ids"], data, scale=scale)
     sim.profile.lap("io", clock)
 
 
@@ -201,32 +208,113 @@ class DiagnosticsOutput:
         self.writer.close()
 
 
+def _evolve_outputs(sim, scene, first_output, first_row, per, after_step, after_row, after_output, at=None):
+    """Evolve ``sim`` to each remaining output time of ``scene``, in ``per`` rows per output interval.
+
+    ``after_step(sim)`` follows every step, ``after_row(sim)`` (None: no
+    diagnostics) every row's evolution, ``after_output(k)`` the last row of
+    output ``k``; ``at`` (a dict) is kept at the output and row being evolved
+    to.  The run and the repetition of its steps after a failure
+    (:func:`_repeat_to_last_good`) both go through here, so that they take the
+    same steps.
+    """
+    t_end = scene.t_end
+    n_out = scene.run["n_snapshots"]
+    for k in range(first_output, n_out + 1):
+        for j in range(first_row if k == first_output else 1, per + 1):
+            if at is not None:
+                at.update(output=k, row=j)
+            sim.evolve(t_end * ((k - 1) * per + j) / (n_out * per), callback=after_step)
+            if after_row is not None:
+                after_row(sim)
+        after_output(k)
+
+
+class _Reached(Exception):
+    """The repetition of a run reached its last good moment."""
+
+
+def _repeat_to_last_good(sim, scene, checkpoint, good, per, diagnostics):
+    """Put the last good state into ``sim``: rebuilt from ``checkpoint`` by repeating the run's steps after it.
+
+    The run is deterministic (a restart continues bit for bit), so the state
+    after the ``good.moments``-th good moment since the checkpoint is that of
+    the run.  A new Simulation is built from the checkpoint, taken through
+    the same evolutions and diagnostics rows (computed, not written) to that
+    moment, and its state, clock, counters and pieces' state are moved into
+    ``sim``; ``sim.wall_time`` keeps the run's own value.
+
+    Raises
+    ------
+    RuntimeError
+        The repetition did not reach the time and step count of the last good state.
+    """
+    from .io.checkpoint import read_checkpoint, restore
+
+    header, state, pieces = read_checkpoint(checkpoint)
+    again = restore(scene.build(), header, state, pieces)
+    extra = header["extra"]
+    rows_state = dict(extra.get("diagnostic_state") or {})
+    moments = [0]
+
+    def moment(s):
+        moments[0] += 1
+        if moments[0] >= good.moments:
+            raise _Reached
+
+    def row(s):
+        scene.spec.diagnostics(s, scene.parameters, rows_state)  # what a row does to the Simulation
+        moment(s)
+
+    def output(k):
+        raise RuntimeError(f"repeating the run from {checkpoint} reached output {k} before its last good state "
+                           f"(t = {good.time_code} code times, step {good.steps})")
+
+    if good.moments > 0:
+        try:
+            _evolve_outputs(again, scene, extra["next_output"], extra.get("next_row", 1), per, moment,
+                            row if diagnostics is not None else None, output)
+        except _Reached:
+            pass
+    if not good.matches(again):
+        raise RuntimeError(f"repeating the run from {checkpoint} gave t = {again.time_code} code times after "
+                           f"{again.steps_taken} steps, not the last good state's t = {good.time_code} after "
+                           f"{good.steps}: the run is not deterministic")
+    sim.replace_state(dict(again.state))
+    sim.restore_progress(again.time_code, again.integrator.next_step(), again.initialised, again.steps_taken,
+                         again.particle_updates, good.wall_time, list(again.step_range))
+    for piece, other in zip(sim.pieces, again.pieces):
+        piece.restore_state(sim, {key: np.array(value, copy=True)
+                                  for key, value in other.checkpoint_state(again).items()})
+
+
 def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=None, first_row=1, stop=None):
     """Evolve to each remaining output time: checkpoint, then snapshot (so a crash between loses nothing).
 
     With diagnostics, ``diagnostics_per_snapshot`` rows are written per snapshot interval.
     ``first_row`` is the row of the interval ending at output ``first_output`` to
     evolve to first (a run stopped inside an interval continues there).
+    ``OUTDIR/checkpoint.npz`` must hold the current state of ``sim``.
 
-    After every step that passes the Simulation's guards the state is copied
-    (:class:`diskjet.interrupt.LastGoodState`).  A step that fails puts that
-    copy back, checkpoints it and writes ``OUTDIR/failure.json``
-    (:class:`diskjet.interrupt.RunFailure`); a signal caught by ``stop`` (a
-    :class:`diskjet.interrupt.StopSignals`) ends the run after the step in
+    After every step that passes the Simulation's guards, and every
+    diagnostics row, the run records where that good state lies
+    (:class:`diskjet.interrupt.LastGoodStep`: no copy of the state).  A step
+    that fails writes ``OUTDIR/failure.json``, rebuilds the last good state
+    from the checkpoint by repeating the steps after it, checkpoints it and
+    raises :class:`diskjet.interrupt.RunFailure`; a signal caught by ``stop``
+    (a :class:`diskjet.interrupt.StopSignals`) ends the run after the step in
     progress with a checkpoint of it (:class:`diskjet.interrupt.RunInterrupted`).
     Either checkpoint continues with :func:`restart_run`.
     """
-    from .interrupt import FAILURE_FILE, LastGoodState, RunFailure, RunInterrupted, write_failure_report
+    from .interrupt import FAILURE_FILE, LastGoodStep, RunFailure, RunInterrupted, write_failure_report
     from .io.checkpoint import write_checkpoint
     from .errors import SimulationError
 
     time_unit = output_unit(scene, "time", sim.units)
-    t_end = scene.t_end
-    n_out = scene.run["n_snapshots"]
     per = scene.run["diagnostics_per_snapshot"] if diagnostics is not None else 1
-    bar = _progress(progress, float(t_end.to_value(time_unit)), time_unit.to_string())
+    bar = _progress(progress, float(scene.t_end.to_value(time_unit)), time_unit.to_string())
     checkpoint = outdir / CHECKPOINT_FILE
-    good = LastGoodState(sim)
+    good = LastGoodStep(sim)
     at = {"output": first_output, "row": first_row}  # the output and row being evolved to
 
     def show(s):
@@ -236,13 +324,15 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
         bar.update(0)
 
     def after_step(s):
-        clock = time.perf_counter()
         good.capture(s)  # the step passed the guards
-        s.profile.lap("guards", clock)
         if bar is not None:
             show(s)
         if stop is not None:
             stop.check()
+
+    def after_row(s):
+        diagnostics.write(s)
+        good.capture(s)  # a row resets the step range
 
     def bookkeeping(next_output, next_row):
         extra = {"next_output": next_output, "next_row": next_row}
@@ -250,19 +340,14 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
             extra.update(diagnostic_rows=diagnostics.writer.n_written, diagnostic_state=diagnostics.state)
         return extra
 
+    def after_output(k):
+        write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(), extra=bookkeeping(k + 1, 1))
+        good.checkpointed(sim)
+        write_snapshot(writer, sim, scene)
+
     try:
-        for k in range(first_output, n_out + 1):
-            for j in range(first_row if k == first_output else 1, per + 1):
-                at.update(output=k, row=j)
-                sim.evolve(t_end * ((k - 1) * per + j) / (n_out * per), callback=after_step)
-                if diagnostics is not None and j < per:
-                    diagnostics.write(sim)
-                    good.capture(sim)  # a row resets the step range
-            if diagnostics is not None:
-                diagnostics.write(sim)
-                good.capture(sim)
-            write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(), extra=bookkeeping(k + 1, 1))
-            write_snapshot(writer, sim, scene)
+        _evolve_outputs(sim, scene, first_output, first_row, per, after_step,
+                        after_row if diagnostics is not None else None, after_output, at)
     except RunInterrupted as interrupted:
         # the step in progress was completed: its state is the checkpoint
         write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(),
@@ -274,7 +359,10 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
         report = outdir / FAILURE_FILE
         write_failure_report(report, error, sim, lambda kind: output_unit(scene, kind, sim.units), checkpoint,
                              good, time_unit)
-        good.restore(sim)
+        if bar is not None:
+            bar.close()
+            bar = None
+        _repeat_to_last_good(sim, scene, checkpoint, good, per, diagnostics)
         write_checkpoint(sim, checkpoint, scene_text=scene.resolved_text(), extra=bookkeeping(at["output"], at["row"]))
         raise RunFailure(error, report, checkpoint, sim.time.to(time_unit), sim.steps_taken) from error
     finally:
