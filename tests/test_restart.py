@@ -105,3 +105,32 @@ def test_disk_diagnostics_window_survives_a_restart(tmp_path, monkeypatch):
     for name in a.data_vars:
         if name not in ("wall_time", "particle_updates_per_second"):  # wall-clock times
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_checkpoint_written_in_pieces_reads_back_bit_for_bit(tmp_path, monkeypatch):
+    import diskjet.io.checkpoint as checkpoint
+
+    # pieces of 1000 bytes: every state array of the tube goes out in several of them
+    monkeypatch.setattr(checkpoint, "CHUNK_BYTES", 1000)
+    scene = load_scene("shock_tube", overrides=OVERRIDES)
+    sim = scene.build()
+    sim.evolve(0.02 * scene.t_end.unit)
+    sim.save_checkpoint(tmp_path / "c.npz", scene_text=scene.resolved_text())
+    header, state, pieces = checkpoint.read_checkpoint(tmp_path / "c.npz")
+    assert set(state) == set(sim.state)
+    for name, values in sim.state.items():
+        assert state[name].dtype == values.dtype and state[name].shape == values.shape, name
+        assert np.array_equal(state[name], values), name
+    # the same file numpy.savez writes, array for array
+    np.savez(tmp_path / "numpy.npz", **{f"state/{k}": v for k, v in sim.state.items()})
+    with np.load(tmp_path / "numpy.npz") as reference, np.load(tmp_path / "c.npz") as written:
+        for key in reference.files:
+            assert written[key].tobytes() == reference[key].tobytes() and written[key].dtype == reference[key].dtype
+    assert header["steps_taken"] == sim.steps_taken == checkpoint.read_checkpoint_header(tmp_path / "c.npz")[
+        "steps_taken"]
+    # and the run continues from it bit for bit
+    restored = diskjet.from_checkpoint(tmp_path / "c.npz")
+    sim.evolve(0.04 * scene.t_end.unit)
+    restored.evolve(0.04 * scene.t_end.unit)
+    for name in sim.state:
+        assert np.array_equal(sim.state[name], restored.state[name]), name

@@ -57,11 +57,61 @@ def write_checkpoint(sim, path, scene_text=None, extra=None):
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as handle:
-        np.savez(handle, **arrays)
+        _savez_chunked(handle, arrays)
         handle.flush()
         os.fsync(handle.fileno())
     os.replace(tmp, path)
     sim.profile.lap("io", clock)
+
+
+#: bytes of an array written at a time into a checkpoint (numpy's own savez copies 16 MiB pieces)
+CHUNK_BYTES = 1 << 20
+
+
+def _savez_chunked(handle, arrays):
+    """``numpy.savez(handle, **arrays)``, with each array's bytes written from the array itself.
+
+    Every entry is the ``.npy`` file ``numpy.save`` writes (a version 1.0
+    header, then the raw bytes in C order), stored uncompressed in a zip file
+    as ``savez`` does, so ``numpy.load`` reads it back bit for bit; the bytes
+    go out in :data:`CHUNK_BYTES` pieces of a view of the array, so writing a
+    checkpoint of N particles makes no copy of a state array.
+    """
+    import zipfile
+
+    with zipfile.ZipFile(handle, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as archive:
+        for key, value in arrays.items():
+            value = np.asarray(value)
+            if not value.flags.c_contiguous:
+                value = np.array(value, order="C")  # the state's arrays are contiguous: no copy of them
+            with archive.open(key + ".npy", "w", force_zip64=True) as entry:
+                if value.dtype.kind not in "biuf":  # text or objects a piece may keep: numpy's own writer
+                    np.lib.format.write_array(entry, value, allow_pickle=False)
+                    continue
+                np.lib.format.write_array_header_1_0(entry, np.lib.format.header_data_from_array_1_0(value))
+                raw = memoryview(value.reshape(-1)).cast("B")
+                for first in range(0, raw.nbytes, CHUNK_BYTES):
+                    entry.write(raw[first:first + CHUNK_BYTES])
+
+
+def read_checkpoint_header(path):
+    """The JSON header of a checkpoint (time, step counters, wall time, scene ...), without reading its arrays.
+
+    Raises
+    ------
+    FileNotFoundError
+        There is no file at ``path``.
+    ValueError
+        The file is not a diskjet checkpoint.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    with np.load(path) as data:
+        header = json.loads(bytes(data["header"]).decode())
+    if header.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a diskjet checkpoint (format {header.get('format')!r})")
+    return header
 
 
 def read_checkpoint(path):
@@ -98,7 +148,8 @@ def restore(sim, header, state, pieces):
     if header.get("time_steps", "global") != steps:
         raise ValueError(f"the checkpoint was written with {header.get('time_steps', 'global')} time steps, this "
                          f"simulation uses {steps} time steps (TimeStepping(block=...) must be the same)")
-    sim.replace_state({name: np.array(values) for name, values in state.items()})
+    # the arrays read are the simulation's from now on (a copy would hold the state twice)
+    sim.replace_state({name: np.ascontiguousarray(values) for name, values in state.items()})
     low, high = header.get("step_range", [None, 0.0])
     sim.restore_progress(header["time"], header["dt_next"], header["initialised"], header["steps_taken"],
                          header["particle_updates"], header["wall_time"], [np.inf if low is None else low, high])
