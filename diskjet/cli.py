@@ -1,5 +1,6 @@
 """The ``diskjet`` command: run scenes, list them, check gravity against REBOUND."""
 import argparse
+import gc
 import sys
 from pathlib import Path
 import textwrap
@@ -8,9 +9,11 @@ from ._version import __version__
 
 
 def _cmd_run(args):
+    from .allocator import return_freed_memory
     from .run import restart_run, run_scene
     from .scenes import load_scene
 
+    return_freed_memory()
     if args.restart:
         if args.scene or args.set or args.output or args.from_phantom:
             raise ValueError("--restart OUTDIR continues a run as it was set up; give no scene, -o or --set with it")
@@ -35,6 +38,11 @@ def _cmd_run(args):
           f"{sim.particle_updates / max(sim.wall_time, 1e-9):.3g} particle updates/s; wrote {result.snapshots}")
     print("time per pass:")
     print(result.profile_table())
+    # the figures read the files: the simulation's memory goes back before they are drawn (its integrator and
+    # pieces refer back to it, so the cycle collector frees it)
+    del sim
+    result.simulation = None
+    gc.collect()
     if not args.no_plots:
         from .plot import plot_run
 
