@@ -127,6 +127,7 @@ class Simulation:
             raise TypeError(f"timestepping must be diskjet.TimeStepping or None, got {self.timestepping!r}")
 
         self._state = State(particles.to_units(self.units))
+        del particles  # a caller's temporary initial conditions are freed before the pieces allocate their arrays
         self.n = self._state.n
         self._next_id = int(self._state["ids"].max()) + 1 if self.n else 0
         self._time = 0.0
@@ -143,7 +144,6 @@ class Simulation:
         self.evaluation = None
         self._active = np.arange(self.n, dtype=np.int64)
         self._active_mask = None
-        self._scratch = {}
         self._stepping = False  # inside a step of the integrator (pieces' hooks run)
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
@@ -280,25 +280,23 @@ class Simulation:
     def reorder(self):
         """Sort every per-particle array along the Morton curve; return (and keep as ``sort_keys``) the keys."""
         s = self._state
+        self.sort_keys = None  # the last sort's keys go before the new ones are made
         order, keys = sort_order(s["position"])
+        # one work array for every permutation, freed when they are done (the tree built next needs the room):
+        # (N, 3) for the vectors, its first N values for the scalars, as float64 or int64
+        vector = np.empty((self.n, 3))
+        scalar = vector.reshape(-1)[:self.n]
         for name, values in s.items():
             if values.ndim == 2 and values.shape[1] != 3:
                 values[...] = values[order]  # e.g. one column triple per sink (block steps)
             elif values.ndim == 2:
-                core_integrate.permute_vector(values, order, self._scratch_array("vector", (3,), np.float64))
+                core_integrate.permute_vector(values, order, vector)
             elif values.dtype == np.int64:
-                core_integrate.permute_scalar(values, order, self._scratch_array("int", (), np.int64))
+                core_integrate.permute_scalar(values, order, scalar.view(np.int64))
             else:
-                core_integrate.permute_scalar(values, order, self._scratch_array("scalar", (), np.float64))
+                core_integrate.permute_scalar(values, order, scalar)
         self.sort_keys = keys
         return keys
-
-    def _scratch_array(self, name, shape, dtype):
-        # work arrays of the reorder, kept between calls while N stays the same
-        array = self._scratch.get(name)
-        if array is None or array.shape[0] != self.n:
-            array = self._scratch[name] = np.empty((self.n,) + shape, dtype=dtype)
-        return array
 
     def remove_particles(self, remove):
         """Drop the particles where the boolean (N,) mask ``remove`` is True from every state array.

@@ -78,14 +78,25 @@ def _highest_bit(x):
 
 
 @njit(cache=True)
+def _grown(array, size):
+    # a longer copy of array (its first array.size values)
+    out = np.empty(size, dtype=array.dtype)
+    out[:array.size] = array
+    return out
+
+
+@njit(cache=True)
 def build_nodes(keys, leaf_size):
     """Node ranges of the octree over sorted Morton keys.
 
-    Returns ``(start, count, next, n_nodes)``; arrays are sized 2N + 1 and only
-    the first ``n_nodes`` entries are meaningful.
+    Returns ``(start, count, next)``, one entry per node in depth-first
+    pre-order.  The work arrays start at four times the usual node count
+    (``2 N / leaf_size``) and double when a strongly clustered set needs more
+    (never beyond the bound ``2 N + 1``), so a build of N particles does not
+    hold 2N + 1 entries of each.
     """
     n = keys.size
-    cap = 2 * n + 1
+    cap = min(2 * n + 1, 4 * (n // leaf_size) + 64)
     start = np.empty(cap, dtype=np.int64)
     count = np.empty(cap, dtype=np.int64)
     parent = np.empty(cap, dtype=np.int64)
@@ -105,6 +116,9 @@ def build_nodes(keys, leaf_size):
         s = stack_s[top]
         e = stack_e[top]
         node = n_nodes
+        if node == cap:
+            cap = min(2 * n + 1, 2 * cap)
+            start, count, parent = _grown(start, cap), _grown(count, cap), _grown(parent, cap)
         n_nodes += 1
         start[node] = s
         count[node] = e - s

@@ -94,11 +94,11 @@ class SPHPasses:
         self.no_energy = np.zeros(1)
         self.no_zeta = np.zeros(0)  # no self-gravity grad-h term: the density pass skips it
         self.all_particles = np.zeros(0, dtype=np.bool_)  # the passes' "every particle" mask
-        self.timesteps = np.empty(n)
+        self.timesteps = np.empty(0)  # global steps' per-particle steps, made by the first timestep()
 
     def resized(self, sim):
         """Work arrays follow the number of particles."""
-        self.timesteps = np.empty(sim.n)
+        self.timesteps = np.empty(0)
 
     # ------------------------------------------------------------ the passes
     def build_tree(self, sim):
@@ -244,9 +244,11 @@ class SPHPasses:
 
     def timestep(self, sim):
         """The shortest of the active particles' Courant and force steps [code time] (inf with no particle)."""
+        if self.timesteps.size != sim.n:
+            self.timesteps = np.empty(sim.n)
         self.particle_timestep(sim, self.timesteps)
         return float(self.timesteps.min()) if sim.n else np.inf
 
     def limiting_row(self, sim):
-        """Row of the particle with the shortest step of the last :meth:`timestep` (None with no particle)."""
-        return int(np.argmin(self.timesteps)) if sim.n else None
+        """Row of the particle with the shortest step of the last :meth:`timestep` (None with no particle, or none computed)."""
+        return int(np.argmin(self.timesteps)) if sim.n and self.timesteps.size == sim.n else None

@@ -41,6 +41,7 @@ scene is a quiet viscous disk.
 """
 import warnings
 
+import astropy.units as u
 import numpy as np
 
 from ..diagnostics import disk_row
@@ -267,10 +268,14 @@ def build_accretion_disk(values, units, timestepping=None):
                 * units.unit("specific_energy")
         if moving:
             vel = vel + boost
-        particles = Particles(position=pos * L, velocity=vel * V, mass=mass * M, charge_to_mass=charge,
+        # Quantities on the arrays themselves (no copies): Particles copies them once, and they are freed before
+        # the Simulation allocates its state
+        particles = Particles(position=u.Quantity(pos, L, copy=False), velocity=u.Quantity(vel, V, copy=False),
+                              mass=u.Quantity(mass, M, copy=False), charge_to_mass=charge,
                               internal_energy=energy, units=units)
         central_mass = CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"],
                                    velocity=values["star_velocity"] if moving else None)
+        del pos, vel, mass, gas_position
     else:
         if values["cooling_beta"] > 0:
             raise ValueError(f"accretion_disk.cooling_beta ({values['cooling_beta']}) starts the scene's own disk on "
@@ -278,7 +283,10 @@ def build_accretion_disk(values, units, timestepping=None):
                              f"cooling_beta = 0")
         particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
     hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
-    sim = Simulation(particles, units=units, hydro=hydro, timestepping=timestepping, central_mass=central_mass,
+    # handed over as the only reference, so that the Simulation frees them as soon as it has copied them
+    handover = [particles]
+    del particles
+    sim = Simulation(handover.pop(), units=units, hydro=hydro, timestepping=timestepping, central_mass=central_mass,
                      field=(Lorentz(field, gyration_factor=gyration_factor, centre=values["field_centre"])
                             if field is not None else None),
                      self_gravity=SelfGravity() if values["self_gravity"] else None,
