@@ -13,7 +13,10 @@ Families (each a module; ``--only`` picks some):
   against N and wall time;
 - ``scaling`` (:mod:`diskjet.bench.scaling`): disk step time against N and
   threads, peak memory per particle;
-- ``startup``: time from process start to the first step, twice.
+- ``startup``: time from process start to the first step, twice;
+- ``phantom_disc`` (:mod:`diskjet.bench.phantom`): Phantom's default disc as
+  a whole ``diskjet run`` at N = 1e5 and 1e6: wall time, peak memory and
+  update rate against the targets, with Phantom's figures on the same disc.
 
 Output: ``OUTDIR/benchmarks.md`` (tables, targets, load averages, the command)
 and PNG figures beside it; ``OUTDIR`` is ``docs/performance`` by default.
@@ -43,6 +46,8 @@ _SIZES = {
     "scaling_sizes": ("--scaling-sizes", float, "particle numbers of the step-time and memory scaling"),
     "self_gravity_sizes": ("--self-gravity-sizes", float, "particle numbers of the step with tree self-gravity"),
     "threads": ("--threads", int, "Numba thread counts of the scaling and gravity timings"),
+    "phantom_sizes": ("--phantom-sizes", float, "particle numbers of the whole runs of Phantom's default disc"),
+    "phantom_t_end": ("--phantom-t-end", float, "their simulated times [yr] (one per size, or one for all)"),
 }
 
 
@@ -71,6 +76,8 @@ def add_arguments(parser):
     parser.add_argument("--pysph-python", help="Python interpreter that has PySPH (default: this one)")
     parser.add_argument("--pysph-timeout", type=float, help="longest a PySPH run may take [s]")
     parser.add_argument("--startup-scene", help="scene of the time-to-first-step measurement (default accretion_disk)")
+    parser.add_argument("--phantom-repeats", type=int, help="runs per size of Phantom's disc (the median is kept)")
+    parser.add_argument("--phantom-threads", type=int, help="Numba threads of the runs of Phantom's disc")
     parser.add_argument("--cache", choices=("cold", "warm"),
                         help="time to first step from an empty Numba cache (cold; default of the full suite) or "
                              "from the existing one (warm; default of --quick)")
@@ -90,16 +97,18 @@ def config_from_args(args):
     base = QUICK if args.quick else FULL
     changes = {name: tuple(int(v) if kind is float else v for v in getattr(args, name))
                for name, (_, kind, _) in _SIZES.items() if getattr(args, name) is not None}
-    if "thetas" in changes:
-        changes["thetas"] = tuple(args.thetas)
+    for name in ("thetas", "phantom_t_end"):  # fractional values
+        if name in changes:
+            changes[name] = tuple(getattr(args, name))
     for name in ("repeats", "run_repeats", "sod_t_end", "disk_orbits", "kepler_orbits", "three_body_periods",
-                 "pysph_python", "pysph_timeout", "rebound_max_n", "direct_max_n", "startup_scene"):
+                 "pysph_python", "pysph_timeout", "rebound_max_n", "direct_max_n", "startup_scene",
+                 "phantom_repeats", "phantom_threads"):
         changes[name] = getattr(args, name)
     if args.only:
         changes["families"] = tuple(f for f in FAMILIES if f in args.only)
     if args.cache:
         changes["cold_cache"] = args.cache == "cold"
-    for name in ("repeats", "run_repeats"):
+    for name in ("repeats", "run_repeats", "phantom_repeats", "phantom_threads"):
         if changes.get(name) is not None and changes[name] < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be at least 1, got {changes[name]}")
     if "threads" in changes and (not changes["threads"] or min(changes["threads"]) < 1):
@@ -111,7 +120,8 @@ _SCALARS = {"repeats": "--repeats", "run_repeats": "--run-repeats", "sod_t_end":
             "disk_orbits": "--disk-orbits", "kepler_orbits": "--kepler-orbits",
             "three_body_periods": "--three-body-periods", "pysph_python": "--pysph-python",
             "pysph_timeout": "--pysph-timeout", "rebound_max_n": "--rebound-max-n", "direct_max_n": "--direct-max-n",
-            "startup_scene": "--startup-scene"}
+            "startup_scene": "--startup-scene", "phantom_repeats": "--phantom-repeats",
+            "phantom_threads": "--phantom-threads"}
 
 
 def command_line(config, output="docs/performance", prog="python -m diskjet.bench"):
@@ -152,10 +162,11 @@ def command_line(config, output="docs/performance", prog="python -m diskjet.benc
 
 
 def _runner(family):
-    from . import disk, gravity, orbits, scaling, shock
+    from . import disk, gravity, orbits, phantom, scaling, shock
 
     return {"shock_tube": shock.benchmark, "orbits": orbits.benchmark, "gravity": gravity.benchmark,
-            "disk": disk.benchmark, "scaling": scaling.benchmark, "startup": scaling.startup_benchmark}[family]
+            "disk": disk.benchmark, "scaling": scaling.benchmark, "startup": scaling.startup_benchmark,
+            "phantom_disc": phantom.benchmark}[family]
 
 
 def _json_value(value):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 __all__ = ["BenchConfig", "FULL", "QUICK", "FAMILIES"]
 
 #: benchmark families in the order they run
-FAMILIES = ("shock_tube", "orbits", "gravity", "disk", "scaling", "startup")
+FAMILIES = ("shock_tube", "orbits", "gravity", "disk", "scaling", "startup", "phantom_disc")
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,14 @@ class BenchConfig:
     cold_cache : bool
         Start the time-to-first-step pair with an empty Numba cache (first
         run compiles, second loads the cache); otherwise use the existing cache.
+    phantom_sizes : tuple of int
+        Particle numbers of the whole runs of Phantom's default disc (``phantom_disc``).
+    phantom_t_end : tuple of float
+        Their simulated times [yr] (one per size, or one for all): 15.92 yr is Phantom's t = 100.
+    phantom_repeats : int
+        Runs per size; the median is reported.
+    phantom_threads : int
+        ``NUMBA_NUM_THREADS`` of those runs (Phantom's anchors ran on 2).
     """
 
     families: tuple = FAMILIES
@@ -92,6 +100,10 @@ class BenchConfig:
     self_gravity_sizes: tuple = (100_000,)
     startup_scene: str = "accretion_disk"
     cold_cache: bool = True
+    phantom_sizes: tuple = (100_000, 1_000_000)
+    phantom_t_end: tuple = (15.92, 1.592)
+    phantom_repeats: int = 3
+    phantom_threads: int = 2
 
     def replace(self, **changes):
         """A copy with some fields changed (None values are ignored).
@@ -111,4 +123,5 @@ QUICK = BenchConfig(repeats=2, run_repeats=1, sod_sizes=(32, 64), pysph_sizes=(3
                     kepler_orbits=3.0, kepler_steps=(100, 400, 1600), three_body_periods=1.0,
                     three_body_steps=(100, 200, 400), gravity_sizes=(10_000,), thetas=(0.3, 0.5, 0.7),
                     rebound_max_n=10_000, direct_max_n=10_000, disk_sizes=(1000, 2000), disk_orbits=1.0,
-                    scaling_sizes=(10_000, 30_000, 100_000), self_gravity_sizes=(30_000,), cold_cache=False)
+                    scaling_sizes=(10_000, 30_000, 100_000), self_gravity_sizes=(30_000,), cold_cache=False,
+                    phantom_sizes=(100_000,), phantom_t_end=(1.592,), phantom_repeats=1)

@@ -22,6 +22,10 @@ TARGETS = {
     "first_step": ("second run: process start to first completed step", "<= 5 s"),
     "pysph": ("shock tube: particle-update rate against PySPH at equal or smaller L1 error", ">= 10x"),
     "rebound_tree": ("tree gravity against REBOUND's tree at equal or smaller force error", ">= 1x (no slower)"),
+    "phantom_wall_1e5": ("Phantom's default disc, whole `diskjet run`, N = 1e5 to 15.92 yr",
+                         "<= 15 s (Phantom 2026.0.1: 75.8 s, run alone)"),
+    "phantom_wall_1e6": ("the same disc, N = 1e6 to 1.592 yr", "<= 38 s (Phantom: 190 s)"),
+    "phantom_memory": ("the same run: peak resident memory, N = 1e6", "<= 600 MB (Phantom: 366 MB)"),
 }
 
 
@@ -117,6 +121,16 @@ def targets(sections):
         add("rebound_tree", text, "see table", "1 and 2", grav, ok)
     else:
         add("rebound_tree", "-", "-", "-", grav, None)
+    disc = sections.get("phantom_disc")
+    disc_rows = {r["n"]: r for r in disc.results["rows"]} if disc else {}
+    for key, n in (("phantom_wall_1e5", 100_000), ("phantom_wall_1e6", 1_000_000)):
+        r = disc_rows.get(n)
+        judged = r is not None and r["wall_verdict"] in ("met", "not met")
+        add(key, f"{r['seconds']:.1f} s (median of {r['runs']}; t_end {r['t_end']:g} yr)" if r else "-",
+            n if r else "-", r["threads"] if r else "-", disc, (r["wall_verdict"] == "met") if judged else None)
+    r = disc_rows.get(1_000_000)
+    add("phantom_memory", f"{r['peak_bytes'] / 1e6:.0f} MB ({r['bytes_per_particle']:.0f} B/particle)" if r else "-",
+        r["n"] if r else "-", r["threads"] if r else "-", disc, (r["peak_bytes"] <= 600e6) if r else None)
     return rows
 
 
