@@ -7,7 +7,9 @@ environment for that).  Rows the run had not finished (no time yet) are
 dropped.
 
 Every Dataset and DataArray gets a ``diskjet`` accessor once this module is
-imported (``import diskjet`` does it)::
+imported (``import diskjet`` does it) and xarray is, in either order: xarray
+(with pandas, some 40 MiB) is imported only by what reads files, not by a
+run, and the accessors are registered as its import completes::
 
     ds = diskjet.open_run("diskjet-run")
     ds.diskjet.quantity("mass_jet_north")     # Quantity in solMass, one value per row
@@ -15,10 +17,12 @@ imported (``import diskjet`` does it)::
     ds.diskjet.time                           # the time coordinate as a Quantity
     snapshots.diskjet.to_sarracen(-1)         # a snapshot as a sarracen data frame (diskjet[phantom])
 """
+import importlib.abc
+import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from .snapshots import load_dataset, quantity
 
@@ -59,7 +63,6 @@ def open_run(path):
     return ds
 
 
-@xr.register_dataset_accessor("diskjet")
 class DatasetQuantities:
     """``ds.diskjet``: variables of a diskjet file as astropy Quantities."""
 
@@ -96,7 +99,6 @@ class DatasetQuantities:
         return to_sarracen(self._ds, snapshot)
 
 
-@xr.register_dataarray_accessor("diskjet")
 class DataArrayQuantity:
     """``da.diskjet``: a diskjet variable as an astropy Quantity."""
 
@@ -106,3 +108,36 @@ class DataArrayQuantity:
     def quantity(self):
         """The values as a Quantity in the ``units`` attribute."""
         return quantity(self._da)
+
+
+def register_accessors(xarray):
+    """Register ``ds.diskjet`` and ``da.diskjet`` with the imported ``xarray`` module (once)."""
+    if not hasattr(xarray.Dataset, "diskjet"):
+        xarray.register_dataset_accessor("diskjet")(DatasetQuantities)
+    if not hasattr(xarray.DataArray, "diskjet"):
+        xarray.register_dataarray_accessor("diskjet")(DataArrayQuantity)
+
+
+class _AccessorsOnImport(importlib.abc.MetaPathFinder):
+    """Finds xarray as the other finders do, and registers the accessors once its module has run."""
+
+    def find_spec(self, fullname, path, target=None):
+        if fullname != "xarray":
+            return None
+        sys.meta_path.remove(self)  # one import of xarray: the finders below find it
+        spec = importlib.util.find_spec(fullname)
+        if spec is not None and spec.loader is not None and hasattr(spec.loader, "exec_module"):
+            run_module = spec.loader.exec_module
+
+            def exec_module(module):
+                run_module(module)
+                register_accessors(module)
+
+            spec.loader.exec_module = exec_module
+        return spec
+
+
+if "xarray" in sys.modules:
+    register_accessors(sys.modules["xarray"])
+elif not any(isinstance(finder, _AccessorsOnImport) for finder in sys.meta_path):
+    sys.meta_path.insert(0, _AccessorsOnImport())

@@ -2,7 +2,6 @@
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from .layout import COMPLETE, read_manifest, read_record
 
@@ -10,12 +9,16 @@ DIAGNOSTICS_FILE = "diagnostics.nc"
 
 
 def _open_run(path):
+    import xarray as xr
+
     # lazily, as dask arrays; times stay floats in their units (yr, s), like diskjet.open_run
     return xr.open_dataset(path, chunks={}, decode_times=False, decode_timedelta=False)
 
 
 def _missing_like(template):
     """A run's Dataset of NaN shaped like ``template`` (lazy), for a run that is not complete."""
+    import xarray as xr
+
     out = template.copy()
     for name, var in template.data_vars.items():
         out[name] = xr.full_like(var, np.nan, dtype=np.float64)
@@ -23,6 +26,8 @@ def _missing_like(template):
 
 
 def _coordinate(sweep, name, values, dims):
+    import xarray as xr
+
     p = sweep.parameter(name)
     return xr.Variable(dims, np.asarray(values), attrs={"units": p.unit, "long_name": p.doc,
                                                         "sweep_key": p.key})
@@ -58,6 +63,8 @@ def open_sweep(outdir, missing="error"):
         hold is there, with its ``units``; the data are dask arrays read from the
         per-run files when computed.
     """
+    import xarray as xr
+
     if missing not in ("error", "nan"):
         raise ValueError(f"open_sweep: missing must be \"error\" or \"nan\", got {missing!r}")
     outdir = Path(outdir)
