@@ -241,25 +241,36 @@ def output_reference():
     """
     from .diagnostics import FIXED_AXES, PROFILES, VARIABLES
     from .io.snapshots import VECTOR
-    from .run import DIAGNOSTICS_FILE, SNAPSHOT_FILE, SNAPSHOT_VARIABLES
+    import numpy as np
+
+    from .io.snapshots import CHUNK_PARTICLES
+    from .run import DIAGNOSTICS_FILE, SNAPSHOT_FILE, SNAPSHOT_FLOAT, SNAPSHOT_VARIABLES
     from .scenes import SCENES
 
+    float_type = np.dtype(SNAPSHOT_FLOAT).name
     lines = ["(output-snapshots)=", f"## `{SNAPSHOT_FILE}`: particle snapshots", "",
              "Dimensions `snapshot` (unlimited), `particle` (N), `axis` (3). A particle that left the run "
              "(accreted, escaped) keeps fill values (NaN, id -1) in its column.", "",
+             f"The float variables are {float_type} (`diskjet.run.SNAPSHOT_FLOAT`): snapshots are output only, "
+             + ("so single precision (about 7 significant digits, values up to 3.4e38 in the file's unit) keeps "
+                "the file and the memory of reading it back at half; " if float_type == "float32" else "")
+             + "checkpoints (`checkpoint.npz`) hold every value as the run has it, float64, so that a restart "
+             "continues bit for bit. `diskjet.read_snapshot` and `diskjet.io.snapshots.quantity` give float64 "
+             f"Quantities. Each variable is compressed in chunks of one snapshot and at most {CHUNK_PARTICLES} "
+             "particles.", "",
              "### Coordinates", ""]
     rows = []
     for name, (dims, units, meaning) in SNAPSHOT_COORDINATES.items():
         rows.append((f"`{name}`", dims, units, meaning))
     lines += _table(["name", "dimensions", "units", "meaning"], rows)
     lines += ["", "### Variables", ""]
-    rows = [("`id`", SNAPSHOT_ID[0], "", SNAPSHOT_ID[2], "always")]
+    rows = [("`id`", SNAPSHOT_ID[0], "", SNAPSHOT_ID[2], "always", "int64")]
     for name, (kind, physical, long_name) in SNAPSHOT_VARIABLES.items():
         dims = "snapshot, particle, axis" if kind == VECTOR else "snapshot, particle"
         units = _by_scene(lambda scene, physical=physical: snapshot_unit(scene, physical), physical)
         rows.append((f"`{name}`", dims, f"{physical.replace('_', ' ')}: {units}", long_name,
-                     WRITTEN_WHEN.get(name, "always")))
-    lines += _table(["name", "dimensions", "units (scenes)", "meaning", "written for"], rows)
+                     WRITTEN_WHEN.get(name, "always"), float_type))
+    lines += _table(["name", "dimensions", "units (scenes)", "meaning", "written for", "type"], rows)
     with_diagnostics = [name for name, spec in SCENES.items() if spec.diagnostics is not None]
     lines += ["", "(output-diagnostics)=", f"## `{DIAGNOSTICS_FILE}`: the disk and jet time series", "",
               "Written by the scenes with diagnostics (" + ", ".join(f"`{n}`" for n in with_diagnostics) + "), "

@@ -9,7 +9,7 @@ from ._version import __version__
 
 
 def _cmd_run(args):
-    from .allocator import return_freed_memory
+    from .allocator import return_freed_memory, trim
     from .run import restart_run, run_scene
     from .scenes import load_scene
 
@@ -43,6 +43,7 @@ def _cmd_run(args):
     del sim
     result.simulation = None
     gc.collect()
+    trim()
     if not args.no_plots:
         from .plot import plot_run
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from .core.render import column_density_inclined, view_rotation
 from .io.runs import open_run
-from .io.snapshots import open_snapshots, read_snapshot
+from .io.snapshots import read_snapshot, snapshot_times
 
 SNAPSHOT_FILE = "snapshots.nc"
 DIAGNOSTICS_FILE = "diagnostics.nc"
@@ -45,6 +45,11 @@ VELOCITY_UNIT = u.km / u.s
 FACE_ON, EDGE_ON = 0 * u.deg, 90 * u.deg
 #: frames reach this far beyond the extent of 98% of the particles, so the disk's edge is not cut
 MARGIN = 1.15
+#: particles turned and deposited at a time: a map is the sum of its chunks' maps (the deposit is linear in the
+#: particles), so a figure of N particles needs work arrays of a chunk, not of N
+RENDER_CHUNK = 1 << 18
+#: what a column-density figure reads of a snapshot
+MAP_VARIABLES = ("position", "mass", "smoothing_length")
 
 
 def _pyplot():
@@ -85,6 +90,17 @@ def _centre(centre, length):
     return value.to_value(length)
 
 
+def _relative(snap, centre):
+    """Positions about ``centre`` in the file's length unit (the snapshot's own array for the origin: no copy)."""
+    position = snap["position"].value
+    return position if centre is None else position - _centre(centre, snap["position"].unit)
+
+
+def _chunks(n):
+    """Slices of :data:`RENDER_CHUNK` particles over ``n`` (one empty slice for none)."""
+    return [slice(first, first + RENDER_CHUNK) for first in range(0, n, RENDER_CHUNK)] or [slice(0, 0)]
+
+
 def view_frame(position, inclination, half_width=None):
     """Extent ``(u_min, u_max, v_min, v_max)`` of a view that holds the disk and the jets (position's unit).
 
@@ -101,27 +117,40 @@ def view_frame(position, inclination, half_width=None):
         return (-half_width, half_width, -half_width, half_width)
     if position.shape[0] == 0:
         return (-1.0, 1.0, -1.0, 1.0)
-    half = MARGIN * float(np.quantile(np.max(np.abs(position[:, :2]), axis=1), 0.98))
-    turned = position @ view_rotation(inclination).T
-    height = max(MARGIN * float(np.quantile(np.abs(turned[:, 1]), 0.98)), half)
+    rotation = view_rotation(inclination).T
+    across = np.empty(position.shape[0])  # each particle's reach in the face-on view, and up the view
+    up = np.empty(position.shape[0])
+    for rows in _chunks(position.shape[0]):
+        block = position[rows]
+        across[rows] = np.max(np.abs(block[:, :2]), axis=1)
+        up[rows] = np.abs((block @ rotation)[:, 1])
+    half = MARGIN * float(np.quantile(across, 0.98))
+    height = max(MARGIN * float(np.quantile(up, 0.98)), half)
     half = max(half, 0.5 * height)
     return (-half, half, -height, height)
 
 
-def _snapshot_arrays(snap, centre):
-    """Positions about ``centre``, masses, smoothing lengths (the file's units) and the factor to g cm^-2."""
+def _snapshot_arrays(snap):
+    """Masses and smoothing lengths (the file's units) and the factor from mass per length^2 to g cm^-2."""
     length = snap["position"].unit
-    pos = snap["position"].value - _centre(centre, length)
     mass = snap["mass"]
     sigma_factor = float((mass.unit / length ** 2).to(SIGMA_UNIT))
-    return pos, mass.value, snap["smoothing_length"].to_value(length), sigma_factor
+    return mass.value, snap["smoothing_length"].to_value(length), sigma_factor
 
 
 def _render(snap, inclination, extent, n_pixels, centre=None):
-    """Column density [g cm^-2] of a snapshot seen at ``inclination`` (radians) and the map's extent."""
-    pos, mass, h, sigma_factor = _snapshot_arrays(snap, centre)
-    image, extent = column_density_inclined(pos, mass, h, inclination, extent=extent, n_pixels=n_pixels)
-    return image * sigma_factor, extent
+    """Column density [g cm^-2] of a snapshot seen at ``inclination`` (radians) in ``extent``, and the map's extent.
+
+    Drawn :data:`RENDER_CHUNK` particles at a time into one sum.
+    """
+    mass, h, sigma_factor = _snapshot_arrays(snap)
+    position, c = snap["position"].value, _centre(centre, snap["position"].unit)
+    image = None
+    for rows in _chunks(mass.size):
+        part, drawn = column_density_inclined(position[rows] - c, mass[rows], h[rows], inclination, extent=extent,
+                                              n_pixels=n_pixels)
+        image = part if image is None else image + part
+    return image * sigma_factor, drawn
 
 
 def _mean_velocity(snap, inclination, extent, n_cells, floor, centre=None):
@@ -132,13 +161,23 @@ def _mean_velocity(snap, inclination, extent, n_cells, floor, centre=None):
     cells whose column density [g cm^-2] is below ``floor`` (no gas shown)
     are NaN.  Returns the cell centres (u, v) and the two components (n_v, n_u).
     """
-    pos, mass, h, sigma_factor = _snapshot_arrays(snap, centre)
-    turned = snap["velocity"].to_value(VELOCITY_UNIT) @ view_rotation(inclination).T
-    sigma, grid = column_density_inclined(pos, mass, h, inclination, extent=extent, n_pixels=n_cells)
+    mass, h, sigma_factor = _snapshot_arrays(snap)
+    position, c = snap["position"].value, _centre(centre, snap["position"].unit)
+    velocity = snap["velocity"].to_value(VELOCITY_UNIT)
+    rotation = view_rotation(inclination).T
+    sigma = momentum_u = momentum_v = 0.0
+    for rows in _chunks(mass.size):
+        part = position[rows] - c
+        turned = velocity[rows] @ rotation
+        deposit, grid = column_density_inclined(part, mass[rows], h[rows], inclination, extent=extent,
+                                                n_pixels=n_cells)
+        sigma = sigma + deposit
+        momentum_u = momentum_u + column_density_inclined(part, mass[rows] * turned[:, 0], h[rows], inclination,
+                                                          extent=extent, n_pixels=n_cells)[0]
+        momentum_v = momentum_v + column_density_inclined(part, mass[rows] * turned[:, 1], h[rows], inclination,
+                                                          extent=extent, n_pixels=n_cells)[0]
     components = []
-    for k in (0, 1):
-        momentum, _ = column_density_inclined(pos, mass * turned[:, k], h, inclination, extent=extent,
-                                              n_pixels=n_cells)
+    for momentum in (momentum_u, momentum_v):
         with np.errstate(invalid="ignore", divide="ignore"):
             components.append(np.where(sigma * sigma_factor >= floor, momentum / sigma, np.nan))
     cell = (grid[1] - grid[0]) / n_cells
@@ -246,10 +285,10 @@ def plot_column_density(snapshots, path, index=-1, n_pixels=256, half_width=None
         colour scale (face-on: at most :data:`FACE_ON_RANGE`).
     """
     plt = _pyplot()
-    snap = read_snapshot(snapshots, index)
+    snap = read_snapshot(snapshots, index, variables=MAP_VARIABLES + ("velocity",))
     length = snap["position"].unit
     half = None if half_width is None else float(u.Quantity(half_width).to_value(length))
-    pos = snap["position"].value - _centre(centre, length)
+    pos = _relative(snap, centre)
     views = []
     for inclination in (_radians(FACE_ON), _radians(EDGE_ON)):
         image, extent = _render(snap, inclination, view_frame(pos, inclination, half), n_pixels, centre)
@@ -304,10 +343,10 @@ def plot_inclined(snapshots, path, index=-1, inclination=INCLINATION, n_pixels=2
     """
     plt = _pyplot()
     angle = _radians(inclination)
-    snap = read_snapshot(snapshots, index)
+    snap = read_snapshot(snapshots, index, variables=MAP_VARIABLES)
     length = snap["position"].unit
     half = None if half_width is None else float(u.Quantity(half_width).to_value(length))
-    extent = view_frame(snap["position"].value - _centre(centre, length), angle, half)
+    extent = view_frame(_relative(snap, centre), angle, half)
     image, drawn = _render(snap, angle, extent, n_pixels, centre)
     fig, axes = _panel_figure(plt, [_aspect(drawn)], height=6.0)
     ax = axes[0, 0]
@@ -395,15 +434,16 @@ def animate_view(snapshots, path, inclination=EDGE_ON, n_pixels=160, fps=4, dyna
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     angle = _radians(inclination)
-    n = open_snapshots(snapshots).sizes.get("snapshot", 0)
+    n = snapshot_times(snapshots).size
     if n == 0:
         raise ValueError(f"{str(snapshots)!r} holds no snapshot to animate")
-    last = read_snapshot(snapshots, n - 1)
+    last = read_snapshot(snapshots, n - 1, variables=MAP_VARIABLES)
     length = last["position"].unit
-    extent = view_frame(last["position"].value - _centre(centre, length), angle)
+    extent = view_frame(_relative(last, centre), angle)
+    del last
     frames = []
     for k in range(n):
-        snap = read_snapshot(snapshots, k)
+        snap = read_snapshot(snapshots, k, variables=MAP_VARIABLES)
         image, drawn = _render(snap, angle, extent, n_pixels, centre)
         frames.append((image, snap["time"]))
     norm = _norm([image for image, _ in frames], dynamic_range)

@@ -137,6 +137,7 @@ def test_reference_matches_the_files_of_real_runs(real_runs, output_page):
             for name, var in ds.variables.items():
                 assert name in snapshot_rows, f"{scene}: snapshots.nc variable {name!r} is not in the reference"
                 if name in SNAPSHOT_VARIABLES:
+                    assert var.dtype.name == snapshot_rows[name][5], (scene, name)  # the type the page gives
                     assert var.attrs["long_name"] == snapshot_rows[name][3]
                     assert var.attrs["units"] == _units_for(snapshot_rows[name][2], scene), (scene, name)
                     assert ", ".join(var.dims) == snapshot_rows[name][1], (scene, name)

@@ -163,11 +163,12 @@ def test_a_snapshot_file_is_written_exactly(tmp_path):
     np.testing.assert_allclose(again.particles.velocity.to_value(u.km / u.s), snap["velocity"].to_value(u.km / u.s),
                                rtol=1e-15, atol=0)
     np.testing.assert_array_equal(again.particles.ids, snap["id"])
-    # the EOS is read off the snapshot: the scene's c_s = h0 v_K(R0) (R/R0)^-q, q = 0.25
+    # the EOS is read off the snapshot: the scene's c_s = h0 v_K(R0) (R/R0)^-q, q = 0.25, from the file's float32
+    # pressures, densities and positions (each rounded by up to 6e-8): the fit holds to 1e-7 (measured 1.5e-9)
     eos = again.eos
-    assert isinstance(eos, diskjet.LocallyIsothermal) and eos.power_law_index == pytest.approx(0.25, abs=1e-12)
+    assert isinstance(eos, diskjet.LocallyIsothermal) and eos.power_law_index == pytest.approx(0.25, abs=1e-7)
     v_k = np.sqrt(const.G * 1 * u.solMass / u.AU)
-    assert eos.sound_speed.to_value(u.km / u.s) == pytest.approx((0.08 * v_k).to_value(u.km / u.s), rel=1e-9)
+    assert eos.sound_speed.to_value(u.km / u.s) == pytest.approx((0.08 * v_k).to_value(u.km / u.s), rel=1e-7)
     assert again.time.to_value(u.yr) == pytest.approx(0.02, rel=1e-12)
 
 

@@ -204,7 +204,8 @@ def real_run(tmp_path_factory):
 
 def test_jet_speed_of_a_run_is_that_of_its_snapshot(real_run):
     # the last row and the last snapshot are of the same state; the star's position and velocity come from the
-    # checkpoint written at that output.  Conversions between code and file units only: round-off (1e-12)
+    # checkpoint written at that output.  The row is computed from the state, the rest from the snapshot's float32
+    # values (each rounded by up to 6e-8 of itself): means and maxima agree to 1e-6
     import astropy.constants as const
     import astropy.units as u
     import xarray as xr
@@ -227,17 +228,17 @@ def test_jet_speed_of_a_run_is_that_of_its_snapshot(real_run):
     jet = (np.abs(z) > 0.05) & (z * v_z > 0)
     assert jet.sum() > 20  # the premise: surface gas above 0.05 au
     axial = v_z[jet] * np.sign(z[jet])
-    assert float(ds.jet_speed_mean[-1]) == pytest.approx(np.sum(mass[jet] * axial) / mass[jet].sum(), rel=1e-12)
-    assert float(ds.jet_speed_max[-1]) == pytest.approx(axial.max(), rel=1e-12)
+    assert float(ds.jet_speed_mean[-1]) == pytest.approx(np.sum(mass[jet] * axial) / mass[jet].sum(), rel=1e-6)
+    assert float(ds.jet_speed_max[-1]) == pytest.approx(axial.max(), rel=1e-6)
     v_r = (pos[jet, 0] * vel[jet, 0] + pos[jet, 1] * vel[jet, 1]) / np.hypot(pos[jet, 0], pos[jet, 1])
     poloidal = np.sum(mass[jet] * np.hypot(v_r, v_z[jet])) / mass[jet].sum()
-    assert float(ds.jet_poloidal_speed[-1]) == pytest.approx(poloidal, rel=1e-12)
+    assert float(ds.jet_poloidal_speed[-1]) == pytest.approx(poloidal, rel=1e-6)
     # the slabs' half angles are those of diskjet.jet_metrics with its slab 10-20 R_in put at 0.1-0.2 au
     gm = float((const.G * sim.units.to_physical(star.mass_code[0], "mass")).to_value(u.AU * (u.km / u.s) ** 2))
     criteria = jet_criteria_code(pos, vel, mass, 0.01, gm, 0.05)
     for side in ("north", "south"):
         assert criteria.slab_mass[side] > 0  # the premise
-        assert float(ds[f"jet_opening_angle_{side}"][-1]) == pytest.approx(criteria.half_angle_deg[side], rel=1e-12)
+        assert float(ds[f"jet_opening_angle_{side}"][-1]) == pytest.approx(criteria.half_angle_deg[side], rel=1e-6)
 
 
 def test_accretion_rate_and_mass_loading_follow_from_the_rows_of_the_window(real_run):

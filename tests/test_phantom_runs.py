@@ -132,7 +132,8 @@ def test_from_phantom_runs_the_disk_scene_on_the_dump(tmp_path, capsys):
     qm = ds.charge_to_mass.values[0]
     dump = read_phantom(DUMP)
     expected = diskjet.charge_to_mass_for_magnetisation(2.0, dump.star_mass, 1 * u.AU, 1 * u.mG)
-    np.testing.assert_allclose(qm, expected.to_value(ds.charge_to_mass.attrs["units"]), rtol=1e-12)
+    # float32 in the snapshot: the value to half a float32 unit in the last place (6e-8)
+    np.testing.assert_allclose(qm, expected.to_value(ds.charge_to_mass.attrs["units"]), rtol=6e-8)
     run = diskjet.open_run(out)
     assert run.mass_central.values[0] == pytest.approx(dump.star_mass.to_value(u.solMass), rel=1e-12)
     assert run.mass_total.values[0] == pytest.approx(dump.particles.mass.sum().to_value(u.solMass), rel=1e-12)

@@ -58,7 +58,8 @@ def test_to_sarracen_carries_the_snapshot_and_its_header(run):
     assert params["hfact"] == pytest.approx(1.2, rel=2e-4)  # h_tolerance = 1e-4 of the density iteration
     assert params["udist"] == u.AU.to(u.cm) and params["umass"] == u.solMass.to(u.g)
     assert (params["time"] * units.unit("time")).to_value(u.yr) == pytest.approx(0.05, rel=1e-12)
-    assert params["ieos"] == 3 and params["qfacdisc"] == pytest.approx(0.25, abs=1e-12)
+    # q read off the file's float32 pressures and densities (each rounded by up to 6e-8): to 1e-7 (measured 6e-10)
+    assert params["ieos"] == 3 and params["qfacdisc"] == pytest.approx(0.25, abs=1e-7)
     first = ds.diskjet.to_sarracen(snapshot=0)
     assert first.params["time"] == 0.0 and len(first) == 1500
 

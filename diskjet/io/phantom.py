@@ -398,14 +398,20 @@ def _eos_header(eos, units):
                      f"state is {type(eos).__name__}")
 
 
-def infer_eos(position, density, pressure, units, internal_energy=None):
+#: relative tolerance of :func:`infer_eos` on values of double precision, and its factor on a coarser precision
+EOS_TOLERANCE, EOS_PRECISION_FACTOR = 1e-9, 16.0
+
+
+def infer_eos(position, density, pressure, units, internal_energy=None, precision=0.0):
     """The equation of state a snapshot's pressure and density follow, or None.
 
     ``P / rho = c_s^2`` the same everywhere: :class:`~diskjet.Isothermal`; a
     power law of the cylindrical radius about the origin:
     :class:`~diskjet.LocallyIsothermal` (with ``reference_radius`` one code
     length); ``P / (rho u)`` the same everywhere: :class:`~diskjet.Adiabatic`.
-    Each must hold to 1e-9 for every particle.
+    Each must hold for every particle to 1e-9, or to 16 times ``precision``
+    where that is larger (values rounded to float32 in a snapshot file carry
+    relative errors up to 6e-8 each).
 
     Parameters
     ----------
@@ -414,26 +420,30 @@ def infer_eos(position, density, pressure, units, internal_energy=None):
     units : UnitSystem
         The code units of the arrays.
     internal_energy : ndarray (N,), optional
+    precision : float
+        Relative precision the values were stored with (``numpy.finfo(numpy.float32).eps``
+        for the float32 variables of a snapshot; see ``snapshot_quantities``'s ``"precision"``).
 
     Returns
     -------
     Isothermal, LocallyIsothermal, Adiabatic or None
     """
     V = units.unit("velocity")
+    tolerance = max(EOS_TOLERANCE, EOS_PRECISION_FACTOR * float(precision))
     cs2 = pressure / density
     if np.all(cs2 > 0):
-        if np.ptp(cs2) <= 1e-9 * cs2.max():
+        if np.ptp(cs2) <= tolerance * cs2.max():
             return Isothermal(sound_speed=float(np.sqrt(np.mean(cs2))) * V)
         radius = np.hypot(position[:, 0], position[:, 1])
         if np.all(radius > 0):
             slope, intercept = np.polyfit(np.log(radius), 0.5 * np.log(cs2), 1)
             model = np.exp(intercept + slope * np.log(radius))
-            if np.max(np.abs(np.sqrt(cs2) / model - 1.0)) < 1e-9:
+            if np.max(np.abs(np.sqrt(cs2) / model - 1.0)) < tolerance:
                 return LocallyIsothermal(sound_speed=float(np.exp(intercept)) * V,
                                          reference_radius=1.0 * units.unit("length"), power_law_index=-float(slope))
     if internal_energy is not None and np.all(internal_energy > 0):
         ratio = pressure / (density * internal_energy)
-        if np.ptp(ratio) <= 1e-9 * abs(ratio.max()):
+        if np.ptp(ratio) <= tolerance * abs(ratio.max()):
             return Adiabatic(gamma=float(1.0 + np.mean(ratio)))
     return None
 
@@ -576,7 +586,9 @@ def snapshot_quantities(source, snapshot=-1):
     -------
     dict
         ``name -> Quantity`` of the particles present in that snapshot (rows
-        in particle-id order), ``"id"`` (int array) and ``"time"``.
+        in particle-id order), ``"id"`` (int array), ``"time"`` and
+        ``"precision"``: the relative precision of the file's float variables
+        (the machine epsilon of their type: 1.2e-7 for float32).
     """
     from .snapshots import open_snapshots, quantity
 
@@ -601,6 +613,8 @@ def snapshot_quantities(source, snapshot=-1):
     out["id"] = (np.asarray(snap["id"].values)[present] if "id" in snap else
                  np.asarray(snap["particle"].values)[present]).astype(np.int64)
     out["time"] = quantity(snap["time"])
+    out["precision"] = max((float(np.finfo(var.dtype).eps) for var in snap.data_vars.values()
+                            if var.dims[:1] == ("particle",) and var.dtype.kind == "f"), default=0.0)
     return out
 
 
@@ -618,7 +632,8 @@ def _from_snapshot(source, snapshot, units, eos):
     if gas["smoothing_length"] is None:
         raise ValueError("write_phantom: the snapshot has no smoothing lengths")
     if eos is None and gas["density"] is not None and gas["pressure"] is not None:
-        eos = infer_eos(gas["position"], gas["density"], gas["pressure"], units, gas["internal_energy"])
+        eos = infer_eos(gas["position"], gas["density"], gas["pressure"], units, gas["internal_energy"],
+                        precision=snap["precision"])
     if eos is None:
         raise ValueError("write_phantom: the snapshot's pressure and density follow none of the equations of state "
                          "a Phantom dump holds (isothermal, locally isothermal, adiabatic); pass eos=...")

@@ -54,7 +54,6 @@ from typing import Any, Mapping
 
 import numpy as np
 import netCDF4
-import xarray as xr
 import astropy.units as u
 from astropy.units.utils import is_effectively_unity
 
@@ -65,6 +64,7 @@ __all__ = [
     "open_snapshots",
     "quantity",
     "read_snapshot",
+    "snapshot_times",
 ]
 
 SCALAR, VECTOR = "scalar", "vector"
@@ -636,6 +636,8 @@ def _read_consistent_bytes(path: Path) -> bytes:
 
 def _decode(nc, select):
     """The Dataset of an open netCDF file, raw (``select`` applied), loaded into memory."""
+    import xarray as xr  # only readers need it (and pandas): a run writes with netCDF4 alone
+
     _small_chunk_caches(nc)
     store = xr.backends.NetCDF4DataStore(nc)
     with xr.open_dataset(
@@ -746,11 +748,27 @@ def _present_mask(snap: xr.Dataset, names: list[str]) -> np.ndarray:
     return mask
 
 
-def read_snapshot(path, index=-1) -> dict:
-    """One snapshot as ``{name: Quantity}`` for every particle variable, plus ``"time"``.
+def snapshot_times(path) -> u.Quantity:
+    """The times of the snapshots in a snapshot file (a Quantity, one per snapshot), reading nothing else."""
+    return quantity(load_dataset(path, lambda ds: ds[[_TIME_VAR]])[_TIME_VAR])
+
+
+def read_snapshot(path, index=-1, variables=None) -> dict:
+    """One snapshot as ``{name: Quantity}`` for every particle variable (or those named), plus ``"time"``.
 
     Only the particles present in that snapshot are returned (rows in particle
     id order); VECTOR variables have shape ``(n_present, 3)``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A snapshot file.
+    index : int
+        Snapshot index (negative from the end).
+    variables : sequence of str, optional
+        Read only those of these that the file holds (and ``id``, which says
+        which particles are present): a figure that needs positions, masses
+        and smoothing lengths reads no more of the file than those.
     """
     if isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer)):
         raise TypeError(f"index must be an int, got {type(index).__name__}")
@@ -760,6 +778,9 @@ def read_snapshot(path, index=-1) -> dict:
         n = ds.sizes.get(_SNAPSHOT_DIM, 0)
         if not -n <= index < n:
             raise IndexError(f"snapshot index {index} out of range for {str(path)!r} with {n} snapshots")
+        if variables is not None:
+            keep = set(variables) | {"id"}
+            ds = ds.drop_vars([name for name in ds.data_vars if name not in keep])
         return ds.isel({_SNAPSHOT_DIM: index})
 
     snap = load_dataset(path, select)
@@ -771,6 +792,8 @@ def read_snapshot(path, index=-1) -> dict:
     mask = _present_mask(snap, names)
     out = {}
     for name in names:
+        # one variable at a time, the file's copy dropped once converted
         out[name] = quantity(snap[name].isel({_PARTICLE_DIM: mask}))
+        snap = snap.drop_vars(name)
     out["time"] = quantity(snap[_TIME_VAR])
     return out

@@ -73,7 +73,8 @@ def to_sarracen(source, snapshot=-1):
     gas, units, snap = _snapshot_code(source, snapshot)
     eos = None
     if "pressure" in gas and "density" in gas:
-        eos = infer_eos(gas["position"], gas["density"], gas["pressure"], units, gas.get("internal_energy"))
+        eos = infer_eos(gas["position"], gas["density"], gas["pressure"], units, gas.get("internal_energy"),
+                        precision=snap["precision"])
     h_fact = snapshot_h_fact(gas["smoothing_length"], gas["mass"], gas.get("density"))
     frame, _ = phantom_frames(gas, units, eos=eos, h_fact=h_fact,
                               time=units.to_code(snap["time"], "time", "time"))
