@@ -282,19 +282,16 @@ class Simulation:
         s = self._state
         self.sort_keys = None  # the last sort's keys go before the new ones are made
         order, keys = sort_order(s["position"])
-        # one work array for every permutation, freed when they are done (the tree built next needs the room):
-        # (N, 3) for the vectors, its first N values for the scalars, as float64 or int64
-        vector = np.empty((self.n, 3))
-        scalar = vector.reshape(-1)[:self.n]
+        # one (N,) work array for every permutation, a column at a time, freed when they are done (the tree built
+        # next needs the room), read as float64 or int64
+        scratch = np.empty(self.n)
         for name, values in s.items():
-            if values.ndim == 2 and values.shape[1] != 3:
-                values[...] = values[order]  # e.g. one column triple per sink (block steps)
-            elif values.ndim == 2:
-                core_integrate.permute_vector(values, order, vector)
+            if values.ndim == 2:  # (N, 3), or one column triple per sink (block steps)
+                core_integrate.permute_columns(values, order, scratch)
             elif values.dtype == np.int64:
-                core_integrate.permute_scalar(values, order, scalar.view(np.int64))
+                core_integrate.permute_scalar(values, order, scratch.view(np.int64))
             else:
-                core_integrate.permute_scalar(values, order, scalar)
+                core_integrate.permute_scalar(values, order, scratch)
         self.sort_keys = keys
         return keys
 

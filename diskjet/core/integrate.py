@@ -141,15 +141,18 @@ def force_timestep(active, length, acc, factor, out):
 
 
 @njit(parallel=True, cache=True)
-def permute_vector(values, order, scratch):
-    """Reorder the rows of an (N, 3) array in place: ``values[:] = values[order]``."""
+def permute_columns(values, order, scratch):
+    """Reorder the rows of an (N, k) array in place: ``values[:] = values[order]``, a column at a time.
+
+    ``scratch`` is an (N,) work array: a vector of N rows needs N values of
+    work space, not 3 N.
+    """
     n = order.size
-    for i in prange(n):
-        for k in range(3):
-            scratch[i, k] = values[order[i], k]
-    for i in prange(n):
-        for k in range(3):
-            values[i, k] = scratch[i, k]
+    for k in range(values.shape[1]):
+        for i in prange(n):
+            scratch[i] = values[order[i], k]
+        for i in prange(n):
+            values[i, k] = scratch[i]
 
 
 @njit(parallel=True, cache=True)

@@ -370,6 +370,7 @@ class BlockSteps(Integrator):
             support = sim.hydro.support
             core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
             if rebuild or sim.tree is None:
+                self.keys = sim.tree = None  # the last order and tree go before the new ones are made
                 self.keys = sim.reorder()
                 sim.tree = Tree(s["position"], s["support_radius"], sim.period, keys=self.keys)
                 self.updates = 0
