@@ -6,7 +6,9 @@ The run is ``diskjet run SCENE.toml`` in a child process (``diskjet.cli.main``)
 whose functions of each phase are wrapped to write a line into a marker file
 when they start and end: building the scene, the first density pass
 (``Simulation.initialise``), diagnostics rows, checkpoints, snapshots, the
-stepping (``Simulation.evolve``) and each figure.  The parent reads the
+stepping (``Simulation.evolve``) and each figure (with ``MEMORY_PHASES_DETAIL=1``
+in the environment also the parts of a block-step substep: reorder, tree,
+forces, limiter, desired steps, the finite check and the next cycle's plan).  The parent reads the
 child's ``VmRSS`` from ``/proc/PID/status`` every ``interval`` seconds (the
 compiled kernels hold the GIL of the child, so a thread in the child would
 miss their peaks) and reports, per phase, the largest RSS sampled while it
@@ -56,6 +58,15 @@ wrap(diskjet.io.checkpoint, "write_checkpoint", "checkpoint write")
 wrap(diskjet.run, "write_snapshot", "snapshot write")
 for name in ("plot_column_density", "plot_inclined", "plot_timeseries", "plot_surface_density"):
     wrap(diskjet.plot, name, "figure " + name[5:])
+if os.environ.get("MEMORY_PHASES_DETAIL"):  # the block-step substep's parts too
+    import diskjet.integrators.block as block
+    wrap(diskjet.simulation.Simulation, "reorder", "reorder")
+    wrap(diskjet.simulation.Simulation, "compute_forces", "forces")
+    wrap(block.BlockSteps, "_tree", "tree")
+    wrap(block.BlockSteps, "_limit", "limiter")
+    wrap(block.BlockSteps, "_plan_next", "next cycle")
+    wrap(block.BlockSteps, "_desired", "desired steps")
+    wrap(diskjet.simulation.Simulation, "check_finite", "finite check")
 status = diskjet.cli.main(sys.argv[2:])
 mark("exit", "begin")
 with open("/proc/self/status") as f:
@@ -110,10 +121,12 @@ def profile_run(arguments, interval=0.005, env=None):
             t0, _ = stack.pop()
             inside = [kib for s, kib in samples if t0 <= s <= t]
             before = [kib for s, kib in samples if s <= t0]
+            after = [kib for s, kib in samples if s >= t]
             phases.append((label, t - t0, (before[-1] if before else 0) / 1024,
-                           (max(inside) if inside else float("nan")) / 1024, len(stack)))
+                           (max(inside) if inside else float("nan")) / 1024, len(stack),
+                           (after[0] if after else float("nan")) / 1024))
         else:
-            phases.append((label, 0.0, float("nan"), float("nan"), len(stack)))
+            phases.append((label, 0.0, float("nan"), float("nan"), len(stack), float("nan")))
     return {"phases": phases, "peak_mib": peak / 1024, "wall": wall, "samples": len(samples)}
 
 
@@ -122,10 +135,17 @@ def main(argv=None):
     parser.add_argument("arguments", nargs=argparse.REMAINDER,
                         help="arguments of 'diskjet run' (e.g. run scene.toml -o OUT --overwrite -q)")
     parser.add_argument("--interval", type=float, default=0.005, help="seconds between RSS samples")
+    parser.add_argument("--timeline", action="store_true",
+                        help="also list the top-level phases in the order they ran, with the RSS after each")
     args = parser.parse_args(argv)
     result = profile_run(args.arguments, args.interval)
+    if args.timeline:
+        print(f"{'phase (in order)':<32} {'seconds':>9} {'RSS before':>11} {'peak':>8} {'RSS after [MiB]':>16}")
+        for label, seconds, start, peak, depth, after in sorted(result["phases"], key=lambda p: 0):
+            if depth == 0:
+                print(f"{label:<32} {seconds:>9.2f} {start:>11.0f} {peak:>8.0f} {after:>16.0f}")
     merged = {}
-    for label, seconds, start, peak, depth in result["phases"]:
+    for label, seconds, start, peak, depth, _ in result["phases"]:
         row = merged.setdefault((label, depth), [0, 0.0, start, peak])
         row[0] += 1
         row[1] += seconds
