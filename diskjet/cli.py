@@ -9,11 +9,10 @@ from ._version import __version__
 
 
 def _cmd_run(args):
-    from .allocator import return_freed_memory, trim
+    from .allocator import trim
     from .run import restart_run, run_scene
     from .scenes import load_scene
 
-    return_freed_memory()
     if args.restart:
         if args.scene or args.set or args.output or args.from_phantom:
             raise ValueError("--restart OUTDIR continues a run as it was set up; give no scene, -o or --set with it")

@@ -450,6 +450,7 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     diskjet.interrupt.RunInterrupted
         A signal stopped the run after a step; ``OUTDIR/checkpoint.npz`` continues it.
     """
+    from .allocator import return_freed_memory
     from .interrupt import FAILURE_FILE, StopSignals
     from .io.checkpoint import write_checkpoint
     from .errors import SimulationError
@@ -459,6 +460,7 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     target = outdir / SNAPSHOT_FILE
     check_output_directory(outdir, overwrite)
     _set_threads(scene)
+    return_freed_memory()  # the set-up's temporaries, and each step's large work arrays, go back when freed
     sim = scene.build()
     try:
         sim.initialise()  # densities and smoothing lengths exist from the first snapshot on
@@ -513,12 +515,14 @@ def restart_run(outdir, progress=True, handle_signals=True):
     last good state of a failed run (which then fails again at the same step).
     Failures and signals are handled as in :func:`run_scene`.
     """
+    from .allocator import return_freed_memory
     from .interrupt import StopSignals
     from .io.checkpoint import restore
     from .io.restart import read_checkpoint_with_scene
 
     started = time.perf_counter()
     outdir = Path(outdir)
+    return_freed_memory()
     scene, header, state, pieces = read_checkpoint_with_scene(outdir / CHECKPOINT_FILE)
     _set_threads(scene)
     sim = restore(scene.build(), header, state, pieces)
