@@ -18,7 +18,7 @@ TINY = FULL.replace(
     pysph_python="/nonexistent/python", kepler_orbits=1.0, kepler_steps=(100,), three_body_periods=0.5,
     three_body_steps=(100,), gravity_sizes=(2000,), thetas=(0.5,), rebound_max_n=2000, direct_max_n=2000,
     disk_sizes=(300,), disk_orbits=0.02, scaling_sizes=(1500,), self_gravity_sizes=(), startup_scene="kepler",
-    cold_cache=False)
+    cold_cache=False, phantom_sizes=(1500,), phantom_t_end=(0.005,), phantom_repeats=1)
 
 
 def tables(text):
@@ -69,7 +69,7 @@ def test_in_process_families_write_report_and_figures(tmp_path):
                                       "work_precision_disk.png"])
     # the targets table: one row per target, a verdict for each
     targets = found[0]
-    assert targets[0][0] == "target" and len(targets[2]) == 8
+    assert targets[0][0] == "target" and len(targets[2]) == 11
     assert {row[-1].strip() for row in targets[2]} <= {"met", "not met", "not measured",
                                                        "not judged (not measured at the target's N)"}
     # the peer that cannot start is named, with the reason, in the shock-tube table
@@ -89,8 +89,8 @@ def test_in_process_families_write_report_and_figures(tmp_path):
     assert "by `gravity again`" in text and f"by `{command_line(config, tmp_path)}`" in text
 
 
-def test_subprocess_families_scaling_and_startup(tmp_path):
-    config = TINY.replace(families=("scaling", "startup"))
+def test_subprocess_families_scaling_startup_and_phantom_disc(tmp_path):
+    config = TINY.replace(families=("scaling", "startup", "phantom_disc"))
     path, sections = run_suite(config, tmp_path, "python -m diskjet.bench (test)", log=lambda _: None)
     check_report(path, ["scaling.png"])
     result = sections["scaling"].results["results"][0]
@@ -99,6 +99,12 @@ def test_subprocess_families_scaling_and_startup(tmp_path):
     runs = sections["startup"].results["runs"]
     assert len(runs) == 2 and all(0 < r["import_seconds"] <= r["build_seconds"] <= r["first_step_seconds"]
                                   for r in runs)
+    # Phantom's disc as a whole run: its counters come from the run's checkpoint, its peak from the process
+    disc = sections["phantom_disc"].results["rows"][0]
+    assert disc["n"] == 1500 and disc["runs"] == 1 and disc["threads"] == TINY.phantom_threads
+    assert disc["steps"] >= 1 and disc["updates"] >= disc["n"] and disc["peak_bytes"] > 0
+    assert 0 < disc["stepping_seconds"] < disc["seconds"]
+    assert disc["wall_verdict"] == "-" and disc["memory_verdict"] == "-"  # no target at N = 1500
 
 
 def test_command_line_reproduces_the_configuration():
