@@ -190,3 +190,43 @@ def test_initial_state_that_cannot_start_is_bad_input(tmp_path, capsys):
     assert main(["run", "uniform_box", "-o", str(out), "-q", "--set", "n_side=4"]) == 2
     assert "periodic box" in capsys.readouterr().err
     assert not out.exists()
+
+
+# a small disk with a non-rotating infall ring, block steps: with collapse_factor = 2 a step of the infalling gas
+# falls by more than half at about 0.1 yr, after two of the rows at 1/24 yr
+FAILING_DISK = ["n_particles=400", 'inner_radius="0.6 AU"', 'outer_radius="1 AU"', 'infall_outer_radius="1.3 AU"',
+                "infall_rotation=0.0", 'run.t_end="0.25 yr"', "run.n_snapshots=1", "run.diagnostics_per_snapshot=6",
+                "run.collapse_factor=2"]
+
+
+class _Reached(Exception):
+    pass
+
+
+def test_last_good_state_is_rebuilt_through_diagnostics_rows_and_block_steps(tmp_path):
+    out = tmp_path / "disk"
+    scene = load_scene("accretion_disk", overrides=FAILING_DISK)
+    with pytest.raises(RunFailure) as info:
+        run_scene(scene, out, progress=False)
+    assert info.value.cause == "timestep-collapse"
+    header, state, _ = read_checkpoint(out / "checkpoint.npz")
+    # the premise: the run had written rows after its last checkpoint (the first, at t = 0) when it failed
+    assert header["extra"]["next_output"] == 1 and header["extra"]["next_row"] >= 3
+    assert header["steps_taken"] == info.value.checkpoint_steps > 0
+    report = json.loads((out / "failure.json").read_text())
+    assert report["last_good_state"]["steps_taken"] == header["steps_taken"] < report["steps_taken"]
+    # the same evolutions to the rows' times in a script, stopped after the cycle that ended at that step: the
+    # checkpoint holds that state bit for bit
+    reference = load_scene("accretion_disk", overrides=FAILING_DISK).build()
+
+    def stop(sim):
+        if sim.steps_taken == header["steps_taken"]:
+            raise _Reached
+
+    with pytest.raises(_Reached):
+        for row in range(1, 7):
+            reference.evolve(scene.t_end * row / 6, callback=stop)
+    assert reference.time_code == header["time"]
+    assert set(state) == set(reference.state)
+    for name, values in reference.state.items():
+        assert np.array_equal(state[name], values), name
