@@ -48,6 +48,8 @@ _SIZES = {
     "threads": ("--threads", int, "Numba thread counts of the scaling and gravity timings"),
     "phantom_sizes": ("--phantom-sizes", float, "particle numbers of the whole runs of Phantom's default disc"),
     "phantom_t_end": ("--phantom-t-end", float, "their simulated times [yr] (one per size, or one for all)"),
+    "phantom_large_sizes": ("--phantom-large-sizes", float,
+                            "particle numbers of single large runs of Phantom's disc (e.g. 1e7; none by default)"),
 }
 
 
@@ -78,6 +80,9 @@ def add_arguments(parser):
     parser.add_argument("--startup-scene", help="scene of the time-to-first-step measurement (default accretion_disk)")
     parser.add_argument("--phantom-repeats", type=int, help="runs per size of Phantom's disc (the median is kept)")
     parser.add_argument("--phantom-threads", type=int, help="Numba threads of the runs of Phantom's disc")
+    parser.add_argument("--phantom-large-t-end", type=float, help="simulated time of the large runs [yr]")
+    parser.add_argument("--phantom-large-timeout", type=float,
+                        help="longest a large run may take [s] before it is stopped with a checkpoint")
     parser.add_argument("--cache", choices=("cold", "warm"),
                         help="time to first step from an empty Numba cache (cold; default of the full suite) or "
                              "from the existing one (warm; default of --quick)")
@@ -102,7 +107,7 @@ def config_from_args(args):
             changes[name] = tuple(getattr(args, name))
     for name in ("repeats", "run_repeats", "sod_t_end", "disk_orbits", "kepler_orbits", "three_body_periods",
                  "pysph_python", "pysph_timeout", "rebound_max_n", "direct_max_n", "startup_scene",
-                 "phantom_repeats", "phantom_threads"):
+                 "phantom_repeats", "phantom_threads", "phantom_large_t_end", "phantom_large_timeout"):
         changes[name] = getattr(args, name)
     if args.only:
         changes["families"] = tuple(f for f in FAMILIES if f in args.only)
@@ -121,7 +126,8 @@ _SCALARS = {"repeats": "--repeats", "run_repeats": "--run-repeats", "sod_t_end":
             "three_body_periods": "--three-body-periods", "pysph_python": "--pysph-python",
             "pysph_timeout": "--pysph-timeout", "rebound_max_n": "--rebound-max-n", "direct_max_n": "--direct-max-n",
             "startup_scene": "--startup-scene", "phantom_repeats": "--phantom-repeats",
-            "phantom_threads": "--phantom-threads"}
+            "phantom_threads": "--phantom-threads", "phantom_large_t_end": "--phantom-large-t-end",
+            "phantom_large_timeout": "--phantom-large-timeout"}
 
 
 def command_line(config, output="docs/performance", prog="python -m diskjet.bench"):

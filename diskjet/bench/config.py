@@ -75,6 +75,13 @@ class BenchConfig:
         Runs per size; the median is reported.
     phantom_threads : int
         ``NUMBA_NUM_THREADS`` of those runs (Phantom's anchors ran on 2).
+    phantom_large_sizes : tuple of int
+        Particle numbers of single large runs of the disc (time and memory; none by default: N = 1e7 takes
+        hours on two shared cores).
+    phantom_large_t_end : float
+        Their simulated time [yr].
+    phantom_large_timeout : float
+        Longest a large run may take [s] before it is stopped (and reported as such).
     """
 
     families: tuple = FAMILIES
@@ -104,6 +111,9 @@ class BenchConfig:
     phantom_t_end: tuple = (15.92, 1.592)
     phantom_repeats: int = 3
     phantom_threads: int = 2
+    phantom_large_sizes: tuple = ()
+    phantom_large_t_end: float = 0.1
+    phantom_large_timeout: float = 14400.0
 
     def replace(self, **changes):
         """A copy with some fields changed (None values are ignored).

@@ -19,6 +19,7 @@ the time (:data:`DISKJET_BEFORE`).
 """
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -45,6 +46,9 @@ DISKJET_BEFORE = {100_000: (23.7, None), 1_000_000: (88.0, 1410.0)}
 TARGETS = {100_000: (15.0, None), 1_000_000: (38.0, 600.0)}
 
 _MB = 1e6
+
+#: seconds a run stopped by SIGTERM (its timeout) is given to finish its step and write its checkpoint
+GRACE = 1800.0
 
 
 def _child_env(threads):
@@ -73,7 +77,8 @@ def run_disc(n, t_end_yr, outdir, threads=2, plots=True, scene=SCENE, timeout=No
     scene : path
         The scene file.
     timeout : float, optional
-        Longest the run may take [s].
+        Longest the run may take [s]: it is then sent SIGTERM, which makes it finish its step, write a
+        checkpoint and exit (SIGKILL after :data:`GRACE` more seconds), and reported as not finished.
 
     Returns
     -------
@@ -81,9 +86,13 @@ def run_disc(n, t_end_yr, outdir, threads=2, plots=True, scene=SCENE, timeout=No
         ``n`` (particles at the start), ``t_end`` [yr], ``threads``, ``seconds`` (process start to exit) [s],
         ``peak_bytes`` (peak RSS of the process) [B], ``bytes_per_particle`` [B], ``steps``, ``updates``,
         ``stepping_seconds`` [s], ``rate`` (particle updates per second of stepping) [1/s],
-        ``load`` (1-minute load averages before and after) [1].
+        ``load`` (1-minute load averages before and after) [1], ``finished`` (it reached ``t_end``) and
+        ``t_reached`` (simulated time of its last checkpoint) [yr].
     """
+    import astropy.units as u
+
     from ..io.checkpoint import read_checkpoint_header
+    from ..units import UnitSystem
 
     outdir = Path(outdir)
     cmd = [sys.executable, "-m", "diskjet.cli", "run", str(scene), "-o", str(outdir), "--overwrite", "-q",
@@ -97,25 +106,35 @@ def run_disc(n, t_end_yr, outdir, threads=2, plots=True, scene=SCENE, timeout=No
         started = time.perf_counter()
         child = subprocess.Popen(cmd, stdout=output, stderr=subprocess.STDOUT, env=_child_env(threads))
         deadline = None if timeout is None else started + timeout
+        stopping = None  # when SIGTERM was sent
         while True:
             pid, status, usage = os.wait4(child.pid, os.WNOHANG)
             if pid:
                 break
-            if deadline is not None and time.perf_counter() > deadline:
+            now = time.perf_counter()
+            if deadline is not None and now > deadline and stopping is None:
+                child.send_signal(signal.SIGTERM)
+                stopping = now
+            elif stopping is not None and now > stopping + GRACE:
                 child.kill()
-                os.wait4(child.pid, 0)
-                raise TimeoutError(f"diskjet run of N = {n} took more than {timeout} s")
             time.sleep(0.05)
         seconds = time.perf_counter() - started
     child.returncode = os.waitstatus_to_exitcode(status)
-    if child.returncode != 0:
+    if child.returncode != 0 and stopping is None:
         raise RuntimeError(f"diskjet run of N = {n} failed ({child.returncode}): {log.read_text()[-2000:]}")
-    header = read_checkpoint_header(outdir / "checkpoint.npz")
+    checkpoint = outdir / "checkpoint.npz"
+    header = read_checkpoint_header(checkpoint) if checkpoint.exists() else None
     peak = usage.ru_maxrss * 1024.0  # KiB on Linux
+    counters = {"steps": 0, "updates": 0, "stepping_seconds": 0.0, "t_reached": 0.0}
+    if header is not None:
+        units = UnitSystem.from_dict(header["units"])
+        counters = {"steps": int(header["steps_taken"]), "updates": int(header["particle_updates"]),
+                    "stepping_seconds": float(header["wall_time"]),
+                    "t_reached": float(units.to_physical(header["time"], "time").to_value(u.yr))}
     return {"n": int(n), "t_end": float(t_end_yr), "threads": int(threads), "seconds": seconds, "peak_bytes": peak,
-            "bytes_per_particle": peak / int(n), "steps": int(header["steps_taken"]),
-            "updates": int(header["particle_updates"]), "stepping_seconds": float(header["wall_time"]),
-            "rate": header["particle_updates"] / max(header["wall_time"], 1e-9), "load": (before, load_average())}
+            "bytes_per_particle": peak / int(n), **counters,
+            "rate": counters["updates"] / max(counters["stepping_seconds"], 1e-9), "load": (before, load_average()),
+            "finished": child.returncode == 0}
 
 
 def _median_run(runs):
@@ -141,7 +160,7 @@ def benchmark(config, outdir, log=print):
     """The phantom_disc family: Phantom's default disc as a whole ``diskjet run``, against the targets."""
     threads = config.phantom_threads
     ends = config.phantom_t_end
-    if len(ends) not in (1, len(config.phantom_sizes)):
+    if config.phantom_sizes and len(ends) not in (1, len(config.phantom_sizes)):
         raise ValueError(f"phantom_t_end needs one time or one per size ({len(config.phantom_sizes)}), got "
                          f"{len(ends)}")
     ends = ends * len(config.phantom_sizes) if len(ends) == 1 else ends
@@ -157,6 +176,14 @@ def benchmark(config, outdir, log=print):
                 log(f"phantom_disc N={n} to {t_end:g} yr, run {k + 1}: {r['seconds']:.1f} s, peak RSS "
                     f"{r['peak_bytes'] / _MB:.0f} MB, {r['rate']:.3g} updates/s (load {r['load'][0]:.1f})")
             rows.append(_median_run(runs))
+        large = []
+        for n in config.phantom_large_sizes:
+            r = run_disc(n, config.phantom_large_t_end, Path(tmp) / f"large{n}", threads=threads,
+                         timeout=config.phantom_large_timeout)
+            large.append(r)
+            log(f"phantom_disc N={n} to {config.phantom_large_t_end:g} yr: {r['seconds']:.0f} s, peak RSS "
+                f"{r['peak_bytes'] / _MB:.0f} MB ({r['bytes_per_particle']:.0f} B/particle), "
+                f"{'finished' if r['finished'] else 'stopped at t = %.3g yr' % r['t_reached']}")
     table = Table("Whole `diskjet run` of the disc (process start to exit)",
                   ["N", "t_end [yr]", "threads", "runs", "wall time, median [s]", "min-max [s]",
                    "peak RSS, median [MB]", "peak RSS per particle [B]", "steps", "particle updates",
@@ -190,12 +217,29 @@ def benchmark(config, outdir, log=print):
     anchors.notes.append("Phantom is not run by this benchmark: these are the project's measurements of 2026-12 "
                          "(Phantom's t = 100 is 15.92 yr). Phantom's time is its run alone; diskjet's the whole "
                          "process.")
+    tables = [table, anchors]
+    if large:
+        big = Table("Large runs of the disc: time and memory (one run each)",
+                    ["N", "t_end [yr]", "threads", "reached [yr]", "wall time [s]", "stepping [s]",
+                     "set-up, output and figures [s]", "peak RSS [GB]", "peak RSS per particle [B]", "steps",
+                     "particle updates", "particle updates/s (block steps)", "load (before / after)"])
+        for r in large:
+            big.add(r["n"], f"{r['t_end']:g}", r["threads"],
+                    f"{r['t_reached']:.4g}" + ("" if r["finished"] else " (stopped)"), f"{r['seconds']:.0f}",
+                    f"{r['stepping_seconds']:.0f}", f"{r['seconds'] - r['stepping_seconds']:.0f}",
+                    f"{r['peak_bytes'] / 1e9:.2f}", f"{r['bytes_per_particle']:.0f}", r["steps"], r["updates"],
+                    f"{r['rate']:.3g}", f"{r['load'][0]:.1f} / {r['load'][1]:.1f}")
+        big.notes.append(f"The same whole `diskjet run` (figures included), one run, stopped by SIGTERM after "
+                         f"{config.phantom_large_timeout:g} s if it had not finished (it then finishes its step and "
+                         "writes a checkpoint: `reached` is that checkpoint's time). The machine has "
+                         f"{os.sysconf('SC_PHYS_PAGES') * os.sysconf('SC_PAGE_SIZE') / 2 ** 30:.0f} GiB of memory.")
+        tables.append(big)
     text = ("Phantom's default disc (`phantomsetup disc`): a 1 solar-mass sink (accretion radius 1 au), 0.05 "
             "solar masses of locally isothermal gas from 1 to 150 au, Sigma ~ R^-1, c_s ~ R^-0.25, H/R = 0.05 at "
             "10 au, alpha_SS = 0.005, no field, block time steps (16 bins): the scene file "
             "`diskjet/bench/phantom_disc.toml`.")
-    return Section("phantom_disc", "Phantom's default disc, whole run", text, [table, anchors], [],
-                   {"rows": rows})
+    return Section("phantom_disc", "Phantom's default disc, whole run", text, tables, [],
+                   {"rows": rows, "large": large})
 
 
 def _main(argv):
