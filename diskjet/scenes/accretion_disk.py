@@ -268,6 +268,7 @@ def build_accretion_disk(values, units, timestepping=None):
         if star.position is not None:
             centre = units.to_code(star.position, "length", "sink position")
     field, charge, gyration_factor = disk_field(values, units, gas_position, centre)
+    supplied_mass = float(mass[0]) if dump is None else None  # the supply adds particles of the disk's mass
     viscosity = (ArtificialViscosity(switch="shakura_sunyaev", alpha_ss=values["alpha_ss"])
                  if values["alpha_ss"] > 0 else None)
     cooling = []
@@ -300,7 +301,7 @@ def build_accretion_disk(values, units, timestepping=None):
                              f"its isothermal profile; with initial_conditions the dump's EOS is kept: set "
                              f"cooling_beta = 0")
         particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
-    supply = disk_supply(values, units, float(mass[0]) if dump is None else None,
+    supply = disk_supply(values, units, supplied_mass,
                          gamma=values["adiabatic_index"] if values["cooling_beta"] > 0 else None)
     ionisation = inflow_ionisation(values, units)
     hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
