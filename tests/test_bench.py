@@ -69,7 +69,8 @@ def test_in_process_families_write_report_and_figures(tmp_path):
                                       "work_precision_disk.png"])
     # the targets table: one row per target, a verdict for each
     targets = found[0]
-    assert targets[0][0] == "target" and len(targets[2]) == 11
+    # 8 targets, 3 of the shock tube, 3 of Phantom's disc
+    assert targets[0][0] == "target" and len(targets[2]) == 14
     assert {row[-1].strip() for row in targets[2]} <= {"met", "not met", "not measured",
                                                        "not judged (not measured at the target's N)",
                                                        "not judged (Phantom's figures are for 2 threads)"}
