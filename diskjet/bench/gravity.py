@@ -47,7 +47,7 @@ def diskjet_forces(pos, mass, theta):
     from ..core import gravity_tree as g
     from ..core.softening import NEWTON
     from ..core.tree import Tree, sort_order
-    from ..physics.gravity import GRAVITY_LEAF_SIZE
+    from ..physics.self_gravity import GRAVITY_LEAF_SIZE
 
     started = time.perf_counter()
     order, keys = sort_order(pos)

@@ -42,6 +42,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from .compensated import norm2
+
 #: preset component ids (their rows of ``params``: :data:`PRESETS`)
 UNIFORM = 0
 TOROIDAL = 1
@@ -363,35 +365,6 @@ def _no_custom(x, y, z, kinds, params, scales):
 
 
 @njit(cache=True)
-def _two_sum(a, b):
-    # a + b = s + e exactly (Knuth)
-    s = a + b
-    bb = s - a
-    return s, (a - (s - bb)) + (b - bb)
-
-
-@njit(cache=True)
-def _two_square(a):
-    # a * a = p + e exactly (Dekker's split; no fused multiply-add needed)
-    p = a * a
-    c = 134217729.0 * a
-    hi = c - (c - a)
-    lo = a - hi
-    return p, ((hi * hi - p) + 2.0 * hi * lo) + lo * lo
-
-
-@njit(cache=True)
-def _norm2(x, y, z):
-    # x^2 + y^2 + z^2 as an unevaluated sum hi + lo, to about 1e-32 relative
-    h1, l1 = _two_square(x)
-    h2, l2 = _two_square(y)
-    h3, l3 = _two_square(z)
-    s, e1 = _two_sum(h1, h2)
-    s, e2 = _two_sum(s, h3)
-    return s, e1 + e2 + l1 + l2 + l3
-
-
-@njit(cache=True)
 def rotate(vx, vy, vz, wx, wy, wz, dt, scheme, residual):
     """Velocity after ``dt`` of ``dv/dt = v x w`` (``w = omega_c``, a code frequency).
 
@@ -445,12 +418,12 @@ def rotate(vx, vy, vz, wx, wy, wz, dt, scheme, residual):
     qx = c * px + s * (ny * pz - nz * py)
     qy = c * py + s * (nz * px - nx * pz)
     qz = c * pz + s * (nx * py - ny * px)
-    target_hi, target_lo = _norm2(vx, vy, vz)
+    target_hi, target_lo = norm2(vx, vy, vz)
     target_lo += residual
     ox = par * nx + qx
     oy = par * ny + qy
     oz = par * nz + qz
-    hi, lo = _norm2(ox, oy, oz)
+    hi, lo = norm2(ox, oy, oz)
     d = 0.5 * ((target_hi - hi) + (target_lo - lo)) / p2
     # a residual too large for this perpendicular part (v nearly along B) waits for a later step
     if abs(d) < 1e-8:
@@ -460,7 +433,7 @@ def rotate(vx, vy, vz, wx, wy, wz, dt, scheme, residual):
         ox = par * nx + qx
         oy = par * ny + qy
         oz = par * nz + qz
-        hi, lo = _norm2(ox, oy, oz)
+        hi, lo = norm2(ox, oy, oz)
     return ox, oy, oz, (target_hi - hi) + (target_lo - lo)
 
 

@@ -175,3 +175,10 @@ class PhysicsPiece(Piece):
 
     def restore_state(self, sim, state):
         """Put back what :meth:`checkpoint_state` returned."""
+
+
+def refuse_periodic(sim, name):
+    """Raise for a gravity piece ``name`` in a periodic box (open space only: no Ewald sums)."""
+    if sim.periodic:
+        raise ValueError(f"{name} works in open space: periodic gravity needs Ewald sums, which diskjet does "
+                         f"not have; remove the PeriodicBox or the gravity piece")
