@@ -238,3 +238,13 @@ def test_the_checks_see_function_level_and_relative_imports_and_private_names(tm
     assert found == ["diskjet.a -> diskjet.sub.b (diskjet/a.py:2) -> diskjet.a (diskjet/sub/b.py:3)"]
     assert private_uses("diskjet.sub.b") == ["diskjet/sub/b.py:4: sim._state"]
     assert private_uses("diskjet.c") == ["diskjet/c.py:1: from diskjet.sub.b import _helper"]
+
+
+#: the longest a module may be: one job per module, readable in one sitting
+MAX_LINES = 800
+
+
+def test_no_module_is_longer_than_max_lines():
+    long = {name: n for name, (path, _) in package_modules().items()
+            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
+    assert not long, f"modules over {MAX_LINES} lines (split them by job): {long}"
