@@ -75,15 +75,18 @@ VARIABLES = {
     "mass_central": ("mass", "mass of the central object(s)"),
     "mass_total": ("mass", "gas + accreted + escaped mass (conserved but for mass_supplied)"),
     "mass_supplied": ("mass", "gas mass added by a mass supply (mass_total - mass_supplied: the initial gas mass)"),
-    "outflow_rate_north": ("mass_rate", "mass flux outwards through z = +jet height"),
-    "outflow_rate_south": ("mass_rate", "mass flux outwards through z = -jet height"),
+    "outflow_rate_north": ("mass_rate", "mass flux outwards through the plane z = +flux_height (gas within "
+                                        "flux_slab of it)"),
+    "outflow_rate_south": ("mass_rate", "mass flux outwards through the plane z = -flux_height (gas within "
+                                        "flux_slab of it)"),
     "accretion_rate": ("mass_rate", "accretion rate onto the central mass over the rows within accretion_window"),
-    "mass_loading": ("dimensionless", "outflow rate through both jet planes over the accretion rate, both over "
-                                      "the rows within accretion_window"),
+    "mass_loading": ("dimensionless", "outflow rate through both flux planes (|z| = flux_height) over the "
+                                      "accretion rate, both over the rows within accretion_window"),
     "jet_speed_mean": ("velocity", "mass-weighted mean axial speed v_z sign(z) of jet material"),
     "jet_speed_max": ("velocity", "largest axial speed v_z sign(z) of jet material"),
     "jet_poloidal_speed": ("velocity", "mass-weighted mean poloidal speed sqrt(v_R^2 + v_z^2) of jet material"),
-    "jet_power": ("power", "poloidal kinetic-energy flux of the gas moving outwards through both jet planes"),
+    "jet_power": ("power", "poloidal kinetic-energy flux of the gas moving outwards through both flux planes "
+                           "(|z| = flux_height)"),
     "jet_opening_angle": ("angle", "half-mass angle atan(R_50 / <|z|>) of the outflowing gas in both jet slabs"),
     "jet_opening_angle_north": ("angle", "half-mass angle atan(R_50 / <|z|>) of the outflowing gas in the "
                                          "northern jet slab"),
