@@ -37,7 +37,7 @@ STATUS_OK = 0
 STATUS_NOT_CONVERGED = 1
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _sums(kernel, h, support, idx, r2, nfound, mass):
     rho = 0.0
     drho_dh = 0.0
@@ -54,7 +54,7 @@ def _sums(kernel, h, support, idx, r2, nfound, mass):
     return rho * inv_h3, drho_dh * inv_h3 * inv_h
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _sums_and_divergence(i, kernel, h, support, idx, r2, nfound, mass, pos, vel, period):
     # density, dRho/dh, the divergence sum and the neighbour count in one loop
     rho = 0.0
@@ -85,7 +85,7 @@ def _sums_and_divergence(i, kernel, h, support, idx, r2, nfound, mass, pos, vel,
     return rho * inv_h3, drho_dh * inv_h4, dv * inv_h4, nn
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _sums_and_divergence_leaf(kernel, h, support, kidx, r2, nfound, xi, yi, zi, vxi, vyi, vzi, cand_dx, cand):
     # as _sums_and_divergence, for neighbours given as rows k of the leaf's candidate table (offsets from
     # the leaf centre, velocities and masses stored contiguously by the leaf's gather)
@@ -113,7 +113,7 @@ def _sums_and_divergence_leaf(kernel, h, support, kidx, r2, nfound, xi, yi, zi, 
     return rho * inv_h3, drho_dh * inv_h4, dv * inv_h4, nn
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _within(n_cand, cand_idx, d2, c2, idx, kidx, r2):
     # the candidates with d2 < c2 into idx (particle), kidx (row of the leaf's table) and r2; without a
     # branch: most candidates of a leaf are outside one particle's reach
@@ -126,7 +126,7 @@ def _within(n_cand, cand_idx, d2, c2, idx, kidx, r2):
     return nfound
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _zeta_omega(soft_mode, h, rho, omega, r2, nfound, masses, rows):
     # zeta_i / Omega_i of adaptive kernel softening (Price & Monaghan 2007), zeta_i =
     # -h_i/(3 rho_i) sum_j m_j dphi(r_ij, h_i)/dh_i over the neighbours (i itself included);
@@ -138,7 +138,7 @@ def _zeta_omega(soft_mode, h, rho, omega, r2, nfound, masses, rows):
     return -h / (3.0 * rho) * total * inv_h * inv_h / omega
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _leaf_buffers(cap):
     # per-candidate work arrays of density_pass: neighbour ids, their rows of the leaf's table, squared
     # distances (of the neighbours, of every candidate) and the table itself

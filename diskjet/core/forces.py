@@ -51,7 +51,7 @@ _INV_H, _INV_H4, _P_TERM, _MASS, _RHO, _SOUND, _ALPHA, _VX, _VY, _VZ = range(10)
 CANDIDATE_FIELDS = 10
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _leaf_buffers(cap):
     # per-candidate work arrays of hydro_force_pass: the table, the pairs of one particle, squared distances
     # and reaches, and the candidates' support radii and zeta/Omega

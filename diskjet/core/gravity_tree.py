@@ -57,19 +57,19 @@ _FAST = {"reassoc", "contract", "arcp", "afn", "nsz"}
 _NO_QUADRUPOLE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _add_mass(moment, m, x, y, z):
     # (mass, m x, m y, m z) of a set of points with one more
     return moment[0] + m, moment[1] + m * x, moment[2] + m * y, moment[3] + m * z
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _centre_of_mass(moment):
     m_tot = moment[0]
     return m_tot, moment[1] / m_tot, moment[2] / m_tot, moment[3] / m_tot
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _point_quadrupole(m, dx, dy, dz):
     # m (3 d_a d_b - d^2 delta_ab) of a point mass m at offset d from the centre of mass
     d2 = dx * dx + dy * dy + dz * dz
@@ -77,13 +77,13 @@ def _point_quadrupole(m, dx, dy, dz):
             m * 3.0 * dx * dy, m * 3.0 * dx * dz, m * 3.0 * dy * dz)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _sum6(a, b):
     # two quadrupoles (6-tuples) added component by component
     return a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5]
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _store_moments(node, m_tot, cx, cy, cz, quad, node_mass, node_com, node_quad):
     node_mass[node] = m_tot
     node_com[node, 0] = cx
@@ -327,7 +327,7 @@ def _far_particles(pf, n_far, xs, ys, zs):
     return fx, fy, fz, fphi
 
 
-@njit(fastmath=_FAST, error_model="numpy", cache=True)
+@njit(inline="always", fastmath=_FAST, error_model="numpy", cache=True)
 def _point_masses(xi, yi, zi, pts, n, eps2):
     # -sum m r/(r^2 + eps2)^(3/2) and -sum m/(r^2 + eps2)^(1/2) over the first n rows of pts (x y z m
     # in rows 0-3), double precision, without branches; a point at r = 0 (i itself) is masked out

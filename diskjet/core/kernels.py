@@ -43,7 +43,7 @@ def neighbour_number(kernel, h_fact):
     return 4.0 / 3.0 * math.pi * (SUPPORT[kernel] * h_fact) ** 3
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def shape(kernel, q):
     """Normalised dimensionless kernel ``sigma f(q)`` and its derivative ``sigma df/dq``."""
     if kernel == CUBIC:
@@ -86,21 +86,21 @@ def shape(kernel, q):
     return s * t5 * t * poly, s * t5 * (-3.0 * poly + t * dpoly)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def kernel_w(kernel, r, h):
     """Kernel value ``W(r, h)`` (1/length^3)."""
     f, _ = shape(kernel, r / h)
     return f / (h * h * h)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def kernel_dwdr(kernel, r, h):
     """Radial derivative ``dW/dr`` (1/length^4); the gradient is ``dW/dr * r_vec / r``."""
     _, df = shape(kernel, r / h)
     return df / (h * h * h * h)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def kernel_dwdh(kernel, r, h):
     """Derivative with respect to the smoothing length ``dW/dh`` (1/length^4)."""
     q = r / h
@@ -108,7 +108,7 @@ def kernel_dwdh(kernel, r, h):
     return -(3.0 * f + q * df) / (h * h * h * h)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def kernel_w_dwdh_dwdr(kernel, r, h):
     """``W``, ``dW/dh`` and ``dW/dr`` from one evaluation of the kernel shape."""
     q = r / h

@@ -508,7 +508,7 @@ def rotation_half_kick(active, vel, acc, qm, omega, residual, drift, dt_half, sc
         vel[i, 2] = vz + acc[i, 2] * h
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _store_gyration(omega, i, q, bx, by, bz):
     # omega[i] = (q/m) B; returns |omega[i]|
     omega[i, 0] = q * bx

@@ -18,7 +18,7 @@ from .softening import NEWTON, softened
 SERIAL_BELOW = 2048
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _offset(pos, i, sink_pos, s):
     # x_i - x_s and its squared length
     dx = pos[i, 0] - sink_pos[s, 0]
@@ -27,7 +27,7 @@ def _offset(pos, i, sink_pos, s):
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _sink_softened(mode, r2, h):
     # (g, phi) at squared distance r2 > 0 from a sink softened by h (0: a point mass)
     if h > 0.0:
@@ -35,7 +35,7 @@ def _sink_softened(mode, r2, h):
     return softened(NEWTON, math.sqrt(r2), 1.0)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _sink_gas_range(lo, hi, pos, mass, acc, update, sink_pos, sink_mass, sink_h, mode, G, partial):
     # particles lo..hi-1: pull of the sinks added to acc (rows with update set, or all if update is empty);
     # reflex sums and energy into partial (S, 4) from every particle
@@ -200,7 +200,7 @@ def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius
     return found
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _orbit_range(lo, hi, pos, sink_pos, sink_mass, sink_h, G, fraction):
     dt_min = np.inf
     for i in range(lo, hi):

@@ -52,7 +52,7 @@ NEWTON = -2
 
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _kernel_softening(kernel, q):
     """``(g h^3, P, D)`` of kernel softening at ``q = r/h < support``: force factor, potential, ``D = -(P + q P')``."""
     q2 = q * q
@@ -105,7 +105,7 @@ def _kernel_softening(kernel, q):
     return g, p, d
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _cubic_softening(q, inv_q):
     """``(g h^3, P)`` of cubic-spline softening at any ``q = r/h > 0`` (``inv_q = 1/q``; Newtonian beyond 2).
 
@@ -128,7 +128,7 @@ def _cubic_softening(q, inv_q):
     return g, p
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def pair_softening(kernel, r, inv_r, inv_h_i, inv_h_j):
     """``(g, phi)`` of a kernel-softened pair at separation ``r > 0``, the mean over both smoothing lengths.
 
@@ -148,7 +148,7 @@ def pair_softening(kernel, r, inv_r, inv_h_i, inv_h_j):
     return g, p
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, inv_h_j):
     """``(g - 1/r^3, phi + 1/r)`` of a kernel-softened pair (:func:`pair_softening`).
 
@@ -161,7 +161,7 @@ def pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, inv_h_j):
     return g - inv_r * inv_r * inv_r, p + inv_r
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def dphi_dh_shape(mode, q):
     """``D(q) = h^2 dphi/dh`` of kernel softening at any ``q >= 0`` (0 beyond the support).
 
@@ -183,7 +183,7 @@ def dphi_dh_shape(mode, q):
     return d
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def kernel_support(kernel):
     """Support radius in units of h of a kernel id (0 for Plummer and Newtonian modes)."""
     if kernel == QUINTIC:
@@ -193,7 +193,7 @@ def kernel_support(kernel):
     return 0.0
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def softened(mode, r, h):
     """Force factor ``g`` (``a = -G m g r_vec``) and potential ``phi`` (``Phi = G m phi``) of a pair.
 
@@ -214,13 +214,13 @@ def softened(mode, r, h):
     return g / (h * h * h), p / h
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def softened_dphi_dh(mode, r, h):
     """``d phi / dh`` of kernel softening at separation ``r >= 0`` (1/length^2; 0 outside the support)."""
     return dphi_dh_shape(mode, r / h) / (h * h)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def self_potential(mode, h):
     """``phi(0, h)`` of kernel softening, the self term of a particle (1/length; 0 for other modes)."""
     if mode < 0:
@@ -243,7 +243,7 @@ def softening_table(mode, q):
     return g, p, d
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def softened_pair(mode, r2, h_i, h_j, eps):
     """``(g, phi)`` of a pair at squared separation ``r2 > 0`` in any mode: the mean over both smoothing lengths.
 
@@ -266,7 +266,7 @@ def softened_pair(mode, r2, h_i, h_j, eps):
     return 0.5 * (g_i + g_j), 0.5 * (p_i + p_j)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def grad_h_pair(mode, r, h_i, h_j, zo_i, zo_j):
     """``(zeta_i/Omega_i F(h_i) + zeta_j/Omega_j F(h_j)) / (2 r)``, the grad-h term of a pair (1/length^3).
 
@@ -282,7 +282,7 @@ def grad_h_pair(mode, r, h_i, h_j, zo_i, zo_j):
     return 0.5 * f / r
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def add_pair(sums, m, g, p, dx, dy, dz):
     """``(ax, ay, az, phi)`` of a particle with one more pair: ``a -= m g r_ij``, ``phi += m p``.
 

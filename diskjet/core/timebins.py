@@ -263,7 +263,7 @@ WALK_GROUP = 8
 NO_BIN = np.iinfo(np.int64).min
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _gap2(lx, ly, lz, ux, uy, uz, lower, upper, node, period):
     # squared distance between the box (lx, ly, lz)-(ux, uy, uz) and a node's box, as box_box_distance2
     d2 = 0.0
@@ -355,7 +355,7 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
     return flags
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree):
     # the bins that the sources (mask) of leaf ``node`` ask of the particles s .. s + c - 1 within reach
     # (tree: Tree.arrays)

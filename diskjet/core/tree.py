@@ -27,7 +27,7 @@ MORTON_BITS = 21
 LEAF_SIZE = 32
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _spread_bits(v):
     # insert two zero bits between each of the 21 low bits of v
     v = v & np.uint64(0x1FFFFF)
@@ -234,7 +234,7 @@ def node_bounds(pos, support_radius, start, count, nxt):
     return lower, upper, rmax
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def box_distance2(x, y, z, lower, upper, node, period):
     """Squared distance from a point to a node's box (minimum image on periodic axes)."""
     d2 = 0.0
@@ -258,7 +258,7 @@ def box_distance2(x, y, z, lower, upper, node, period):
     return d2
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def min_image(dx, L):
     """Minimum-image separation along an axis with period L (L <= 0: not periodic)."""
     if L > 0.0:
@@ -269,7 +269,7 @@ def min_image(dx, L):
     return dx
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _walk_point(i, radius_i, symmetric, pos, support_radius, start, count, nxt, lower, upper, rmax, period,
                 out_idx, out_r2):
     # indices j (and squared distances) with |r_ij| < radius_i, or < max(radius_i, support_radius[j]) if
@@ -324,7 +324,7 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
                        out_idx, out_r2)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def box_box_distance2(lower, upper, a, b, period):
     """Squared distance between the boxes of nodes a and b (minimum image on periodic axes)."""
     d2 = 0.0
@@ -338,7 +338,7 @@ def box_box_distance2(lower, upper, a, b, period):
     return d2
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def node_centre(lower, upper, node):
     """Centre ``(x, y, z)`` of a node's box (code length)."""
     return (0.5 * (lower[node, 0] + upper[node, 0]), 0.5 * (lower[node, 1] + upper[node, 1]),
@@ -397,7 +397,7 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     return found
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def _thin_axes(hx, hy, hz, reach, period):
     # whether a periodic axis is so short that two images of one candidate can lie within reach of the leaf
     # (half the period below the reach plus half the leaf): bit k set for axis k
@@ -464,13 +464,13 @@ def _gather_leaf_images(leaf, reach, symmetric, pos, radius, start, count, nxt, 
     return found
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def candidate_buffers(cap):
     """Empty ``(cand_idx, cand_dx)`` for ``cap`` candidates of :func:`gather_leaf` (int64 (cap,), float64 (3, cap))."""
     return np.empty(cap, dtype=np.int64), np.empty((3, cap))
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def gather_leaf_grown(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
                       cand_idx, cand_dx):
     """:func:`gather_leaf` into buffers that hold every candidate: ``(n_cand, cand_idx, cand_dx)``.
