@@ -57,7 +57,7 @@ def sod_l1_errors(x, density, velocity, pressure, t):
     -------
     tuple of float
         L1 errors of density [g/cm3], velocity [cm/s] and pressure [Ba]
-        (:func:`diskjet.validation.riemann.binned_l1`, bins of 0.01 cm over |x| < 0.4 cm).
+        (:func:`diskjet.validation.riemann.binned_l1`, bins of 0.01 cm over ``|x| < 0.4`` cm).
     """
     from ..validation.riemann import binned_l1
 
