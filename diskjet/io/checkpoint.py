@@ -105,11 +105,21 @@ def read_checkpoint_header(path):
     ValueError
         The file is not a diskjet checkpoint.
     """
+    path = _existing(path)
+    with np.load(path) as data:
+        return _header(path, data)
+
+
+def _existing(path):
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
-    with np.load(path) as data:
-        header = json.loads(bytes(data["header"]).decode())
+    return path
+
+
+def _header(path, data):
+    # the JSON header of an opened checkpoint, checked to be one of diskjet's
+    header = json.loads(bytes(data["header"]).decode())
     if header.get("format") != FORMAT:
         raise ValueError(f"{path} is not a diskjet checkpoint (format {header.get('format')!r})")
     return header
@@ -117,13 +127,9 @@ def read_checkpoint_header(path):
 
 def read_checkpoint(path):
     """Header (dict), state arrays (dict) and per-piece arrays (list of dicts) of a checkpoint."""
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    path = _existing(path)
     with np.load(path) as data:
-        header = json.loads(bytes(data["header"]).decode())
-        if header.get("format") != FORMAT:
-            raise ValueError(f"{path} is not a diskjet checkpoint (format {header.get('format')!r})")
+        header = _header(path, data)
         state = {key[6:]: data[key] for key in data.files if key.startswith("state/")}
         pieces = [dict() for _ in header["pieces"]]
         for key in data.files:
