@@ -214,6 +214,93 @@ def _solve_h(i, h_start, m_i, h_solve, pos, mass, tree, idx, r2, nfound, cache_r
     return hm, h_hi - h_lo < tolerance * h_lo, rho_sum, drho_dh, idx, r2, nfound
 
 
+@njit(error_model="numpy", cache=True)
+def _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega, div_v,
+                   n_neighbours, status, zeta_omega):
+    # one parallel chunk of density_pass (its own function: the parallel loop's body stays small to compile)
+    kernel, support, h_fact, tolerance, max_iterations = h_solve
+    start, count, nxt, lower, upper, rmax, period = tree
+    n_leaves = leaves.size
+    cap = LEAF_CANDIDATES
+    cand_idx, cand_dx = candidate_buffers(cap)
+    idx, kidx, r2, d2, cand = _leaf_buffers(cap)
+    for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
+        leaf = leaves[li]
+        reach = _CACHE_MARGIN * rmax[leaf]
+        n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, reach, False, pos, h, start, count, nxt, lower, upper,
+                                                      rmax, period, cand_idx, cand_dx)
+        if cand_idx.size > cap:
+            cap = cand_idx.size
+            idx, kidx, r2, d2, cand = _leaf_buffers(cap)
+        for k in range(n_cand):
+            j = cand_idx[k]
+            cand[k, _C_MASS] = mass[j]
+            cand[k, _C_VX] = vel[j, 0]
+            cand[k, _C_VY] = vel[j, 1]
+            cand[k, _C_VZ] = vel[j, 2]
+        cx, cy, cz = node_centre(lower, upper, leaf)
+        for i in range(start[leaf], start[leaf] + count[leaf]):
+            if some and not active[i]:
+                continue
+            hi = h[i]
+            cache_radius = min(_CACHE_MARGIN * support * hi, reach)
+            c2 = cache_radius * cache_radius
+            xi = pos[i, 0] - cx
+            yi = pos[i, 1] - cy
+            zi = pos[i, 2] - cz
+            if idx.size < n_cand:  # _solve_h regathered into shorter arrays for the last particle
+                idx = np.empty(cap, dtype=np.int64)
+                r2 = np.empty(cap)
+            # distances first (a loop the compiler vectorises), then the compaction
+            for k in range(n_cand):
+                dx = xi - cand_dx[0, k]
+                dy = yi - cand_dx[1, k]
+                dz = zi - cand_dx[2, k]
+                d2[k] = dx * dx + dy * dy + dz * dz
+            nfound = _within(n_cand, cand_idx, d2, c2, idx, kidx, r2)
+            # Newton-Raphson on the leaf's rows, which hold every neighbour while support * h stays inside
+            # the cache radius (the predicted h usually converges at once, or after one step); one fused
+            # loop per iterate gives the sums, the divergence and the neighbour count together
+            converged = False
+            leaf_rows = True  # the neighbours are rows kidx of the leaf's table
+            for it in range(max_iterations):
+                rho_sum, drho_dh, dv, nn = _sums_and_divergence_leaf(kernel, hi, support, kidx, r2, nfound,
+                                                                     xi, yi, zi, vel[i, 0], vel[i, 1], vel[i, 2],
+                                                                     cand_dx, cand)
+                rho_h = mass[i] * (h_fact / hi) ** 3
+                df = drho_dh + 3.0 * rho_h / hi
+                if df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df:
+                    converged = True
+                    break
+                h_new = hi - (rho_sum - rho_h) / df if df > 0.0 else (2.0 * hi if rho_sum < rho_h else 0.5 * hi)
+                h_new = min(max(h_new, 0.5 * hi), 2.0 * hi)
+                if support * h_new > cache_radius:
+                    if support * h_new > reach:
+                        break  # beyond the leaf's candidates: the per-particle search below
+                    cache_radius = min(_CACHE_MARGIN * support * h_new, reach)
+                    c2 = cache_radius * cache_radius
+                    nfound = _within(n_cand, cand_idx, d2, c2, idx, kidx, r2)
+                hi = h_new
+            if not converged:
+                hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(
+                    i, hi, mass[i], h_solve, pos, mass, tree, idx, r2, nfound, cache_radius)
+                rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
+                                                                pos, vel, period)
+                leaf_rows = False  # ... and now particles idx
+            status[i] = 0 if converged else STATUS_NOT_CONVERGED
+            h[i] = hi
+            rho[i] = rho_sum
+            om = 1.0 + hi / (3.0 * rho_sum) * drho_dh
+            omega[i] = om
+            if want_zeta:
+                if leaf_rows:
+                    zeta_omega[i] = _zeta_omega(kernel, hi, rho_sum, om, r2, nfound, cand[:, _C_MASS], kidx)
+                else:
+                    zeta_omega[i] = _zeta_omega(kernel, hi, rho_sum, om, r2, nfound, mass, idx)
+            div_v[i] = -dv / (om * rho_sum)
+            n_neighbours[i] = nn
+
+
 @njit(parallel=True, error_model="numpy", cache=True)
 def density_pass(leaves, active, pos, vel, mass, h, h_solve, tree, rho, omega, div_v, n_neighbours, status,
                  zeta_omega):
@@ -233,91 +320,12 @@ def density_pass(leaves, active, pos, vel, mass, h, h_solve, tree, rho, omega, d
     kernel softening with this kernel [length^3/mass] (self-gravity's grad-h
     term, from the same neighbours); size 0 skips it.
     """
-    kernel, support, h_fact, tolerance, max_iterations = h_solve
-    start, count, nxt, lower, upper, rmax, period = tree
-    n_leaves = leaves.size
-    n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
+    n_chunks = (leaves.size + LEAF_CHUNK - 1) // LEAF_CHUNK
     some = active.size == pos.shape[0]
     want_zeta = zeta_omega.size == pos.shape[0]
     for chunk in prange(n_chunks):
-        cap = LEAF_CANDIDATES
-        cand_idx, cand_dx = candidate_buffers(cap)
-        idx, kidx, r2, d2, cand = _leaf_buffers(cap)
-        for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
-            leaf = leaves[li]
-            reach = _CACHE_MARGIN * rmax[leaf]
-            n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, reach, False, pos, h, start, count, nxt, lower, upper,
-                                                          rmax, period, cand_idx, cand_dx)
-            if cand_idx.size > cap:
-                cap = cand_idx.size
-                idx, kidx, r2, d2, cand = _leaf_buffers(cap)
-            for k in range(n_cand):
-                j = cand_idx[k]
-                cand[k, _C_MASS] = mass[j]
-                cand[k, _C_VX] = vel[j, 0]
-                cand[k, _C_VY] = vel[j, 1]
-                cand[k, _C_VZ] = vel[j, 2]
-            cx, cy, cz = node_centre(lower, upper, leaf)
-            for i in range(start[leaf], start[leaf] + count[leaf]):
-                if some and not active[i]:
-                    continue
-                hi = h[i]
-                cache_radius = min(_CACHE_MARGIN * support * hi, reach)
-                c2 = cache_radius * cache_radius
-                xi = pos[i, 0] - cx
-                yi = pos[i, 1] - cy
-                zi = pos[i, 2] - cz
-                if idx.size < n_cand:  # _solve_h regathered into shorter arrays for the last particle
-                    idx = np.empty(cap, dtype=np.int64)
-                    r2 = np.empty(cap)
-                # distances first (a loop the compiler vectorises), then the compaction
-                for k in range(n_cand):
-                    dx = xi - cand_dx[0, k]
-                    dy = yi - cand_dx[1, k]
-                    dz = zi - cand_dx[2, k]
-                    d2[k] = dx * dx + dy * dy + dz * dz
-                nfound = _within(n_cand, cand_idx, d2, c2, idx, kidx, r2)
-                # Newton-Raphson on the leaf's rows, which hold every neighbour while support * h stays inside
-                # the cache radius (the predicted h usually converges at once, or after one step); one fused
-                # loop per iterate gives the sums, the divergence and the neighbour count together
-                converged = False
-                leaf_rows = True  # the neighbours are rows kidx of the leaf's table
-                for it in range(max_iterations):
-                    rho_sum, drho_dh, dv, nn = _sums_and_divergence_leaf(kernel, hi, support, kidx, r2, nfound,
-                                                                         xi, yi, zi, vel[i, 0], vel[i, 1], vel[i, 2],
-                                                                         cand_dx, cand)
-                    rho_h = mass[i] * (h_fact / hi) ** 3
-                    df = drho_dh + 3.0 * rho_h / hi
-                    if df > 0.0 and abs(rho_sum - rho_h) < tolerance * hi * df:
-                        converged = True
-                        break
-                    h_new = hi - (rho_sum - rho_h) / df if df > 0.0 else (2.0 * hi if rho_sum < rho_h else 0.5 * hi)
-                    h_new = min(max(h_new, 0.5 * hi), 2.0 * hi)
-                    if support * h_new > cache_radius:
-                        if support * h_new > reach:
-                            break  # beyond the leaf's candidates: the per-particle search below
-                        cache_radius = min(_CACHE_MARGIN * support * h_new, reach)
-                        c2 = cache_radius * cache_radius
-                        nfound = _within(n_cand, cand_idx, d2, c2, idx, kidx, r2)
-                    hi = h_new
-                if not converged:
-                    hi, converged, rho_sum, drho_dh, idx, r2, nfound = _solve_h(
-                        i, hi, mass[i], h_solve, pos, mass, tree, idx, r2, nfound, cache_radius)
-                    rho_sum, drho_dh, dv, nn = _sums_and_divergence(i, kernel, hi, support, idx, r2, nfound, mass,
-                                                                    pos, vel, period)
-                    leaf_rows = False  # ... and now particles idx
-                status[i] = 0 if converged else STATUS_NOT_CONVERGED
-                h[i] = hi
-                rho[i] = rho_sum
-                om = 1.0 + hi / (3.0 * rho_sum) * drho_dh
-                omega[i] = om
-                if want_zeta:
-                    if leaf_rows:
-                        zeta_omega[i] = _zeta_omega(kernel, hi, rho_sum, om, r2, nfound, cand[:, _C_MASS], kidx)
-                    else:
-                        zeta_omega[i] = _zeta_omega(kernel, hi, rho_sum, om, r2, nfound, mass, idx)
-                div_v[i] = -dv / (om * rho_sum)
-                n_neighbours[i] = nn
+        _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega,
+                       div_v, n_neighbours, status, zeta_omega)
 
 
 @njit(cache=True)

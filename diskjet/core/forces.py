@@ -59,6 +59,138 @@ def _leaf_buffers(cap):
             np.empty(cap), np.empty(cap))
 
 
+@njit(error_model="numpy", cache=True)
+def _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity):
+    # one parallel chunk of hydro_force_pass (its own function: the parallel loop's body stays small to compile)
+    rho, omega, pressure, sound_speed, u, alpha = gas
+    kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs = hydro_constants
+    start, count, nxt, lower, upper, rmax, period = tree
+    acc, du_dt, vsig_max = out
+    grav_G, zeta_omega, grav_pot = self_gravity
+    n_leaves = leaves.size
+    per_particle_alpha = alpha.size == pos.shape[0]
+    some = active.size == pos.shape[0]
+    gravity = grav_G > 0.0
+    grad_h = gravity and zeta_omega.size == pos.shape[0]
+    cap = LEAF_CANDIDATES
+    cand_idx, cand_dx = candidate_buffers(cap)
+    cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
+    for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
+        leaf = leaves[li]
+        n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, rmax[leaf], True, pos, radius, start, count, nxt,
+                                                      lower, upper, rmax, period, cand_idx, cand_dx)
+        if cand_idx.size > cap:
+            cap = cand_idx.size
+            cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
+        # what every particle of the leaf needs of a candidate, computed once per leaf and stored
+        # contiguously: the divisions leave the pair loop and its reads run along memory
+        for k in range(n_cand):
+            j = cand_idx[k]
+            inv_h = 1.0 / h[j]
+            rho_j = rho[j]
+            cand_radius[k] = radius[j]
+            cand[k, _INV_H] = inv_h
+            cand[k, _INV_H4] = (inv_h * inv_h) * (inv_h * inv_h)
+            cand[k, _P_TERM] = pressure[j] / (omega[j] * rho_j * rho_j)
+            cand[k, _MASS] = mass[j]
+            cand[k, _RHO] = rho_j
+            cand[k, _SOUND] = sound_speed[j]
+            cand[k, _ALPHA] = alpha[j] if per_particle_alpha else alpha_constant
+            cand[k, _VX] = vel[j, 0]
+            cand[k, _VY] = vel[j, 1]
+            cand[k, _VZ] = vel[j, 2]
+            if grad_h:
+                cand_zeta[k] = zeta_omega[j]
+        cx, cy, cz = node_centre(lower, upper, leaf)
+        for i in range(start[leaf], start[leaf] + count[leaf]):
+            if some and not active[i]:
+                continue
+            radius_i = radius[i]
+            inv_h_i = 1.0 / h[i]
+            inv_h4_i = (inv_h_i * inv_h_i) * (inv_h_i * inv_h_i)
+            xi = pos[i, 0] - cx
+            yi = pos[i, 1] - cy
+            zi = pos[i, 2] - cz
+            vxi = vel[i, 0]
+            vyi = vel[i, 1]
+            vzi = vel[i, 2]
+            rho_i = rho[i]
+            p_i = pressure[i]
+            u_i = u[i] if energy_on else 0.0  # u is empty without an energy equation
+            p_term_i = p_i / (omega[i] * rho_i * rho_i)
+            c_i = sound_speed[i]
+            alpha_i = alpha[i] if per_particle_alpha else alpha_constant
+            # the pairs first, without branches (about one candidate in five is a neighbour, so a
+            # test in the force loop would be mispredicted often); r = 0 drops i itself
+            for k in range(n_cand):  # vectorised by the compiler
+                dx = xi - cand_dx[0, k]
+                dy = yi - cand_dx[1, k]
+                dz = zi - cand_dx[2, k]
+                reach = max(radius_i, cand_radius[k])
+                r2 = dx * dx + dy * dy + dz * dz
+                d2[k] = r2 if r2 > 0.0 else np.inf
+                reach2[k] = reach * reach
+            n_pairs = 0
+            for k in range(n_cand):
+                pairs[n_pairs] = k
+                n_pairs += d2[k] < reach2[k]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            du = 0.0
+            phi_pairs = 0.0
+            zo_i = zeta_omega[i] if grad_h else 0.0
+            vsig_i = c_i
+            for n in range(n_pairs):
+                k = pairs[n]
+                dx = xi - cand_dx[0, k]
+                dy = yi - cand_dx[1, k]
+                dz = zi - cand_dx[2, k]
+                r = np.sqrt(dx * dx + dy * dy + dz * dz)
+                inv_r = 1.0 / r
+                ex = dx * inv_r
+                ey = dy * inv_r
+                ez = dz * inv_r
+                f_i = shape(kernel, r * inv_h_i)[1] * inv_h4_i
+                f_j = shape(kernel, r * cand[k, _INV_H])[1] * cand[k, _INV_H4]
+                m_j = cand[k, _MASS]
+                w = (vxi - cand[k, _VX]) * ex + (vyi - cand[k, _VY]) * ey + (vzi - cand[k, _VZ]) * ez
+                fp = -m_j * (p_term_i * f_i + cand[k, _P_TERM] * f_j)
+                if energy_on:
+                    du += p_term_i * m_j * w * f_i
+                f_bar = 0.5 * (f_i + f_j)
+                rho_bar = 0.5 * (rho_i + cand[k, _RHO])
+                vsig = c_i + cand[k, _SOUND] - beta * min(w, 0.0)
+                vsig_i = max(vsig_i, vsig)
+                if viscosity_on and (w < 0.0 or all_pairs):
+                    alpha_ij = 0.5 * (alpha_i + cand[k, _ALPHA])
+                    visc = -0.5 * alpha_ij * vsig * w / rho_bar
+                    fp -= m_j * visc * f_bar
+                    if energy_on:
+                        du += 0.5 * m_j * visc * w * f_bar
+                if energy_on and conductivity_alpha > 0.0:
+                    j = cand_idx[k]
+                    vsig_u = np.sqrt(abs(p_i - pressure[j]) / rho_bar)
+                    du += m_j * conductivity_alpha * vsig_u * (u_i - u[j]) / rho_bar * f_bar
+                if gravity:
+                    dg, dp = pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, cand[k, _INV_H])
+                    if grad_h:
+                        dg += 0.5 * (zo_i * f_i + cand_zeta[k] * f_j) * inv_r
+                    fp -= grav_G * m_j * dg * r
+                    phi_pairs += m_j * dp
+                ax += fp * ex
+                ay += fp * ey
+                az += fp * ez
+            acc[i, 0] += ax
+            acc[i, 1] += ay
+            acc[i, 2] += az
+            if gravity:
+                grav_pot[i] = grav_G * phi_pairs
+            if energy_on:
+                du_dt[i] = du
+            vsig_max[i] = vsig_i
+
+
 @njit(parallel=True, error_model="numpy", cache=True)
 def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity):
     """Add to the acceleration; overwrite ``du_dt`` (if energy is on) and ``vsig_max`` of the particles in ``leaves``.
@@ -101,132 +233,7 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, gas, hydro_const
         of the updated particles are overwritten with the pairs' potential
         [length^2/time^2].
     """
-    rho, omega, pressure, sound_speed, u, alpha = gas
-    kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs = hydro_constants
-    start, count, nxt, lower, upper, rmax, period = tree
-    acc, du_dt, vsig_max = out
-    grav_G, zeta_omega, grav_pot = self_gravity
-    n_leaves = leaves.size
-    n_chunks = (n_leaves + LEAF_CHUNK - 1) // LEAF_CHUNK
-    per_particle_alpha = alpha.size == pos.shape[0]
-    some = active.size == pos.shape[0]
-    gravity = grav_G > 0.0
-    grad_h = gravity and zeta_omega.size == pos.shape[0]
+    n_chunks = (leaves.size + LEAF_CHUNK - 1) // LEAF_CHUNK
     for chunk in prange(n_chunks):
-        cap = LEAF_CANDIDATES
-        cand_idx, cand_dx = candidate_buffers(cap)
-        cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
-        for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
-            leaf = leaves[li]
-            n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, rmax[leaf], True, pos, radius, start, count, nxt,
-                                                          lower, upper, rmax, period, cand_idx, cand_dx)
-            if cand_idx.size > cap:
-                cap = cand_idx.size
-                cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
-            # what every particle of the leaf needs of a candidate, computed once per leaf and stored
-            # contiguously: the divisions leave the pair loop and its reads run along memory
-            for k in range(n_cand):
-                j = cand_idx[k]
-                inv_h = 1.0 / h[j]
-                rho_j = rho[j]
-                cand_radius[k] = radius[j]
-                cand[k, _INV_H] = inv_h
-                cand[k, _INV_H4] = (inv_h * inv_h) * (inv_h * inv_h)
-                cand[k, _P_TERM] = pressure[j] / (omega[j] * rho_j * rho_j)
-                cand[k, _MASS] = mass[j]
-                cand[k, _RHO] = rho_j
-                cand[k, _SOUND] = sound_speed[j]
-                cand[k, _ALPHA] = alpha[j] if per_particle_alpha else alpha_constant
-                cand[k, _VX] = vel[j, 0]
-                cand[k, _VY] = vel[j, 1]
-                cand[k, _VZ] = vel[j, 2]
-                if grad_h:
-                    cand_zeta[k] = zeta_omega[j]
-            cx, cy, cz = node_centre(lower, upper, leaf)
-            for i in range(start[leaf], start[leaf] + count[leaf]):
-                if some and not active[i]:
-                    continue
-                radius_i = radius[i]
-                inv_h_i = 1.0 / h[i]
-                inv_h4_i = (inv_h_i * inv_h_i) * (inv_h_i * inv_h_i)
-                xi = pos[i, 0] - cx
-                yi = pos[i, 1] - cy
-                zi = pos[i, 2] - cz
-                vxi = vel[i, 0]
-                vyi = vel[i, 1]
-                vzi = vel[i, 2]
-                rho_i = rho[i]
-                p_i = pressure[i]
-                u_i = u[i] if energy_on else 0.0  # u is empty without an energy equation
-                p_term_i = p_i / (omega[i] * rho_i * rho_i)
-                c_i = sound_speed[i]
-                alpha_i = alpha[i] if per_particle_alpha else alpha_constant
-                # the pairs first, without branches (about one candidate in five is a neighbour, so a
-                # test in the force loop would be mispredicted often); r = 0 drops i itself
-                for k in range(n_cand):  # vectorised by the compiler
-                    dx = xi - cand_dx[0, k]
-                    dy = yi - cand_dx[1, k]
-                    dz = zi - cand_dx[2, k]
-                    reach = max(radius_i, cand_radius[k])
-                    r2 = dx * dx + dy * dy + dz * dz
-                    d2[k] = r2 if r2 > 0.0 else np.inf
-                    reach2[k] = reach * reach
-                n_pairs = 0
-                for k in range(n_cand):
-                    pairs[n_pairs] = k
-                    n_pairs += d2[k] < reach2[k]
-                ax = 0.0
-                ay = 0.0
-                az = 0.0
-                du = 0.0
-                phi_pairs = 0.0
-                zo_i = zeta_omega[i] if grad_h else 0.0
-                vsig_i = c_i
-                for n in range(n_pairs):
-                    k = pairs[n]
-                    dx = xi - cand_dx[0, k]
-                    dy = yi - cand_dx[1, k]
-                    dz = zi - cand_dx[2, k]
-                    r = np.sqrt(dx * dx + dy * dy + dz * dz)
-                    inv_r = 1.0 / r
-                    ex = dx * inv_r
-                    ey = dy * inv_r
-                    ez = dz * inv_r
-                    f_i = shape(kernel, r * inv_h_i)[1] * inv_h4_i
-                    f_j = shape(kernel, r * cand[k, _INV_H])[1] * cand[k, _INV_H4]
-                    m_j = cand[k, _MASS]
-                    w = (vxi - cand[k, _VX]) * ex + (vyi - cand[k, _VY]) * ey + (vzi - cand[k, _VZ]) * ez
-                    fp = -m_j * (p_term_i * f_i + cand[k, _P_TERM] * f_j)
-                    if energy_on:
-                        du += p_term_i * m_j * w * f_i
-                    f_bar = 0.5 * (f_i + f_j)
-                    rho_bar = 0.5 * (rho_i + cand[k, _RHO])
-                    vsig = c_i + cand[k, _SOUND] - beta * min(w, 0.0)
-                    vsig_i = max(vsig_i, vsig)
-                    if viscosity_on and (w < 0.0 or all_pairs):
-                        alpha_ij = 0.5 * (alpha_i + cand[k, _ALPHA])
-                        visc = -0.5 * alpha_ij * vsig * w / rho_bar
-                        fp -= m_j * visc * f_bar
-                        if energy_on:
-                            du += 0.5 * m_j * visc * w * f_bar
-                    if energy_on and conductivity_alpha > 0.0:
-                        j = cand_idx[k]
-                        vsig_u = np.sqrt(abs(p_i - pressure[j]) / rho_bar)
-                        du += m_j * conductivity_alpha * vsig_u * (u_i - u[j]) / rho_bar * f_bar
-                    if gravity:
-                        dg, dp = pair_softening_minus_newton(kernel, r, inv_r, inv_h_i, cand[k, _INV_H])
-                        if grad_h:
-                            dg += 0.5 * (zo_i * f_i + cand_zeta[k] * f_j) * inv_r
-                        fp -= grav_G * m_j * dg * r
-                        phi_pairs += m_j * dp
-                    ax += fp * ex
-                    ay += fp * ey
-                    az += fp * ez
-                acc[i, 0] += ax
-                acc[i, 1] += ay
-                acc[i, 2] += az
-                if gravity:
-                    grav_pot[i] = grav_G * phi_pairs
-                if energy_on:
-                    du_dt[i] = du
-                vsig_max[i] = vsig_i
+        _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out,
+                     self_gravity)

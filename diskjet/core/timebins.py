@@ -379,6 +379,66 @@ def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, rad
                 need[k] = b
 
 
+@njit(cache=True)
+def _raise_leaf(leaf, reached, highest, levels_apart, node_min, node_max, given, sources, group_box, group_radius,
+                group_required, mask, now, n_levels, top, pos, radius, tree, bins, tick_end, woken_end):
+    # the limiter's work on one leaf (its own function: the parallel loop's body stays small to compile); returns
+    # the number of particles woken
+    start, count, nxt, lower, upper, rmax, period = tree
+    n_nodes = start.size
+    if not reached[leaf] or highest - levels_apart <= node_min[leaf]:
+        return 0
+    woken = 0
+    s = start[leaf]
+    c = count[leaf]
+    low = node_min[leaf]
+    need = np.empty(c, dtype=np.int64)
+    for k in range(c):
+        need[k] = given[s + k]
+    if sources.size:
+        # the source leaves tested directly (cheaper than a walk from the root), in groups first
+        for g in range(group_radius.size):
+            reach = max(rmax[leaf], group_radius[g])
+            if (group_required[g] <= low or _gap2(group_box[g, 0], group_box[g, 1], group_box[g, 2],
+                                                  group_box[g, 3], group_box[g, 4], group_box[g, 5], lower,
+                                                  upper, leaf, period) >= reach * reach):
+                continue
+            for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
+                node = sources[a]
+                required = node_max[node] - levels_apart
+                reach = max(rmax[leaf], rmax[node])
+                if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
+                    _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree)
+    else:
+        node = 0
+        while node < n_nodes:
+            required = node_max[node] - levels_apart
+            reach = max(rmax[leaf], rmax[node])
+            if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
+                if nxt[node] == node + 1:
+                    _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree)
+                    node = nxt[node]
+                else:
+                    node += 1
+            else:
+                node = nxt[node]
+    for k in range(c):
+        j = s + k
+        if need[k] <= given[j]:
+            continue
+        if mask[j]:
+            bins[j] = need[k]  # a shorter step always fits the current tick
+            continue
+        bins[j] = need[k]
+        step = top >> np.int64(min(need[k] + levels_apart, n_levels - 1))
+        end = (now // step + 1) * step
+        if end < tick_end[j]:
+            woken_end[j] = tick_end[j]
+            tick_end[j] = end
+            woken += 1
+    return woken
+
+
 @njit(parallel=True, cache=True)
 def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, tick_start, tick_end, woken_end,
             within_reach, sources):
@@ -470,56 +530,9 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, 
     group_box, group_radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
     total = 0
     for li in prange(leaves.size):
-        leaf = leaves[li]
-        if not reached[leaf] or highest - levels_apart <= node_min[leaf]:
-            continue
-        s = start[leaf]
-        c = count[leaf]
-        low = node_min[leaf]
-        need = np.empty(c, dtype=np.int64)
-        for k in range(c):
-            need[k] = given[s + k]
-        if sources.size:
-            # the source leaves tested directly (cheaper than a walk from the root), in groups first
-            for g in range(group_radius.size):
-                reach = max(rmax[leaf], group_radius[g])
-                if (group_required[g] <= low or _gap2(group_box[g, 0], group_box[g, 1], group_box[g, 2],
-                                                      group_box[g, 3], group_box[g, 4], group_box[g, 5], lower,
-                                                      upper, leaf, period) >= reach * reach):
-                    continue
-                for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
-                    node = sources[a]
-                    required = node_max[node] - levels_apart
-                    reach = max(rmax[leaf], rmax[node])
-                    if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
-                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree)
-        else:
-            node = 0
-            while node < n_nodes:
-                required = node_max[node] - levels_apart
-                reach = max(rmax[leaf], rmax[node])
-                if required > low and box_box_distance2(lower, upper, leaf, node, period) < reach * reach:
-                    if nxt[node] == node + 1:
-                        _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, radius, tree)
-                        node = nxt[node]
-                    else:
-                        node += 1
-                else:
-                    node = nxt[node]
-        for k in range(c):
-            j = s + k
-            if need[k] <= given[j]:
-                continue
-            if mask[j]:
-                bins[j] = need[k]  # a shorter step always fits the current tick
-                continue
-            bins[j] = need[k]
-            step = top >> np.int64(min(need[k] + levels_apart, n_levels - 1))
-            end = (now // step + 1) * step
-            if end < tick_end[j]:
-                woken_end[j] = tick_end[j]
-                tick_end[j] = end
-                total += 1
+        total += _raise_leaf(leaves[li], reached, highest, levels_apart, node_min, node_max, given, sources, group_box,
+                             group_radius, group_required, mask, now, n_levels, top, pos, radius, tree, bins,
+                             tick_end, woken_end)
     return total
 
 
