@@ -2,8 +2,8 @@
 
 Run with ``python -m benchmarks.bench_shocks [--sizes 64 128] [--threads 1] [--only NAME ...]``.
 
-Each candidate is the ``shock_tube`` scene (Sod 1978, t = 0.2 s) with some
-overrides, or with its initial internal energies changed after the first
+Each candidate is the ``shock_tube`` scene (Sod 1978, t = 0.2 s; the cubic
+kernel at h_fact 1.2 unless a candidate says otherwise) with some overrides, or with its initial internal energies changed after the first
 density pass (the set-up candidates), run at each ``n_x`` of ``--sizes``
 (spacing ``1 / n_x`` on the dense side).  The error is the L1 density error
 of :func:`diskjet.validation.riemann.binned_l1` (bins of 0.01 over
@@ -43,6 +43,8 @@ CANDIDATES = {
     "hcp-alpha-1": ("hcp, cubic, conductivity off, constant alpha = 1 (no switch)", ["alpha_u=0", "alpha_min=1"],
                     None),
     "hcp-h-fact-1.3": ("hcp, cubic, conductivity off, h_fact 1.3", ["alpha_u=0", "h_fact=1.3"], None),
+    "hcp-h-fact-1.4": ("hcp, cubic, conductivity off, h_fact 1.4", ["alpha_u=0", "h_fact=1.4"], None),
+    "hcp-h-fact-1.5": ("hcp, cubic, conductivity off, h_fact 1.5", ["alpha_u=0", "h_fact=1.5"], None),
     "hcp-half-steps": ("hcp, cubic, conductivity off, Courant 0.15 and force factor 0.125",
                        ["alpha_u=0", "run.courant=0.15", "run.force=0.125"], None),
     "hcp-matched-light": ("hcp, cubic, conductivity off, light side's u from its SPH density so that P = 0.1",
@@ -133,13 +135,24 @@ def set_up(sim, change, n_x):
     sim.mark_initialised(False)  # the first forces again, with these energies
 
 
+def pinned_h_fact(overrides):
+    """A candidate's overrides with the cubic kernel's h_fact pinned to 1.2, unless they set it.
+
+    The candidates were measured against the cubic kernel at its general h_fact
+    1.2; the scene has since taken 1.3 for it (the ``hcp-h-fact-1.3`` row).
+    """
+    if any(o.startswith("h_fact=") for o in overrides) or any(o.startswith("kernel=") for o in overrides):
+        return list(overrides)
+    return [*overrides, "h_fact=1.2"]
+
+
 def run(name, n_x):
     """One candidate at one size: a dict of N, n_yz, steps, times and the L1 errors."""
     from diskjet.scenes import load_scene
     from diskjet.validation.riemann import binned_l1
 
     _, overrides, change = CANDIDATES[name]
-    scene = load_scene("shock_tube", overrides=[f"n_x={n_x}", *overrides])
+    scene = load_scene("shock_tube", overrides=[f"n_x={n_x}", *pinned_h_fact(overrides)])
     sim = scene.build()
     if change is not None:
         set_up(sim, change, n_x)

@@ -32,7 +32,7 @@ __all__ = ["SOD", "KERNELS", "PHANTOM", "sod_l1_errors", "run_diskjet", "run_pys
 #: Sod's states: (rho_l [g/cm3], u_l [cm/s], p_l [Ba], rho_r, u_r, p_r, gamma)
 SOD = (1.0, 0.0, 1.0, 0.125, 0.0, 0.1, 1.4)
 
-#: kernels of the diagram, each with its default h_fact
+#: kernels of the diagram, each with the scene's h_fact (cubic 1.3, quintic 1.0)
 KERNELS = ("cubic", "quintic")
 
 #: Phantom 2026.0.1 on its own shock set-up (quintic kernel, h_fact 1.0, close-packed lattice, fixed boundaries),
@@ -84,7 +84,7 @@ def run_diskjet(n_x, t_end=0.2, repeats=1, threads=None, kernel="cubic"):
     threads : int, optional
         Numba threads (default: as many as Numba has).
     kernel : str
-        Smoothing kernel (its default h_fact).
+        Smoothing kernel (with the scene's h_fact for it).
 
     Returns
     -------
@@ -331,7 +331,7 @@ def benchmark(config, outdir, log=print):
     legend(ax)
     figure = save_figure(fig, outdir / "work_precision_shock_tube.png")
     text = ("The `shock_tube` scene (Sod 1978, cgs, hexagonal close-packed lattices with rows along x, periodic box) "
-            "at resolutions n_x, with the cubic (h_fact 1.2) and the quintic (h_fact 1.0) kernel. Error: "
+            "at resolutions n_x, with the cubic (h_fact 1.3) and the quintic (h_fact 1.0) kernel. Error: "
             "`diskjet.validation.riemann.binned_l1`, bins of 0.01 cm over |x| < 0.4 cm, each bin's mean against the "
             "exact solution at the bin centre (docs/performance/shocks.md: what limited the convergence and what "
             "changed).")

@@ -28,9 +28,14 @@ built, with the value that would work.
 The artificial conductivity is off by default (``alpha_u = 0``): its signal
 speed ``sqrt(|P_i - P_j| / rho)`` is large all through the rarefaction, where it
 diffuses heat and lowers the entropy.  On Sod's tube the L1 density error is a
-fifth smaller without it (0.0082 for 0.0104 at spacing 1/128), the velocity
-and pressure errors about the same; what is left at the contact is a pressure
-blip a few smoothing lengths wide.
+fifth smaller without it (0.0082 for 0.0104 at spacing 1/128, cubic kernel at
+h_fact 1.2), the velocity and pressure errors about the same; what is left at
+the contact is a pressure blip a few smoothing lengths wide.
+
+With the cubic kernel the scene's ``h_fact`` is 1.3 (the kernel's general
+default is 1.2): the pressure gradient on the lattice that the rarefaction
+stretches swings less with the stretch, and the error keeps falling beyond
+spacing 1/128 (0.0051 at 1/256, against 0.0068 at 1.2).
 
 Along x the box is periodic too, so a second, mirrored interface sits at
 x = +-half_length; its waves stay out of ``|x| < half_length / 2`` until
@@ -74,8 +79,14 @@ PARAMETERS = (
                   "rarefaction, and Sod's density error is a fifth smaller without it)"),
     Parameter("kernel", "choice", "cubic", choices=tuple(KERNEL_IDS), doc="smoothing kernel"),
     Parameter("h_fact", "number", None, minimum=0.0, strict=True,
-              doc="h = h_fact (m/rho)^(1/3) (None: the kernel's default, 1.2 cubic, 1.0 quintic)"),
+              doc="h = h_fact (m/rho)^(1/3) (None: 1.3 with the cubic kernel, the kernel's default otherwise: "
+                  "1.0 quintic)"),
 )
+
+#: the scene's h_fact where none is given (other kernels: the kernel's default): 1.3 for the cubic kernel,
+#: whose pressure gradient on the rarefaction's stretched lattice swings less than at its general 1.2
+#: (docs/performance/shocks.md: L1(rho) 0.0051 against 0.0068 at spacing 1/256, with the same particles)
+SCENE_H_FACT = {"cubic": 1.3}
 
 #: spacing of the lattice planes normal to y and z, in nearest-neighbour spacings (hcp: rows, layers; fcc: layers)
 PLANE_SPACING = {"hcp": (math.sqrt(3.0) / 2.0, math.sqrt(2.0 / 3.0)), "fcc": (1.0 / math.sqrt(2.0),) * 2}
@@ -154,6 +165,11 @@ def _side(lattice, lower, upper, spacing, n_yz, dense_spacing):
     return close_packed_lattice(lower, upper, (along, across, across))
 
 
+def scene_h_fact(kernel):
+    """The scene's ``h_fact`` (dimensionless) for the kernel named ``kernel`` where the parameter is not given."""
+    return SCENE_H_FACT.get(kernel, float(DEFAULT_H_FACT[KERNEL_IDS[kernel]]))
+
+
 def _widest_support(values, n_yz):
     """Largest support radius of the run and the narrower width of the cross-section, in dense-side spacings.
 
@@ -162,7 +178,7 @@ def _widest_support(values, n_yz):
     the heavier particles at the lowest density of the exact solution.
     """
     kernel = KERNEL_IDS[values["kernel"]]
-    h_fact = values["h_fact"] if values["h_fact"] is not None else float(DEFAULT_H_FACT[kernel])
+    h_fact = values["h_fact"] if values["h_fact"] is not None else scene_h_fact(values["kernel"])
     rho_l, rho_r, dense = _density_ratios(values)
     lattice = values["lattice"]
     plane_y, plane_z = PLANE_SPACING[lattice]
@@ -234,8 +250,10 @@ def default_n_yz(values):
     return next((n for n in candidates if mismatch(n) < 0.02), min(candidates, key=mismatch))
 
 
-def complete_cross_section(values):
-    """The scene's values with ``n_yz`` filled in (None: :func:`default_n_yz`) or checked against the minimum.
+def complete_values(values):
+    """The scene's values with ``h_fact`` and ``n_yz`` filled in, or ``n_yz`` checked against the minimum.
+
+    ``h_fact`` None becomes :func:`scene_h_fact`; ``n_yz`` None becomes :func:`default_n_yz`.
 
     Raises
     ------
@@ -243,19 +261,20 @@ def complete_cross_section(values):
         If ``n_yz`` is odd, or too small for the kernel support (naming the value that would work).
     """
     out = dict(values)
+    if out["h_fact"] is None:
+        out["h_fact"] = scene_h_fact(out["kernel"])
     if out["n_yz"] is None:
-        out["n_yz"] = default_n_yz(values)
+        out["n_yz"] = default_n_yz(out)
     elif out["n_yz"] % 2:
         raise ValueError(f"shock_tube.n_yz = {out['n_yz']}: the lattice needs an even number of rows and layers "
                          f"across the tube; use n_yz = {out['n_yz'] + 1}")
     else:
-        needed = minimum_n_yz(values)
+        needed = minimum_n_yz(out)
         if out["n_yz"] < needed:
-            h_fact = values["h_fact"] if values["h_fact"] is not None else "the kernel's default"
             raise ValueError(f"shock_tube.n_yz = {out['n_yz']} is too few rows for the {values['kernel']} kernel "
-                             f"(h_fact {h_fact}) on the {values['lattice']} lattice: the periodic cross-section "
-                             f"must be wider than twice the kernel support at the lowest density of the run; use "
-                             f"n_yz >= {needed} (or leave n_yz unset)")
+                             f"(h_fact {out['h_fact']:g}) on the {values['lattice']} lattice: the periodic "
+                             f"cross-section must be wider than twice the kernel support at the lowest density of "
+                             f"the run; use n_yz >= {needed} (or leave n_yz unset)")
     return out
 
 
@@ -297,10 +316,10 @@ def shock_tube_particles(values, units):
           default_units={"length": "1 cm", "mass": "1 g", "time": "1 s"},
           output_units={"length": "cm", "velocity": "cm/s", "mass": "g", "density": "g/cm3", "pressure": "Ba",
                         "specific_energy": "erg/g", "time": "s", "acceleration": "cm/s2"},
-          default_t_end="0.2 s", complete=complete_cross_section)
+          default_t_end="0.2 s", complete=complete_values)
 def build_shock_tube(values, units, timestepping=None):
     """Simulation of a shock tube from validated parameters."""
-    values = complete_cross_section(values)
+    values = complete_values(values)
     particles, box = shock_tube_particles(values, units)
     hydro = Hydro(eos=Adiabatic(gamma=values["gamma"]),
                   viscosity=ArtificialViscosity(alpha=values["alpha"], alpha_min=values["alpha_min"]),
