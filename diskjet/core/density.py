@@ -37,8 +37,10 @@ STATUS_OK = 0
 STATUS_NOT_CONVERGED = 1
 
 
-@njit(inline="always", cache=True)
+@njit(cache=True)
 def _sums(kernel, h, support, idx, r2, nfound, mass):
+    # not inlined: the smoothing-length solve calls it at five places, and runs only where the leaf's
+    # candidates do not hold the neighbours
     rho = 0.0
     drho_dh = 0.0
     rsup2 = (support * h) ** 2
