@@ -3,8 +3,9 @@
 Run with ``python -m benchmarks.bench_shocks [--sizes 64 128] [--threads 1] [--only NAME ...]``.
 
 Each candidate is the ``shock_tube`` scene (Sod 1978, t = 0.2 s; the cubic
-kernel at h_fact 1.2 unless a candidate says otherwise) with some overrides, or with its initial internal energies changed after the first
-density pass (the set-up candidates), run at each ``n_x`` of ``--sizes``
+kernel at h_fact 1.2 unless a candidate says otherwise) with some overrides,
+or with its initial internal energies changed after the first density pass
+(the set-up candidates), run at each ``n_x`` of ``--sizes``
 (spacing ``1 / n_x`` on the dense side).  The error is the L1 density error
 of :func:`diskjet.validation.riemann.binned_l1` (bins of 0.01 over
 ``|x| < 0.4``, bin means against the exact solution at the bin centres); the
@@ -44,7 +45,6 @@ CANDIDATES = {
                     None),
     "hcp-h-fact-1.3": ("hcp, cubic, conductivity off, h_fact 1.3", ["alpha_u=0", "h_fact=1.3"], None),
     "hcp-h-fact-1.4": ("hcp, cubic, conductivity off, h_fact 1.4", ["alpha_u=0", "h_fact=1.4"], None),
-    "hcp-h-fact-1.5": ("hcp, cubic, conductivity off, h_fact 1.5", ["alpha_u=0", "h_fact=1.5"], None),
     "hcp-half-steps": ("hcp, cubic, conductivity off, Courant 0.15 and force factor 0.125",
                        ["alpha_u=0", "run.courant=0.15", "run.force=0.125"], None),
     "hcp-matched-light": ("hcp, cubic, conductivity off, light side's u from its SPH density so that P = 0.1",
