@@ -43,39 +43,46 @@ def neighbour_number(kernel, h_fact):
     return 4.0 / 3.0 * math.pi * (SUPPORT[kernel] * h_fact) ** 3
 
 
-@njit(inline="always", cache=True)
-def shape(kernel, q):
-    """Normalised dimensionless kernel ``sigma f(q)`` and its derivative ``sigma df/dq``."""
-    if kernel == CUBIC:
-        # 1/4 (2-q)_+^3 - (1-q)_+^3 without branches: whether a neighbour is inside q = 1 is a coin toss
-        # for the branch predictor, and the pair loops evaluate this twice per pair
-        t = max(2.0 - q, 0.0)
-        s = max(1.0 - q, 0.0)
-        return (0.25 * t * t * t - s * s * s) * (1.0 / math.pi), (3.0 * s * s - 0.75 * t * t) * (1.0 / math.pi)
-    if kernel == QUINTIC:
-        if q >= 3.0:
-            return 0.0, 0.0
-        s = 1.0 / (120.0 * math.pi)
-        t3 = 3.0 - q
-        f = t3 ** 5
-        df = -5.0 * t3 ** 4
-        if q < 2.0:
-            t2 = 2.0 - q
-            f -= 6.0 * t2 ** 5
-            df += 30.0 * t2 ** 4
-            if q < 1.0:
-                t1 = 1.0 - q
-                f += 15.0 * t1 ** 5
-                df -= 75.0 * t1 ** 4
-        return s * f, s * df
-    if kernel == WENDLAND_C2:
-        if q >= 2.0:
-            return 0.0, 0.0
-        s = 21.0 / (16.0 * math.pi)
-        t = 1.0 - 0.5 * q
-        t3 = t * t * t
-        return s * t3 * t * (1.0 + 2.0 * q), s * (-5.0 * q) * t3
-    # WENDLAND_C4
+@njit(cache=True)
+def _cubic_shape(q):
+    # 1/4 (2-q)_+^3 - (1-q)_+^3 without branches: whether a neighbour is inside q = 1 is a coin toss
+    # for the branch predictor, and the pair loops evaluate this twice per pair
+    t = max(2.0 - q, 0.0)
+    s = max(1.0 - q, 0.0)
+    return (0.25 * t * t * t - s * s * s) * (1.0 / math.pi), (3.0 * s * s - 0.75 * t * t) * (1.0 / math.pi)
+
+
+@njit(cache=True)
+def _quintic_shape(q):
+    if q >= 3.0:
+        return 0.0, 0.0
+    s = 1.0 / (120.0 * math.pi)
+    t3 = 3.0 - q
+    f = t3 ** 5
+    df = -5.0 * t3 ** 4
+    if q < 2.0:
+        t2 = 2.0 - q
+        f -= 6.0 * t2 ** 5
+        df += 30.0 * t2 ** 4
+        if q < 1.0:
+            t1 = 1.0 - q
+            f += 15.0 * t1 ** 5
+            df -= 75.0 * t1 ** 4
+    return s * f, s * df
+
+
+@njit(cache=True)
+def _wendland_c2_shape(q):
+    if q >= 2.0:
+        return 0.0, 0.0
+    s = 21.0 / (16.0 * math.pi)
+    t = 1.0 - 0.5 * q
+    t3 = t * t * t
+    return s * t3 * t * (1.0 + 2.0 * q), s * (-5.0 * q) * t3
+
+
+@njit(cache=True)
+def _wendland_c4_shape(q):
     if q >= 2.0:
         return 0.0, 0.0
     s = 495.0 / (256.0 * math.pi)
@@ -84,6 +91,20 @@ def shape(kernel, q):
     poly = 1.0 + 3.0 * q + 35.0 / 12.0 * q * q
     dpoly = 3.0 + 35.0 / 6.0 * q
     return s * t5 * t * poly, s * t5 * (-3.0 * poly + t * dpoly)
+
+
+@njit(inline="always", cache=True)
+def shape(kernel, q):
+    """Normalised dimensionless kernel ``sigma f(q)`` and its derivative ``sigma df/dq``."""
+    # each kernel is a function of its own, which LLVM inlines into the pair loops: with the four bodies
+    # inlined into Numba's IR at every call site, the force and density passes compiled 10 s longer
+    if kernel == CUBIC:
+        return _cubic_shape(q)
+    if kernel == QUINTIC:
+        return _quintic_shape(q)
+    if kernel == WENDLAND_C2:
+        return _wendland_c2_shape(q)
+    return _wendland_c4_shape(q)
 
 
 @njit(inline="always", cache=True)

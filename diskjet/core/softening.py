@@ -105,6 +105,13 @@ def _kernel_softening(kernel, q):
     return g, p, d
 
 
+@njit(cache=True)
+def _kernel_softening_compiled(kernel, q):
+    # _kernel_softening compiled once and called: inlined into Numba's IR at each of its call sites (every
+    # pair law of every kernel) it cost most of the force and density passes' compilation
+    return _kernel_softening(kernel, q)
+
+
 @njit(inline="always", cache=True)
 def _cubic_softening(q, inv_q):
     """``(g h^3, P)`` of cubic-spline softening at any ``q = r/h > 0`` (``inv_q = 1/q``; Newtonian beyond 2).
@@ -179,7 +186,7 @@ def dphi_dh_shape(mode, q):
         return d_in if q < 1.0 else (d_out if q < 2.0 else 0.0)
     if mode < 0 or q >= kernel_support(mode):
         return 0.0
-    g, p, d = _kernel_softening(mode, q)
+    g, p, d = _kernel_softening_compiled(mode, q)
     return d
 
 
@@ -210,7 +217,7 @@ def softened(mode, r, h):
     if q >= kernel_support(mode):
         inv = 1.0 / r
         return inv * inv * inv, -inv
-    g, p, d = _kernel_softening(mode, q)
+    g, p, d = _kernel_softening_compiled(mode, q)
     return g / (h * h * h), p / h
 
 
