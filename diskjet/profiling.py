@@ -12,6 +12,7 @@ import time
 
 #: the built-in passes -> what each covers (pieces may add their own names)
 PASSES = {
+    "compile": "Numba compilation before a first run, shared with a helper process (diskjet.compile_ahead)",
     "tree": "Morton sort, tree build or refit, support radii",
     "density": "smoothing lengths and densities",
     "forces": "equation of state, viscosity switch, hydrodynamic forces",

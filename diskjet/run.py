@@ -451,6 +451,7 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
         A signal stopped the run after a step; ``OUTDIR/checkpoint.npz`` continues it.
     """
     from .allocator import return_freed_memory
+    from .compile_ahead import compile_ahead
     from .interrupt import FAILURE_FILE, StopSignals
     from .io.checkpoint import write_checkpoint
     from .errors import SimulationError
@@ -461,7 +462,9 @@ def run_scene(scene, outdir, overwrite=False, progress=True, handle_signals=True
     check_output_directory(outdir, overwrite)
     _set_threads(scene)
     return_freed_memory()  # the set-up's temporaries, and each step's large work arrays, go back when freed
+    compile_seconds = compile_ahead(scene.name)
     sim = scene.build()
+    sim.profile.add("compile", compile_seconds)
     try:
         sim.initialise()  # densities and smoothing lengths exist from the first snapshot on
     except SimulationError as error:
@@ -518,6 +521,7 @@ def restart_run(outdir, progress=True, handle_signals=True):
     Failures and signals are handled as in :func:`run_scene`.
     """
     from .allocator import return_freed_memory
+    from .compile_ahead import compile_ahead
     from .interrupt import StopSignals
     from .io.checkpoint import restore
     from .io.restart import read_checkpoint_with_scene
@@ -527,7 +531,9 @@ def restart_run(outdir, progress=True, handle_signals=True):
     return_freed_memory()
     scene, header, state, pieces = read_checkpoint_with_scene(outdir / CHECKPOINT_FILE)
     _set_threads(scene)
+    compile_seconds = compile_ahead(scene.name)
     sim = restore(scene.build(), header, state, pieces)
+    sim.profile.add("compile", compile_seconds)
     extra = header["extra"]
     next_output = extra["next_output"]
     diagnostics = None

@@ -1,0 +1,102 @@
+"""A first run's compilation shared with a helper process (diskjet.compile_ahead)."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+from numba.core import types
+
+from diskjet import compile_ahead
+from diskjet.compile_ahead import Entry, compile_claimed, read_manifest, write_manifest
+
+ARRAY_1D = types.Array(types.float64, 1, "C")
+INDICES = types.Array(types.int64, 1, "C")
+
+
+def test_manifest_round_trips_and_lists_the_longest_first(tmp_path):
+    entries = [Entry("diskjet.core.guards", "any_nonzero", (ARRAY_1D, types.int64), 0.5),
+               Entry("diskjet.core.forces", "hydro_force_pass", (types.UniTuple(ARRAY_1D, 3), types.boolean), 9.0)]
+    path = tmp_path / "manifest.txt"
+    write_manifest(entries, path)
+    assert read_manifest(path) == [entries[1], entries[0]]
+
+
+def test_the_shipped_manifest_names_functions_of_this_code():
+    entries = read_manifest()
+    assert len(entries) > 20
+    names = [entry.name for entry in entries]
+    # the two passes that cost most to compile lead the list, so that the two processes share them
+    assert set(names[:4]) >= {"diskjet.core.forces.hydro_force_pass", "diskjet.core.density.density_pass"}
+    missing = [entry.name for entry in entries if compile_ahead.dispatcher(entry) is None]
+    assert not missing, f"no longer in the code (python -m benchmarks.record_compile_manifest): {missing}"
+
+
+def test_each_entry_is_compiled_once_by_whoever_claims_it(tmp_path):
+    entries = [Entry("diskjet.core.guards", "any_nonzero", (INDICES, INDICES), 1.0),
+               Entry("diskjet.core.nowhere", "gone", (INDICES, INDICES), 0.9),  # a module that is gone: skipped
+               Entry("diskjet.core.guards", "any_nonzero", (types.unicode_type,), 0.8)]  # fails to type: skipped
+    first = compile_claimed(entries, str(tmp_path))
+    assert first == ["diskjet.core.guards.any_nonzero"]
+    assert sorted(os.listdir(tmp_path)) == ["0", "1", "2"]  # every entry claimed, the failures too
+    assert compile_claimed(entries, str(tmp_path)) == []  # a second process finds them all taken
+    assert compile_ahead.in_cache(entries[0]) and not compile_ahead.in_cache(entries[1])
+
+
+def test_other_scenes_and_the_switch_leave_the_compilation_to_the_run(monkeypatch):
+    assert compile_ahead.compile_ahead("sedov") == 0.0
+    monkeypatch.setenv(compile_ahead.ENVIRONMENT_SWITCH, "0")
+    assert not compile_ahead.enabled("accretion_disk")
+    assert compile_ahead.compile_ahead("accretion_disk") == 0.0
+    assert f"{compile_ahead.ENVIRONMENT_SWITCH}=0" in compile_ahead.__doc__
+
+
+_COLD_RUN = textwrap.dedent("""
+    import json, sys, time
+    from numba.core import event
+    from diskjet import compile_ahead
+    from diskjet.run import run_scene
+    from diskjet.scenes import load_scene
+
+    entries = compile_ahead.read_manifest()
+    assert not any(compile_ahead.in_cache(entry) for entry in entries[:3])  # an empty cache
+
+    class Compiled(event.Listener):
+        depth = 0
+        names = []
+        def on_start(self, ev):
+            if self.depth == 0:
+                func = ev.data["dispatcher"].py_func
+                self.names.append(func.__module__ + "." + func.__qualname__)
+            self.depth += 1
+        def on_end(self, ev):
+            self.depth -= 1
+
+    listener = Compiled()
+    event.register("numba:compile", listener)
+    seconds = compile_ahead.compile_ahead("accretion_disk")
+    here = [name for name in listener.names if name.startswith("diskjet.")]
+    listener.names.clear()
+    scene = load_scene("accretion_disk", overrides=['run.t_end="0.02 yr"'])  # the default N: its code paths
+    result = run_scene(scene, sys.argv[1], progress=False)
+    json.dump({"seconds": seconds, "here": here, "entries": len(entries),
+               "cached": sum(compile_ahead.in_cache(entry) for entry in entries),
+               "run": [name for name in listener.names if name.startswith("diskjet.")],
+               "compile_pass": result.simulation.profile.seconds["compile"]}, sys.stdout)
+""")
+
+
+def test_a_cold_run_compiles_ahead_on_two_processes_and_then_compiles_nothing(tmp_path):
+    # With an empty Numba cache: this process and the helper share the manifest's functions (each compiles
+    # some), all of them land in the cache, and the short default run that follows compiles no function of
+    # diskjet called from Python: the manifest holds everything it calls.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop(compile_ahead.ENVIRONMENT_SWITCH, None)
+    done = subprocess.run([sys.executable, "-c", _COLD_RUN, str(tmp_path / "run")], env=env, capture_output=True,
+                          text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["seconds"] > 0 and report["compile_pass"] == 0.0  # run_scene found the cache warm
+    assert 0 < len(report["here"]) < report["entries"], report["here"]  # the helper compiled the rest
+    assert report["cached"] == report["entries"]
+    assert report["run"] == [], f"compiled by the run, missing from the manifest: {report['run']}"
