@@ -170,18 +170,23 @@ def compile_ahead(scene_name, manifest=MANIFEST_FILE):
     if not entries or in_cache(entries[0]):
         return 0.0
     claims = tempfile.mkdtemp(prefix="diskjet-compile-")
-    helper = subprocess.Popen([sys.executable, "-m", "diskjet.compile_ahead", "helper", claims, str(manifest)],
-                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        helper = subprocess.Popen([sys.executable, "-m", "diskjet.compile_ahead", "helper", claims, str(manifest)],
+                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:  # no second process: this one compiles the whole list
+        helper = None
     try:
         compile_claimed(entries, claims)
-        try:
-            helper.wait(timeout=60.0 + 4.0 * sum(entry.seconds for entry in entries))  # then in the cache
-        except subprocess.TimeoutExpired:  # what it had not finished, the run compiles
+        if helper is not None:
+            try:
+                helper.wait(timeout=60.0 + 4.0 * sum(entry.seconds for entry in entries))  # then in the cache
+            except subprocess.TimeoutExpired:  # what it had not finished, the run compiles
+                helper.kill()
+                helper.wait()
+    except BaseException:
+        if helper is not None:
             helper.kill()
             helper.wait()
-    except BaseException:
-        helper.kill()
-        helper.wait()
         raise
     finally:
         shutil.rmtree(claims, ignore_errors=True)

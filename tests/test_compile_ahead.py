@@ -100,3 +100,22 @@ def test_a_cold_run_compiles_ahead_on_two_processes_and_then_compiles_nothing(tm
     assert 0 < len(report["here"]) < report["entries"], report["here"]  # the helper compiled the rest
     assert report["cached"] == report["entries"]
     assert report["run"] == [], f"compiled by the run, missing from the manifest: {report['run']}"
+
+
+def test_without_a_second_process_this_one_compiles_the_list(tmp_path, monkeypatch):
+    manifest = tmp_path / "manifest.txt"
+    write_manifest([Entry("diskjet.core.guards", "any_nonzero", (INDICES, INDICES), 1.0)], manifest)
+    compiled = []
+    monkeypatch.setattr(compile_ahead, "in_cache", lambda entry: False)  # as if the cache were empty
+
+    def no_process(*args, **kwargs):
+        raise OSError("cannot start a process")
+
+    def record(entries, claims):
+        compiled.extend(entry.name for entry in entries)
+        return compiled
+
+    monkeypatch.setattr(compile_ahead.subprocess, "Popen", no_process)
+    monkeypatch.setattr(compile_ahead, "compile_claimed", record)
+    assert compile_ahead.compile_ahead("accretion_disk", manifest) > 0.0
+    assert compiled == ["diskjet.core.guards.any_nonzero"]
