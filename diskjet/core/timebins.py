@@ -380,14 +380,12 @@ def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, rad
 
 
 @njit(cache=True)
-def _raise_leaf(leaf, reached, highest, levels_apart, node_min, node_max, given, sources, group_box, group_radius,
-                group_required, mask, now, n_levels, top, pos, radius, tree, bins, tick_end, woken_end):
-    # the limiter's work on one leaf (its own function: the parallel loop's body stays small to compile); returns
-    # the number of particles woken
+def _raise_leaf(leaf, levels_apart, node_min, node_max, given, sources, group_box, group_radius, group_required, mask,
+                now, n_levels, top, pos, radius, tree, bins, tick_end, woken_end):
+    # the limiter's work on one leaf that may need raising (its own function: the parallel loop's body stays
+    # small to compile); returns the number of particles woken
     start, count, nxt, lower, upper, rmax, period = tree
     n_nodes = start.size
-    if not reached[leaf] or highest - levels_apart <= node_min[leaf]:
-        return 0
     woken = 0
     s = start[leaf]
     c = count[leaf]
@@ -530,9 +528,13 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, 
     group_box, group_radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
     total = 0
     for li in prange(leaves.size):
-        total += _raise_leaf(leaves[li], reached, highest, levels_apart, node_min, node_max, given, sources, group_box,
-                             group_radius, group_required, mask, now, n_levels, top, pos, radius, tree, bins,
-                             tick_end, woken_end)
+        leaf = leaves[li]
+        # most leaves are skipped: tested here, since a call passes its many arrays at a cost (their reference
+        # counts), which every leaf paid when the test was inside the call
+        if reached[leaf] and highest - levels_apart > node_min[leaf]:
+            total += _raise_leaf(leaf, levels_apart, node_min, node_max, given, sources, group_box, group_radius,
+                                 group_required, mask, now, n_levels, top, pos, radius, tree, bins, tick_end,
+                                 woken_end)
     return total
 
 
