@@ -52,7 +52,7 @@ def test_other_scenes_and_the_switch_leave_the_compilation_to_the_run(monkeypatc
 
 
 _COLD_RUN = textwrap.dedent("""
-    import json, sys, time
+    import json, sys
     from numba.core import event
     from diskjet import compile_ahead
     from diskjet.run import run_scene
