@@ -39,6 +39,10 @@ from .state import State
 from .timestepping import TimeStepping
 from .units import UnitSystem
 
+#: Largest work array of :meth:`Simulation.reorder` that permutes whole rows (bytes): row by row takes half the
+#: time of column by column, whose work array is a third of the size (N = 1e6 disks permute column by column).
+ROW_PERMUTATION_BYTES = 16 * 2**20
+
 __all__ = ["Simulation", "SimulationError", "TimeStepping"]
 
 
@@ -287,16 +291,21 @@ class Simulation:
         s = self._state
         self.sort_keys = None  # the last sort's keys go before the new ones are made
         order, keys = sort_order(s["position"])
-        # one (N,) work array for every permutation, a column at a time, freed when they are done (the tree built
-        # next needs the room), read as float64 or int64
-        scratch = np.empty(self.n)
+        # one work array for every permutation, freed when they are done (the tree built next needs the room), read
+        # as float64 or int64: the rows of the widest array while that is small, else N values, a column at a time
+        width = max((values.shape[1] for values in s.values() if values.ndim == 2), default=1)
+        by_rows = 8 * width * self.n <= ROW_PERMUTATION_BYTES
+        scratch = np.empty(self.n * width if by_rows else self.n)
+        line = scratch[:self.n]
         for name, values in s.items():
-            if values.ndim == 2:  # (N, 3), or one column triple per sink (block steps)
-                core_integrate.permute_columns(values, order, scratch)
+            if values.ndim == 2 and by_rows:  # (N, 3), or one column triple per sink (block steps)
+                core_integrate.permute_rows(values, order, scratch[:self.n * values.shape[1]].reshape(self.n, -1))
+            elif values.ndim == 2:
+                core_integrate.permute_columns(values, order, line)
             elif values.dtype == np.int64:
-                core_integrate.permute_scalar(values, order, scratch.view(np.int64))
+                core_integrate.permute_scalar(values, order, line.view(np.int64))
             else:
-                core_integrate.permute_scalar(values, order, scratch)
+                core_integrate.permute_scalar(values, order, line)
         self.sort_keys = keys
         return keys
 

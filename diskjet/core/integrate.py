@@ -141,11 +141,27 @@ def force_timestep(active, length, acc, factor, out):
 
 
 @njit(parallel=True, cache=True)
+def permute_rows(values, order, scratch):
+    """Reorder the rows of an (N, k) array in place: ``values[:] = values[order]``, a row at a time.
+
+    ``scratch`` is an (N, k) work array (float64; the fastest way, but k N values of work space).
+    """
+    n = order.size
+    width = values.shape[1]
+    for i in prange(n):
+        for k in range(width):
+            scratch[i, k] = values[order[i], k]
+    for i in prange(n):
+        for k in range(width):
+            values[i, k] = scratch[i, k]
+
+
+@njit(parallel=True, cache=True)
 def permute_columns(values, order, scratch):
     """Reorder the rows of an (N, k) array in place: ``values[:] = values[order]``, a column at a time.
 
     ``scratch`` is an (N,) work array: a vector of N rows needs N values of
-    work space, not 3 N.
+    work space, not 3 N (about twice the time of :func:`permute_rows`).
     """
     n = order.size
     for k in range(values.shape[1]):

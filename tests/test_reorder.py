@@ -1,0 +1,43 @@
+"""The Morton reorder of the state (``Simulation.reorder``): both of its ways equal numpy's ``values[order]``.
+
+Small runs permute whole rows through an (N, 3) work array; large ones a
+column at a time through N values (a third of the memory).  Either way the
+state after the reorder must be the state before, indexed by the order, to
+the bit.
+"""
+import numpy as np
+import pytest
+
+import diskjet.simulation
+from diskjet.core import integrate as core_integrate
+from diskjet.core.tree import sort_order
+from diskjet.scenes import load_scene
+
+
+@pytest.mark.parametrize("width", [1, 3, 6])
+def test_row_and_column_permutations_equal_fancy_indexing(width):
+    rng = np.random.default_rng(7)
+    values = rng.standard_normal((1000, width))
+    order = rng.permutation(1000)
+    expected = values[order]
+    by_rows, by_columns = values.copy(), values.copy()
+    core_integrate.permute_rows(by_rows, order, np.empty((1000, width)))
+    core_integrate.permute_columns(by_columns, order, np.empty(1000))
+    assert np.array_equal(by_rows, expected) and np.array_equal(by_columns, expected)
+
+
+@pytest.mark.parametrize("row_bytes", [diskjet.simulation.ROW_PERMUTATION_BYTES, 0])
+def test_reorder_permutes_every_state_array(monkeypatch, row_bytes):
+    monkeypatch.setattr(diskjet.simulation, "ROW_PERMUTATION_BYTES", row_bytes)
+    sim = load_scene("uniform_box", overrides=["n_side=6", "jitter=0.3"]).build()
+    sim.step()
+    s = sim.state
+    # a shuffle first, so that the reorder has work to do on every array (int64 ids, float64 rows and values)
+    shuffle = np.random.default_rng(3).permutation(sim.n)
+    for name in list(s):
+        s[name][:] = s[name][shuffle]
+    before = {name: s[name].copy() for name in s}
+    order, _ = sort_order(s["position"])
+    sim.reorder()
+    for name, values in before.items():
+        assert np.array_equal(s[name], values[order]), name
