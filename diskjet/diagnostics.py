@@ -334,7 +334,17 @@ def disk_row(sim, values, state):
     ``values`` are the scene's validated parameters; ``state`` is a dict the
     caller keeps between rows (first energy, the rows of the accretion window,
     particle updates and wall time), saved in checkpoints.
+
+    Raises
+    ------
+    ValueError
+        The Simulation has not evaluated its forces yet (``sim.initialise()``):
+        the density and pressure of the enthalpy, and the jet's Bernoulli
+        parameter with it, do not exist before.
     """
+    if not sim.initialised:
+        raise ValueError("disk_row: the Simulation has no densities and pressures yet; call sim.initialise() "
+                         "(or take a step) before the first row")
     units = sim.units
     s = sim.state
     central = sim.central_mass

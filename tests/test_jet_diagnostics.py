@@ -4,6 +4,7 @@ The constructed sets are in code units with G M = 1, jet planes at |z| = 1, flux
 opening-angle slabs 10 < |z| < 20 (the default disk's, in units of R_in).
 """
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -261,3 +262,20 @@ def test_accretion_rate_and_mass_loading_follow_from_the_rows_of_the_window(real
             assert float(ds.mass_loading[k]) == pytest.approx(mean_outflow / rate, rel=1e-10), k
         else:
             assert np.isnan(ds.mass_loading.values[k]), k
+
+
+def test_a_row_of_a_simulation_without_densities_is_refused():
+    # before the first force evaluation the density is zero and P / rho of the enthalpy undefined: the row says
+    # what to do instead of writing a Bernoulli parameter of NaN
+    from diskjet.diagnostics import disk_row
+    from diskjet.scenes import load_scene
+
+    scene = load_scene("accretion_disk", overrides=["n_particles=600"])
+    sim = scene.build()
+    with pytest.raises(ValueError, match=r"sim\.initialise\(\)"):
+        disk_row(sim, scene.parameters, {})
+    sim.initialise()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no 0 / 0 in the enthalpy
+        row = disk_row(sim, scene.parameters, {})
+    assert math.isfinite(row["mass_total"]) and math.isfinite(row["energy_kinetic"])

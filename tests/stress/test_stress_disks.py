@@ -35,6 +35,7 @@ def mass_error(sim, mass0):
 def run_disk(overrides):
     scene = load_scene("accretion_disk", overrides=SEED_DISK + list(overrides))
     sim = scene.build()
+    sim.initialise()
     state = {}
     first = disk_row(sim, scene.parameters, state)
     before, mass0 = conserved(sim), float(sim.state["mass"].sum())
