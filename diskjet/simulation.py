@@ -43,8 +43,27 @@ from .units import UnitSystem
 #: time of column by column, whose work array is a third of the size (N = 1e6 disks permute column by column).
 ROW_PERMUTATION_BYTES = 16 * 2**20
 
+#: :meth:`Simulation.remove_particles` copies the runs between the removed rows when there are at most this many
+FEW_ROWS = 64
+
 __all__ = ["Simulation", "SimulationError", "TimeStepping"]
 
+
+
+def _without_rows(values, removed):
+    """A new C-contiguous copy of ``values`` (N, ...) without the rows ``removed`` (sorted int64 indices)."""
+    if removed.size > FEW_ROWS:
+        return values.take(np.delete(np.arange(values.shape[0]), removed), axis=0)
+    # a sink accretes a few particles at a time: the runs between them are copied whole (a boolean mask of an
+    # (N, 3) array takes ten times as long)
+    out = np.empty((values.shape[0] - removed.size,) + values.shape[1:], dtype=values.dtype)
+    start = at = 0
+    for row in removed.tolist():
+        out[at:at + row - start] = values[start:row]
+        at += row - start
+        start = row + 1
+    out[at:] = values[start:]
+    return out
 
 class Simulation:
     """A particle simulation that a script can drive.
@@ -315,12 +334,12 @@ class Simulation:
         Pieces that take particles away (accretion onto a sink, escape) call
         this after doing their bookkeeping; ids of the others are unchanged.
         """
-        keep = ~np.asarray(remove, dtype=bool)
-        if keep.all():
+        removed = np.flatnonzero(np.asarray(remove, dtype=bool))
+        if removed.size == 0:
             return
         s = self._state
         for name in list(s):
-            s[name] = np.ascontiguousarray(s[name][keep])
+            s[name] = _without_rows(s[name], removed)
         self._resized()
 
     def add_particles(self, position, velocity, mass, **arrays):

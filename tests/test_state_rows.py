@@ -1,9 +1,10 @@
-"""The Morton reorder of the state (``Simulation.reorder``): both of its ways equal numpy's ``values[order]``.
+"""Rows of the state moved and taken away: ``Simulation.reorder`` and ``Simulation.remove_particles``.
 
-Small runs permute whole rows through an (N, 3) work array; large ones a
-column at a time through N values (a third of the memory).  Either way the
-state after the reorder must be the state before, indexed by the order, to
-the bit.
+The Morton reorder permutes whole rows through an (N, 3) work array in
+small runs, and a column at a time through N values (a third of the memory)
+in large ones; removal copies the runs between a few removed rows, or takes
+the rows kept when there are many.  Either way every state array after the
+operation must equal numpy's indexing of the array before, to the bit.
 """
 import numpy as np
 import pytest
@@ -41,3 +42,19 @@ def test_reorder_permutes_every_state_array(monkeypatch, row_bytes):
     sim.reorder()
     for name, values in before.items():
         assert np.array_equal(s[name], values[order]), name
+
+
+@pytest.mark.parametrize("n_removed", [0, 1, 5, 200])
+def test_removed_particles_leave_every_state_array(n_removed):
+    sim = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.3"]).build()
+    sim.step()
+    s = sim.state
+    remove = np.zeros(sim.n, dtype=bool)
+    remove[np.random.default_rng(n_removed).choice(sim.n, n_removed, replace=False)] = True
+    remove[-1] = n_removed > 0  # the last row too: the final run is empty
+    before = {name: s[name].copy() for name in s}
+    sim.remove_particles(remove)
+    assert sim.n == remove.size - remove.sum()
+    for name, values in before.items():
+        assert s[name].flags.c_contiguous and np.array_equal(s[name], values[~remove]), name
+    sim.step()  # the next step runs on the smaller state
