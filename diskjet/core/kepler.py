@@ -341,7 +341,8 @@ def drift_about_centre(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_movin
     sums = np.zeros((_chunks(pos.shape[0]), 7))
     _mass_sums(pos, vel, mass, sums)
     body_sums = np.zeros((1, 7))
-    _mass_sums(body_pos, body_vel, body_mass, body_sums)
+    if bodies.size:  # no parallel region for an empty set (a disk has no other moving sink)
+        _mass_sums(body_pos, body_vel, body_mass, body_sums)
     sums = sums.sum(axis=0) + body_sums[0]
     m_total = m_c + sums[0]
     x_cm = (m_c * sink_pos[centre] + sums[1:4]) / m_total
@@ -351,15 +352,17 @@ def drift_about_centre(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_movin
     x_c = sink_pos[centre].copy()
     _kepler_heliocentric(pos, vel, mass, x_c, v_cm, jump, m_c, G, dt, reduced, after)
     body_after = np.zeros((1, 9))
-    _kepler_heliocentric(body_pos, body_vel, body_mass, x_c, v_cm, jump, m_c, G, dt, reduced, body_after)
+    if bodies.size:
+        _kepler_heliocentric(body_pos, body_vel, body_mass, x_c, v_cm, jump, m_c, G, dt, reduced, body_after)
     after = after.sum(axis=0) + body_after[0]
     jump = after[0:3] / m_c
     # sum m Q after the second jump, from the sums after the Kepler step
     moved = 0.5 * dt * (jump * (m_total - m_c) - (after[6:9] / m_c if reduced else 0.0))
     x_c = x_cm + v_cm * dt - (after[3:6] + moved) / m_total
     _to_inertial(pos, vel, mass, x_c, v_cm, jump, m_c, dt, reduced)
-    _to_inertial(body_pos, body_vel, body_mass, x_c, v_cm, jump, m_c, dt, reduced)
-    sink_pos[bodies], sink_vel[bodies] = body_pos, body_vel
+    if bodies.size:
+        _to_inertial(body_pos, body_vel, body_mass, x_c, v_cm, jump, m_c, dt, reduced)
+        sink_pos[bodies], sink_vel[bodies] = body_pos, body_vel
     sink_pos[centre] = x_c
     sink_vel[centre] = v_cm - jump
 
