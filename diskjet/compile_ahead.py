@@ -7,7 +7,10 @@ spends most of its time compiling, on one core.  Before a run of a scene that
 :data:`MANIFEST_FILE` describes, when the cache does not hold that scene's code
 yet, :func:`compile_ahead` starts a helper process and both compile the
 functions the run will call from Python, each taking the next function of the
-list that neither has taken (the longest first), until none is left.  The run
+list that neither has taken (the longest first), until none is left.  A function
+that shares compiled callees with one the other process is compiling waits
+until that one is done (the callees are then in the cache), while the process
+takes the next function instead: otherwise both would compile the callees.  The run
 then finds them compiled or in the cache.  A later run, or a cache that already
 holds the code, costs one look into the cache.
 
@@ -46,12 +49,14 @@ ENVIRONMENT_SWITCH = "DISKJET_COMPILE_AHEAD"
 
 class Entry(NamedTuple):
     """One compiled function of the manifest: where it lives, the argument types it is called with
-    (Numba types) and the seconds its compilation took when the manifest was recorded [s]."""
+    (Numba types), the seconds its compilation took when the manifest was recorded [s], and the names
+    of the longer entries whose compiled callees it shares (it is compiled after them)."""
 
     module: str
     qualname: str
     args: tuple
     seconds: float
+    after: tuple = ()
 
     @property
     def name(self):
@@ -74,9 +79,10 @@ def read_manifest(path=MANIFEST_FILE):
     for line in Path(path).read_text(encoding="utf-8").splitlines():
         if not line.strip() or line.startswith("#"):
             continue
-        seconds, name, args = line.split("\t")
+        seconds, name, args, *after = line.split("\t")
         module, qualname = name.split(":")
-        entries.append(Entry(module, qualname, eval(args, namespace), float(seconds)))
+        after = tuple(after[0].split(",")) if after and after[0] else ()
+        entries.append(Entry(module, qualname, eval(args, namespace), float(seconds), after))
     entries.sort(key=lambda entry: -entry.seconds)
     return entries
 
@@ -84,10 +90,11 @@ def read_manifest(path=MANIFEST_FILE):
 def write_manifest(entries, path=MANIFEST_FILE):
     """Write ``entries`` (:class:`Entry`) to a manifest file, longest compilation first."""
     lines = ["# The Numba functions a default `diskjet run` calls from Python: seconds of compilation when",
-             "# recorded, module:function, argument types. Made by `python -m benchmarks.record_compile_manifest`;",
-             "# read by diskjet.compile_ahead."]
+             "# recorded, module:function, argument types, and the entries whose compiled callees it shares.",
+             "# Made by `python -m benchmarks.record_compile_manifest`; read by diskjet.compile_ahead."]
     for entry in sorted(entries, key=lambda entry: -entry.seconds):
-        lines.append(f"{entry.seconds:.2f}\t{entry.module}:{entry.qualname}\t{entry.args!r}")
+        after = "\t" + ",".join(entry.after) if entry.after else ""
+        lines.append(f"{entry.seconds:.2f}\t{entry.module}:{entry.qualname}\t{entry.args!r}{after}")
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -116,33 +123,51 @@ def in_cache(entry):
         return False
 
 
-def _claim(claims, index):
-    # the first process to create the entry's file compiles it
+def _claim(claims, index, mark=""):
+    # the first process to create the entry's file compiles it (mark "done-": it has finished)
     try:
-        os.close(os.open(os.path.join(claims, str(index)), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        os.close(os.open(os.path.join(claims, f"{mark}{index}"), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
     except FileExistsError:
         return False
     return True
 
 
-def compile_claimed(entries, claims):
-    """Compile, in order, every entry that no other process has claimed in the folder ``claims``.
+def _waits(entry, indices, claims):
+    # whether an entry it follows is being compiled by another process now (claimed, not done)
+    return any(os.path.exists(os.path.join(claims, str(index)))
+               and not os.path.exists(os.path.join(claims, f"done-{index}"))
+               for name in entry.after for index in indices.get(name, ()))
 
-    Returns the names of the entries compiled here.  An entry that no longer
-    compiles with its recorded types is skipped: the run compiles what it calls.
+
+def compile_claimed(entries, claims):
+    """Compile every entry that no other process has claimed in the folder ``claims``, in order.
+
+    An entry whose ``after`` entries another process is compiling waits: the
+    next entry that does not is taken first (the first waiting one when all
+    wait).  Returns the names of the entries compiled here.  An entry that no
+    longer compiles with its recorded types is skipped: the run compiles what
+    it calls.
     """
-    done = []
+    indices = {}
     for index, entry in enumerate(entries):
+        indices.setdefault(entry.name, []).append(index)
+    remaining = list(range(len(entries)))
+    done = []
+    while remaining:
+        index = next((i for i in remaining if not _waits(entries[i], indices, claims)), remaining[0])
+        remaining.remove(index)
         if not _claim(claims, index):
             continue
+        entry = entries[index]
         function = dispatcher(entry)
-        if function is None:
-            continue
         try:
-            function.compile(entry.args)
+            if function is not None:
+                function.compile(entry.args)
+                done.append(entry.name)
         except Exception:
-            continue
-        done.append(entry.name)
+            pass
+        finally:
+            _claim(claims, index, "done-")
     return done
 
 

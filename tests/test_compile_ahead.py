@@ -22,6 +22,28 @@ def test_manifest_round_trips_and_lists_the_longest_first(tmp_path):
     assert read_manifest(path) == [entries[1], entries[0]]
 
 
+def test_an_entry_keeps_the_entries_it_follows_through_the_file(tmp_path):
+    entries = [Entry("diskjet.core.density", "density_pass", (ARRAY_1D,), 9.0),
+               Entry("diskjet.core.forces", "hydro_force_pass", (ARRAY_1D,), 8.0,
+                     ("diskjet.core.density.density_pass",))]
+    path = tmp_path / "manifest.txt"
+    write_manifest(entries, path)
+    assert read_manifest(path) == entries
+
+
+def test_an_entry_waits_while_another_process_compiles_one_it_follows(tmp_path):
+    # entry 0 is claimed by another process that has not finished it: entry 1, which shares its callees, is
+    # taken after the entry that does not (and still compiled, last, rather than left to the run)
+    entries = [Entry("diskjet.core.guards", "any_nonzero", (INDICES, INDICES), 3.0),
+               Entry("diskjet.core.guards", "rows_finite", (types.Array(types.float64, 2, "C"), INDICES), 2.0,
+                     ("diskjet.core.guards.any_nonzero",)),
+               Entry("diskjet.core.integrate", "support_radius", (ARRAY_1D, types.float64, ARRAY_1D), 1.0)]
+    (tmp_path / "0").touch()
+    compiled = compile_claimed(entries, str(tmp_path))
+    assert compiled == ["diskjet.core.integrate.support_radius", "diskjet.core.guards.rows_finite"]
+    assert {"done-1", "done-2"} <= set(os.listdir(tmp_path)) and "done-0" not in os.listdir(tmp_path)
+
+
 def test_the_shipped_manifest_names_functions_of_this_code():
     entries = read_manifest()
     assert len(entries) > 20
@@ -38,7 +60,7 @@ def test_each_entry_is_compiled_once_by_whoever_claims_it(tmp_path):
                Entry("diskjet.core.guards", "any_nonzero", (types.unicode_type,), 0.8)]  # fails to type: skipped
     first = compile_claimed(entries, str(tmp_path))
     assert first == ["diskjet.core.guards.any_nonzero"]
-    assert sorted(os.listdir(tmp_path)) == ["0", "1", "2"]  # every entry claimed, the failures too
+    assert sorted(name for name in os.listdir(tmp_path) if name.isdigit()) == ["0", "1", "2"]  # the failures too
     assert compile_claimed(entries, str(tmp_path)) == []  # a second process finds them all taken
     assert compile_ahead.in_cache(entries[0]) and not compile_ahead.in_cache(entries[1])
 
