@@ -49,7 +49,6 @@ FEW_ROWS = 64
 __all__ = ["Simulation", "SimulationError", "TimeStepping"]
 
 
-
 def _without_rows(values, removed):
     """A new C-contiguous copy of ``values`` (N, ...) without the rows ``removed`` (sorted int64 indices)."""
     if removed.size > FEW_ROWS:
@@ -64,6 +63,7 @@ def _without_rows(values, removed):
         start = row + 1
     out[at:] = values[start:]
     return out
+
 
 class Simulation:
     """A particle simulation that a script can drive.
@@ -318,7 +318,7 @@ class Simulation:
         line = scratch[:self.n]
         for name, values in s.items():
             if values.ndim == 2 and by_rows:  # (N, 3), or one column triple per sink (block steps)
-                core_integrate.permute_rows(values, order, scratch[:self.n * values.shape[1]].reshape(self.n, -1))
+                core_integrate.permute_rows(values, order, scratch[:values.size].reshape(values.shape))
             elif values.ndim == 2:
                 core_integrate.permute_columns(values, order, line)
             elif values.dtype == np.int64:
