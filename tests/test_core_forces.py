@@ -71,3 +71,65 @@ def test_switched_off_terms_allocate_nothing():
     assert set(nohydro.state) == {"position", "velocity", "mass", "ids", "internal_energy", "acceleration"}
     nohydro.evolve("1 s")
     assert nohydro.tree is None
+
+
+def _passes_of(sim, mask):
+    """The density and force passes of ``sim``'s state over the leaves that hold ``mask`` (all: None), on copies."""
+    from diskjet.core import density as core_density
+    from diskjet.core import forces as core_forces
+    from diskjet.core import timebins as core_timebins
+
+    s = sim.state
+    tree = sim.tree
+    passes = sim.hydro.passes
+    if mask is None:
+        leaves, picks = tree.leaves, np.zeros(0, dtype=np.bool_)
+    else:
+        leaves = core_timebins.leaves_holding(tree.leaves, tree.start, tree.count, np.flatnonzero(mask))
+        picks = mask
+    h = s["smoothing_length"].copy()
+    h *= 1.0 + 0.02 * np.sin(np.arange(h.size))  # a solve that starts away from the answer
+    found = {name: s[name].copy() for name in ("density", "omega", "div_v", "n_neighbours", "status")}
+    h_solve = (passes.hydro.kernel_id, passes.hydro.support, passes.hydro.h_fact, passes.hydro.h_tolerance, 30)
+    core_density.density_pass(leaves, picks, s["position"], s["velocity"], s["mass"], h, h_solve, tree.arrays,
+                              found["density"], found["omega"], found["div_v"], found["n_neighbours"],
+                              found["status"], passes.no_zeta)
+    acc = np.zeros_like(s["acceleration"])
+    du_dt = np.zeros(s["position"].shape[0])
+    vsig = np.zeros(s["position"].shape[0])
+    gas_arrays = (s["density"], s["omega"], s["pressure"], s["sound_speed"], s["internal_energy"],
+                  s.get("alpha", passes.no_alpha))
+    core_forces.hydro_force_pass(leaves, picks, s["position"], s["velocity"], s["mass"], s["smoothing_length"],
+                                 s["support_radius"], gas_arrays, passes.hydro_constants, tree.arrays,
+                                 (acc, du_dt, vsig), (0.0, passes.no_zeta, passes.no_zeta))
+    return dict(found, smoothing_length=h, acceleration=acc, du_dt=du_dt, vsig_max=vsig)
+
+
+@pytest.mark.parametrize("layout", ["periodic", "clustered"])
+def test_passes_over_a_few_particles_of_each_leaf_match_the_full_passes_to_the_bit(layout):
+    """A block step's passes gather the candidates of the updated particles' box, not the leaf's; same values.
+
+    The candidates of the smaller box are those of the leaf's box, in the same
+    order, less some that none of the updated particles reaches, so every sum
+    is the same to the last bit (compared with the pass over every particle).
+    """
+    from test_core_tree import clustered_disk
+
+    rng = np.random.default_rng(21)
+    n = 3000
+    if layout == "periodic":
+        pos, boundary = rng.random((n, 3)), periodic_box()
+    else:
+        pos, boundary = clustered_disk(n, rng), None
+    particles = gas(pos, 0.3 * rng.standard_normal((n, 3)), mass=rng.uniform(0.5, 1.5, n) / n,
+                    internal_energy=rng.uniform(0.5, 2.0, n))
+    hydro = diskjet.Hydro(eos=diskjet.Adiabatic(gamma=5 / 3), viscosity=diskjet.ArtificialViscosity(switch=None),
+                          conductivity=diskjet.ArtificialConductivity())
+    sim = diskjet.Simulation(particles, units=CGS, hydro=hydro, boundary=boundary)
+    sim.initialise()
+    every = _passes_of(sim, None)
+    for fraction in (0.02, 0.2, 0.7):
+        mask = rng.random(n) < fraction
+        few = _passes_of(sim, mask)
+        for name, values in few.items():
+            np.testing.assert_array_equal(values[mask], every[name][mask], err_msg=f"{name}, {fraction:.0%} updated")

@@ -113,8 +113,9 @@ def test_leaf_gather_in_a_thin_periodic_box(symmetric):
     dx = np.empty((3, 4 * n))
     for leaf in leaves[::5]:
         reach = t.rmax[leaf]
+        box = np.array([t.lower[leaf], t.upper[leaf]])
         found = tree.gather_leaf(leaf, reach, symmetric, pos, radii, t.start, t.count, t.next, t.lower, t.upper,
-                                 t.rmax, t.period, idx, dx)
+                                 t.rmax, t.period, idx, dx, box)
         centre = 0.5 * (t.lower[leaf] + t.upper[leaf])
         for i in range(t.start[leaf], t.start[leaf] + t.count[leaf]):
             offsets = (pos[i] - centre)[:, None] - dx[:, :found]

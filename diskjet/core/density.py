@@ -22,7 +22,7 @@ from numba import njit, prange
 
 from .kernels import shape
 from .softening import dphi_dh_shape
-from .tree import candidate_buffers, gather, gather_leaf_grown, min_image, node_centre
+from .tree import active_box, candidate_buffers, gather, gather_leaf_grown, min_image, node_centre
 
 #: relative margin of the neighbour cache radius over the current support radius
 _CACHE_MARGIN = 1.05
@@ -226,11 +226,15 @@ def _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_
     cap = LEAF_CANDIDATES
     cand_idx, cand_dx = candidate_buffers(cap)
     idx, kidx, r2, d2, cand = _leaf_buffers(cap)
+    box = np.empty((2, 3))
     for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
         leaf = leaves[li]
         reach = _CACHE_MARGIN * rmax[leaf]
+        # the candidates within reach of the particles updated, not of the whole leaf (block steps); the
+        # reach stays the leaf's, which bounds the smoothing-length solve on these candidates below
+        active_box(leaf, active, pos, h, start, count, lower, upper, rmax, box)
         n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, reach, False, pos, h, start, count, nxt, lower, upper,
-                                                      rmax, period, cand_idx, cand_dx)
+                                                      rmax, period, cand_idx, cand_dx, box)
         if cand_idx.size > cap:
             cap = cand_idx.size
             idx, kidx, r2, d2, cand = _leaf_buffers(cap)

@@ -43,7 +43,7 @@ from numba import njit, prange
 from .density import LEAF_CANDIDATES, LEAF_CHUNK
 from .kernels import shape
 from .softening import pair_softening_minus_newton
-from .tree import candidate_buffers, gather_leaf_grown, node_centre
+from .tree import active_box, candidate_buffers, gather_leaf_grown, node_centre
 
 # columns of the per-leaf candidate table of hydro_force_pass (one row of 80 bytes per candidate: a pair
 # reads one or two cache lines; the support radii, scanned by every particle, are kept apart)
@@ -75,10 +75,13 @@ def _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_co
     cap = LEAF_CANDIDATES
     cand_idx, cand_dx = candidate_buffers(cap)
     cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
+    box = np.empty((2, 3))
     for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
         leaf = leaves[li]
-        n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, rmax[leaf], True, pos, radius, start, count, nxt,
-                                                      lower, upper, rmax, period, cand_idx, cand_dx)
+        # the candidates of the particles updated (a block step's few in a leaf need far fewer than the leaf)
+        reach = active_box(leaf, active, pos, radius, start, count, lower, upper, rmax, box)
+        n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, reach, True, pos, radius, start, count, nxt,
+                                                      lower, upper, rmax, period, cand_idx, cand_dx, box)
         if cand_idx.size > cap:
             cap = cand_idx.size
             cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)

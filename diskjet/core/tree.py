@@ -347,16 +347,21 @@ def node_centre(lower, upper, node):
 
 @njit(cache=True)
 def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                out_idx, out_dx):
-    """Candidate neighbours of every particle of one leaf, found in one walk.
+                out_idx, out_dx, box):
+    """Candidate neighbours of the particles of one leaf that lie in ``box``, found in one walk.
 
-    A particle j is a candidate when it lies within ``reach`` of the leaf's box
+    A particle j is a candidate when it lies within ``reach`` of ``box``
     (within ``max(reach, radius[j])`` if ``symmetric``, ``radius`` being each
-    particle's support radius).  For each candidate the minimum-image offset
-    ``x_j - centre`` from the leaf centre is stored in ``out_dx[:, k]`` (axis
-    first, so the per-particle scans run over contiguous memory), so a particle
-    i of the leaf gets ``r_ij = (x_i - centre) - out_dx[:, k]``.  Writes at
-    most ``out_idx.size`` candidates and returns how many there are.
+    particle's support radius); ``box`` (2, 3) holds the lower and upper
+    corners of a box inside the leaf's (:func:`active_box`: the leaf's own box,
+    or that of the particles a block step updates) [code length].  For each
+    candidate the minimum-image offset ``x_j - centre`` from the leaf's centre
+    is stored in ``out_dx[:, k]`` (axis first, so the per-particle scans run
+    over contiguous memory), so a particle i of the leaf gets ``r_ij =
+    (x_i - centre) - out_dx[:, k]``.  Candidates come in the order of the walk,
+    so those of a smaller box are the same ones in the same order less the
+    others.  Writes at most ``out_idx.size`` candidates and returns how many
+    there are.
     """
     cap = out_idx.size
     cx, cy, cz = node_centre(lower, upper, leaf)
@@ -366,21 +371,28 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     if _thin_axes(hx, hy, hz, max(reach, rmax[0]) if symmetric else reach, period):
         return _gather_leaf_images(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax,
                                    period, out_idx, out_dx)
+    # the box's centre relative to the leaf's (zero for the leaf's own box) and its half sides
+    sx = 0.5 * (box[0, 0] + box[1, 0]) - cx
+    sy = 0.5 * (box[0, 1] + box[1, 1]) - cy
+    sz = 0.5 * (box[0, 2] + box[1, 2]) - cz
+    bx = 0.5 * (box[1, 0] - box[0, 0])
+    by = 0.5 * (box[1, 1] - box[0, 1])
+    bz = 0.5 * (box[1, 2] - box[0, 2])
     found = 0
     n_nodes = start.size
     node = 0
     while node < n_nodes:
         r = max(reach, rmax[node]) if symmetric else reach
-        if box_box_distance2(lower, upper, leaf, node, period) < r * r:
+        if _box_node_distance2(box, lower, upper, node, period) < r * r:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
                     dx = min_image(pos[j, 0] - cx, period[0])
                     dy = min_image(pos[j, 1] - cy, period[1])
                     dz = min_image(pos[j, 2] - cz, period[2])
-                    # distance from j to the leaf's box
-                    gx = max(abs(dx) - hx, 0.0)
-                    gy = max(abs(dy) - hy, 0.0)
-                    gz = max(abs(dz) - hz, 0.0)
+                    # distance from j to the box
+                    gx = max(abs(dx - sx) - bx, 0.0)
+                    gy = max(abs(dy - sy) - by, 0.0)
+                    gz = max(abs(dz - sz) - bz, 0.0)
                     rj = max(reach, radius[j]) if symmetric else reach
                     if gx * gx + gy * gy + gz * gz < rj * rj:
                         if found < cap:
@@ -395,6 +407,53 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
         else:
             node = nxt[node]
     return found
+
+
+@njit(inline="always", cache=True)
+def _box_node_distance2(box, lower, upper, b, period):
+    # box_box_distance2 between the box (2, 3) and node b
+    d2 = 0.0
+    for k in range(3):
+        gap = max(lower[b, k] - box[1, k], box[0, k] - upper[b, k], 0.0)
+        L = period[k]
+        if L > 0.0 and gap > 0.0:
+            gap = min(gap, max(lower[b, k] - L - box[1, k], box[0, k] - (upper[b, k] - L), 0.0),
+                      max(lower[b, k] + L - box[1, k], box[0, k] - (upper[b, k] + L), 0.0))
+        d2 += gap * gap
+    return d2
+
+
+@njit(inline="always", cache=True)
+def active_box(leaf, active, pos, radius, start, count, lower, upper, rmax, box):
+    """The box of a leaf's particles that a pass updates into ``box`` (2, 3); their largest support radius.
+
+    ``active`` (N,) bool picks them (block steps); empty: every particle of
+    the leaf, whose box and ``rmax`` the tree holds.  A leaf none of whose
+    particles is picked gets the leaf's box.  [code length]
+    """
+    if active.size == 0:
+        for k in range(3):
+            box[0, k] = lower[leaf, k]
+            box[1, k] = upper[leaf, k]
+        return rmax[leaf]
+    for k in range(3):
+        box[0, k] = np.inf
+        box[1, k] = -np.inf
+    largest = 0.0
+    picked = 0
+    for i in range(start[leaf], start[leaf] + count[leaf]):
+        if active[i]:
+            picked += 1
+            largest = max(largest, radius[i])
+            for k in range(3):
+                box[0, k] = min(box[0, k], pos[i, k])
+                box[1, k] = max(box[1, k], pos[i, k])
+    if picked == 0 or picked == count[leaf]:
+        for k in range(3):
+            box[0, k] = lower[leaf, k]
+            box[1, k] = upper[leaf, k]
+        return rmax[leaf]
+    return min(largest, rmax[leaf])
 
 
 @njit(inline="always", cache=True)
@@ -472,7 +531,7 @@ def candidate_buffers(cap):
 
 @njit(inline="always", cache=True)
 def gather_leaf_grown(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                      cand_idx, cand_dx):
+                      cand_idx, cand_dx, box):
     """:func:`gather_leaf` into buffers that hold every candidate: ``(n_cand, cand_idx, cand_dx)``.
 
     The buffers given are returned when they were large enough; otherwise
@@ -481,11 +540,11 @@ def gather_leaf_grown(leaf, reach, symmetric, pos, radius, start, count, nxt, lo
     arrays to ``cand_idx.size`` as well.
     """
     n_cand = gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                         cand_idx, cand_dx)
+                         cand_idx, cand_dx, box)
     if n_cand > cand_idx.size:
         cand_idx, cand_dx = candidate_buffers(2 * n_cand)
         n_cand = gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax, period,
-                             cand_idx, cand_dx)
+                             cand_idx, cand_dx, box)
     return n_cand, cand_idx, cand_dx
 
 
