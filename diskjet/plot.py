@@ -165,17 +165,15 @@ def _mean_velocity(snap, inclination, extent, n_cells, floor, centre=None):
     position, c = snap["position"].value, _centre(centre, snap["position"].unit)
     velocity = snap["velocity"].to_value(VELOCITY_UNIT)
     rotation = view_rotation(inclination).T
-    sigma = momentum_u = momentum_v = 0.0
+    sums = 0.0
     for rows in _chunks(mass.size):
-        part = position[rows] - c
         turned = velocity[rows] @ rotation
-        deposit, grid = column_density_inclined(part, mass[rows], h[rows], inclination, extent=extent,
+        # mass and momenta on the same footprints, in one deposit
+        quantities = np.stack([mass[rows], mass[rows] * turned[:, 0], mass[rows] * turned[:, 1]])
+        deposit, grid = column_density_inclined(position[rows] - c, quantities, h[rows], inclination, extent=extent,
                                                 n_pixels=n_cells)
-        sigma = sigma + deposit
-        momentum_u = momentum_u + column_density_inclined(part, mass[rows] * turned[:, 0], h[rows], inclination,
-                                                          extent=extent, n_pixels=n_cells)[0]
-        momentum_v = momentum_v + column_density_inclined(part, mass[rows] * turned[:, 1], h[rows], inclination,
-                                                          extent=extent, n_pixels=n_cells)[0]
+        sums = sums + deposit
+    sigma, momentum_u, momentum_v = sums
     components = []
     for momentum in (momentum_u, momentum_v):
         with np.errstate(invalid="ignore", divide="ignore"):

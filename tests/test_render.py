@@ -20,6 +20,27 @@ def test_mass_is_kept_exactly():
     np.testing.assert_allclose(image.sum() * pixel ** 2, mass[inside].sum(), rtol=1e-12)
 
 
+def test_quantities_deposited_together_are_each_deposited_as_alone():
+    """Mass and momenta share each particle's footprint: one deposit of the stack equals one per quantity.
+
+    Particles straddle the edges (their footprints are normalised over pixels
+    outside the map too), and some are smaller than a pixel; round-off only.
+    """
+    rng = np.random.default_rng(8)
+    n = 3000
+    pos = rng.normal(size=(n, 3)) * 0.5
+    mass = rng.random(n)
+    h = np.where(rng.random(n) < 0.1, 1e-5, 0.02 + 0.2 * rng.random(n))
+    stack = np.stack([mass, mass * rng.normal(size=n), mass * rng.normal(size=n)])
+    frame = dict(extent=(-1, 1, -0.5, 0.5), n_pixels=64)
+    together, extent = column_density_inclined(pos, stack, h, 0.7, **frame)
+    assert together.shape == (3, 32, 64)
+    for quantity, image in zip(stack, together):
+        alone, extent_alone = column_density_inclined(pos, quantity, h, 0.7, **frame)
+        assert extent_alone == extent
+        np.testing.assert_allclose(image, alone, rtol=1e-13, atol=1e-13 * np.abs(alone).max())
+
+
 def test_particles_smaller_than_a_pixel_are_not_lost():
     pos = np.array([[0.013, -0.21, 0.5]])
     image, extent = column_density(pos, np.array([2.0]), np.array([1e-6]), extent=(-1, 1, -1, 1), n_pixels=16)

@@ -48,14 +48,19 @@ def _projected(q, table):
 
 
 @njit(cache=True)
-def deposit_mass(u, v, mass, h, u_min, v_min, pixel, n_u, n_v, table):
-    """Mass per pixel (array ``(n_v, n_u)``) of particles at plane coordinates ``(u, v)``.
+def deposit(u, v, weights, h, u_min, v_min, pixel, n_u, n_v, table):
+    """Sum per pixel (array ``(k, n_v, n_u)``) of the ``k`` quantities ``weights`` (k, N) of particles at ``(u, v)``.
 
-    ``pixel`` is the pixel size (code length); pixel ``(j, i)`` covers
+    Each particle spreads each of its values over the pixels within ``2 h``
+    in proportion to the projected kernel there, the same footprint for every
+    quantity (mass, and momenta for mean velocities), computed once.
+    ``pixel`` is the pixel size [code length]; pixel ``(j, i)`` covers
     ``u_min + i pixel .. u_min + (i + 1) pixel`` and likewise in ``v``.
     """
-    image = np.zeros((n_v, n_u))
-    for p in range(mass.size):
+    n_quantities = weights.shape[0]
+    image = np.zeros((n_quantities, n_v, n_u))
+    footprint = np.empty(n_v * n_u)  # one particle's kernel values on the map's pixels
+    for p in range(u.size):
         support = 2.0 * h[p]
         i0 = int(math.floor((u[p] - support - u_min) / pixel))
         i1 = int(math.floor((u[p] + support - u_min) / pixel))
@@ -63,23 +68,33 @@ def deposit_mass(u, v, mass, h, u_min, v_min, pixel, n_u, n_v, table):
         j1 = int(math.floor((v[p] + support - v_min) / pixel))
         if i1 < 0 or j1 < 0 or i0 >= n_u or j0 >= n_v:
             continue
+        inv_h = 1.0 / h[p]
         total = 0.0
+        stored = 0
         for j in range(j0, j1 + 1):
+            dv = v_min + (j + 0.5) * pixel - v[p]
+            inside_v = 0 <= j < n_v
             for i in range(i0, i1 + 1):
                 du = u_min + (i + 0.5) * pixel - u[p]
-                dv = v_min + (j + 0.5) * pixel - v[p]
-                total += _projected(math.sqrt(du * du + dv * dv) / h[p], table)
+                value = _projected(math.sqrt(du * du + dv * dv) * inv_h, table)
+                total += value
+                if inside_v and 0 <= i < n_u:
+                    footprint[stored] = value
+                    stored += 1
         if total <= 0.0:  # smaller than a pixel: all of it into the pixel that holds it
             i = int(math.floor((u[p] - u_min) / pixel))
             j = int(math.floor((v[p] - v_min) / pixel))
             if 0 <= i < n_u and 0 <= j < n_v:
-                image[j, i] += mass[p]
+                for q in range(n_quantities):
+                    image[q, j, i] += weights[q, p]
             continue
-        for j in range(max(j0, 0), min(j1, n_v - 1) + 1):
-            for i in range(max(i0, 0), min(i1, n_u - 1) + 1):
-                du = u_min + (i + 0.5) * pixel - u[p]
-                dv = v_min + (j + 0.5) * pixel - v[p]
-                image[j, i] += mass[p] * _projected(math.sqrt(du * du + dv * dv) / h[p], table) / total
+        for q in range(n_quantities):
+            share = weights[q, p] / total
+            k = 0
+            for j in range(max(j0, 0), min(j1, n_v - 1) + 1):
+                for i in range(max(i0, 0), min(i1, n_u - 1) + 1):
+                    image[q, j, i] += share * footprint[k]
+                    k += 1
     return image
 
 
@@ -89,7 +104,10 @@ def column_density(position, mass, smoothing_length, axes=(0, 1), extent=None, n
     Parameters
     ----------
     position : array (N, 3)
-    mass, smoothing_length : arrays (N,)
+    mass : array (N,), or (k, N)
+        What each particle deposits: its mass, or ``k`` quantities (mass,
+        momenta ...) on the same footprints.
+    smoothing_length : array (N,)
         Same length unit as ``position``.
     axes : (int, int)
         Components on the horizontal and vertical image axes (0, 1: face-on; 0, 2: edge-on).
@@ -100,7 +118,8 @@ def column_density(position, mass, smoothing_length, axes=(0, 1), extent=None, n
 
     Returns
     -------
-    image : array (n_v, n_u)
+    image : array (n_v, n_u), or (k, n_v, n_u)
+        Deposit per area (for a mass, the column density).
     extent : tuple
     """
     position = np.asarray(position, dtype=np.float64)
@@ -112,8 +131,11 @@ def column_density(position, mass, smoothing_length, axes=(0, 1), extent=None, n
     u_min, u_max, v_min, v_max = (float(x) for x in extent)
     pixel = (u_max - u_min) / n_pixels
     n_v = max(int(round((v_max - v_min) / pixel)), 1)
-    image = deposit_mass(u, v, np.asarray(mass, np.float64), np.asarray(smoothing_length, np.float64), u_min, v_min,
-                         pixel, n_pixels, n_v, PROJECTED_CUBIC)
+    weights = np.asarray(mass, np.float64)
+    stacked = np.ascontiguousarray(weights.reshape(-1, u.size))
+    image = deposit(u, v, stacked, np.asarray(smoothing_length, np.float64), u_min, v_min, pixel, n_pixels, n_v,
+                    PROJECTED_CUBIC)
+    image = image[0] if weights.ndim == 1 else image
     return image / pixel ** 2, (u_min, u_min + n_pixels * pixel, v_min, v_min + n_v * pixel)
 
 
@@ -139,7 +161,9 @@ def column_density_inclined(position, mass, smoothing_length, inclination, centr
     Parameters
     ----------
     position : array (N, 3)
-    mass, smoothing_length : arrays (N,)
+    mass : array (N,), or (k, N)
+        What each particle deposits (as in :func:`column_density`).
+    smoothing_length : array (N,)
         Same length unit as ``position``.
     inclination : float
         Radians from face-on (0) to edge-on (pi/2), turned about the x axis.
@@ -151,8 +175,8 @@ def column_density_inclined(position, mass, smoothing_length, inclination, centr
 
     Returns
     -------
-    image : array (n_v, n_u)
-        Mass per area, the input's units.
+    image : array (n_v, n_u), or (k, n_v, n_u)
+        Mass (deposit) per area, the input's units.
     extent : tuple
     """
     relative = np.asarray(position, dtype=np.float64) - np.asarray(centre, dtype=np.float64)
