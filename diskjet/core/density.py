@@ -231,7 +231,8 @@ def _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_
         leaf = leaves[li]
         reach = _CACHE_MARGIN * rmax[leaf]
         # the candidates within reach of the particles updated, not of the whole leaf (block steps); the
-        # reach stays the leaf's, which bounds the smoothing-length solve on these candidates below
+        # reach stays the leaf's, which bounds the smoothing-length solve on these candidates below (so the
+        # radius active_box returns is not needed, and h stands in for the radii)
         active_box(leaf, active, pos, h, start, count, lower, upper, rmax, box)
         n_cand, cand_idx, cand_dx = gather_leaf_grown(leaf, reach, False, pos, h, start, count, nxt, lower, upper,
                                                       rmax, period, cand_idx, cand_dx, box)

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .tree import box_box_distance2, box_distance2, min_image
+from .tree import box_box_distance2, box_distance2, box_node_distance2, min_image
 
 #: largest number of levels (ticks are int64 and the cycle has 2**(L-1) of them)
 MAX_LEVELS = 40
@@ -263,22 +263,6 @@ WALK_GROUP = 8
 NO_BIN = np.iinfo(np.int64).min
 
 
-@njit(inline="always", cache=True)
-def _gap2(lx, ly, lz, ux, uy, uz, lower, upper, node, period):
-    # squared distance between the box (lx, ly, lz)-(ux, uy, uz) and a node's box, as box_box_distance2
-    d2 = 0.0
-    for k in range(3):
-        lo = lx if k == 0 else (ly if k == 1 else lz)
-        hi = ux if k == 0 else (uy if k == 1 else uz)
-        gap = max(lower[node, k] - hi, lo - upper[node, k], 0.0)
-        L = period[k]
-        if L > 0.0 and gap > 0.0:
-            gap = min(gap, max(lower[node, k] - L - hi, lo - (upper[node, k] - L), 0.0),
-                      max(lower[node, k] + L - hi, lo - (upper[node, k] + L), 0.0))
-        d2 += gap * gap
-    return d2
-
-
 @njit(cache=True)
 def _source_groups(sources, levels_apart, node_max, lower, upper, rmax):
     # per group of WALK_GROUP consecutive sources: the box around them, their largest radius and the highest
@@ -337,7 +321,7 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
         while node < n_nodes:
             reach = margin * max(r_group, rmax[node])
             if ((not bins or node_min[node] < group_required[g])
-                    and _gap2(lx, ly, lz, ux, uy, uz, lower, upper, node, period) < reach * reach):
+                    and box_node_distance2(lx, ly, lz, ux, uy, uz, lower, upper, node, period) < reach * reach):
                 if nxt[node] == node + 1:
                     for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
                         source = sources[a]
@@ -397,9 +381,9 @@ def _raise_leaf(leaf, levels_apart, node_min, node_max, given, sources, group_bo
         # the source leaves tested directly (cheaper than a walk from the root), in groups first
         for g in range(group_radius.size):
             reach = max(rmax[leaf], group_radius[g])
-            if (group_required[g] <= low or _gap2(group_box[g, 0], group_box[g, 1], group_box[g, 2],
-                                                  group_box[g, 3], group_box[g, 4], group_box[g, 5], lower,
-                                                  upper, leaf, period) >= reach * reach):
+            if (group_required[g] <= low or box_node_distance2(group_box[g, 0], group_box[g, 1], group_box[g, 2],
+                                                               group_box[g, 3], group_box[g, 4], group_box[g, 5],
+                                                               lower, upper, leaf, period) >= reach * reach):
                 continue
             for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
                 node = sources[a]

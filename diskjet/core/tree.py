@@ -325,17 +325,29 @@ def gather_symmetric(i, radius_i, pos, support_radius, start, count, nxt, lower,
 
 
 @njit(inline="always", cache=True)
-def box_box_distance2(lower, upper, a, b, period):
-    """Squared distance between the boxes of nodes a and b (minimum image on periodic axes)."""
+def box_node_distance2(lx, ly, lz, ux, uy, uz, lower, upper, node, period):
+    """Squared distance between the box ``(lx, ly, lz) - (ux, uy, uz)`` and a node's box [code length^2].
+
+    Minimum image on periodic axes.
+    """
     d2 = 0.0
     for k in range(3):
-        gap = max(lower[b, k] - upper[a, k], lower[a, k] - upper[b, k], 0.0)
+        lo = lx if k == 0 else (ly if k == 1 else lz)
+        hi = ux if k == 0 else (uy if k == 1 else uz)
+        gap = max(lower[node, k] - hi, lo - upper[node, k], 0.0)
         L = period[k]
         if L > 0.0 and gap > 0.0:
-            gap = min(gap, max(lower[b, k] - L - upper[a, k], lower[a, k] - (upper[b, k] - L), 0.0),
-                      max(lower[b, k] + L - upper[a, k], lower[a, k] - (upper[b, k] + L), 0.0))
+            gap = min(gap, max(lower[node, k] - L - hi, lo - (upper[node, k] - L), 0.0),
+                      max(lower[node, k] + L - hi, lo - (upper[node, k] + L), 0.0))
         d2 += gap * gap
     return d2
+
+
+@njit(inline="always", cache=True)
+def box_box_distance2(lower, upper, a, b, period):
+    """Squared distance between the boxes of nodes a and b (minimum image on periodic axes)."""
+    return box_node_distance2(lower[a, 0], lower[a, 1], lower[a, 2], upper[a, 0], upper[a, 1], upper[a, 2], lower,
+                              upper, b, period)
 
 
 @njit(inline="always", cache=True)
@@ -383,7 +395,8 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     node = 0
     while node < n_nodes:
         r = max(reach, rmax[node]) if symmetric else reach
-        if _box_node_distance2(box, lower, upper, node, period) < r * r:
+        if box_node_distance2(box[0, 0], box[0, 1], box[0, 2], box[1, 0], box[1, 1], box[1, 2], lower, upper, node,
+                              period) < r * r:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
                     dx = min_image(pos[j, 0] - cx, period[0])
@@ -407,20 +420,6 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
         else:
             node = nxt[node]
     return found
-
-
-@njit(inline="always", cache=True)
-def _box_node_distance2(box, lower, upper, b, period):
-    # box_box_distance2 between the box (2, 3) and node b
-    d2 = 0.0
-    for k in range(3):
-        gap = max(lower[b, k] - box[1, k], box[0, k] - upper[b, k], 0.0)
-        L = period[k]
-        if L > 0.0 and gap > 0.0:
-            gap = min(gap, max(lower[b, k] - L - box[1, k], box[0, k] - (upper[b, k] - L), 0.0),
-                      max(lower[b, k] + L - box[1, k], box[0, k] - (upper[b, k] + L), 0.0))
-        d2 += gap * gap
-    return d2
 
 
 @njit(inline="always", cache=True)
