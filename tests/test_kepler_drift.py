@@ -160,6 +160,88 @@ def test_drifts_compose_and_reverse():
     assert np.abs(both_v - vel).max() < 1e-11 * np.abs(vel).max()
 
 
+def test_short_steps_are_solved_as_kepler_increments_solves_them():
+    # the drift solves a block's short steps in one vectorised loop (short_step_increments) and the rest with
+    # kepler_increments; both must give what kepler_increments gives for each body, to the bit.  A disc's
+    # near-circular orbits at steps of 1e-4 to 1e-2 of their period take the short path; unbound orbits, long and
+    # backward steps and a body at the centre do not
+    from diskjet.core.kepler import BLOCK, kepler_increments, short_step_increments
+
+    n = 3 * BLOCK + 17  # several blocks and a partial one
+    radius = RNG.uniform(1.0, 150.0, n)
+    phi = RNG.uniform(0.0, 2.0 * math.pi, n)
+    circular = np.sqrt(1.0 / radius) * RNG.uniform(0.97, 1.03, n)
+    disc = np.stack([radius * np.cos(phi), radius * np.sin(phi), 0.05 * radius * RNG.normal(size=n)], axis=1)
+    disc_v = np.stack([-circular * np.sin(phi), circular * np.cos(phi), 0.01 * circular * RNG.normal(size=n)], axis=1)
+    mixed = RNG.normal(size=(n, 3)) * RNG.lognormal(0.0, 1.0, (n, 1))
+    mixed_v = RNG.normal(size=(n, 3)) * RNG.lognormal(0.0, 1.0, (n, 1))
+    mixed[:3] = 0.0  # at the centre
+    mixed_v[3:6] = 0.0  # radial, from rest
+    mixed_v[6:9] = mixed[6:9] * 0.3  # radial, moving out
+    cases = [(disc, disc_v, dt) for dt in (2e-3, 0.05, 1.0)] + [(mixed, mixed_v, dt) for dt in (1e-5, 0.05, 3.0, -0.05)]
+    for pos, vel, dt in cases:
+        drifted_pos, drifted_vel = pos.copy(), vel.copy()
+        drift_about_fixed(drifted_pos, drifted_vel, np.zeros(3), 1.0, dt)
+        expected = np.array([kepler_increments(*pos[i], *vel[i], 1.0, dt) for i in range(n)])
+        assert np.array_equal(drifted_pos, pos + expected[:, :3])
+        assert np.array_equal(drifted_vel, vel + expected[:, 3:])
+    # the short path is taken where it should be, and what it finds is kepler_increments' answer
+    work = np.empty((14, BLOCK))
+    work[0:3] = disc[:BLOCK].T
+    work[3:6] = disc_v[:BLOCK].T
+    work[6] = 1.0
+    short_step_increments(work, 0.05, BLOCK)
+    found = np.flatnonzero(work[13] == 1.0)
+    assert found.size > 0.9 * BLOCK  # all but the innermost (0.05 of an orbit's radian there needs two iterations)
+    expected = np.array([kepler_increments(*disc[i], *disc_v[i], 1.0, 0.05) for i in found])
+    assert np.array_equal(work[7:13, found].T, expected)
+    work[0:3] = mixed[:BLOCK].T
+    work[3:6] = mixed_v[:BLOCK].T
+    short_step_increments(work, 1e-5, BLOCK)
+    assert 0 < np.count_nonzero(work[13] == 1.0) < BLOCK  # the unbound orbits need the full solve
+    assert np.all(work[13, :3] == 0.0)  # at the centre: the straight line of kepler_increments
+    found = np.flatnonzero(work[13] == 1.0)
+    expected = np.array([kepler_increments(*mixed[i], *mixed_v[i], 1.0, 1e-5) for i in found])
+    assert np.array_equal(work[7:13, found].T, expected)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 0.05, 2.0])
+def test_moving_centre_kepler_step_is_each_bodys_kepler_increments(dt):
+    # the moving centre's Kepler step (the first jump, the orbit of mu_b, back to u) of every body, whichever path
+    # solves it (short steps, second iterations near the inner edge, long steps that skip the short path), is
+    # what kepler_increments gives for that body, and the chunk's sums are those of the rows in order
+    from diskjet.core.kepler import _kepler_heliocentric, kepler_increments
+
+    n = 1000  # one chunk of eight blocks
+    radius = np.sort(RNG.uniform(0.3, 150.0, n))[::-1]  # the inner edge last: blocks that miss follow blocks that do not
+    phi = RNG.uniform(0.0, 2.0 * math.pi, n)
+    speed = np.sqrt(1.0 / radius) * RNG.uniform(0.9, 1.1, n)
+    pos = np.stack([radius * np.cos(phi), radius * np.sin(phi), 0.05 * radius * RNG.normal(size=n)], axis=1)
+    vel = np.stack([-speed * np.sin(phi), speed * np.cos(phi), 0.02 * speed * RNG.normal(size=n)], axis=1)
+    mass = RNG.uniform(0.5, 1.5, n) * 1e-6
+    centre, v_cm, jump = np.array([0.01, -0.02, 0.003]), np.array([1e-4, 2e-4, -1e-4]), np.array([3e-5, -1e-5, 2e-5])
+    m_c, G = 1.0, 1.0
+    got_pos, got_vel, partial = pos.copy(), vel.copy(), np.zeros((1, 9))
+    _kepler_heliocentric(got_pos, got_vel, mass, centre, v_cm, jump, m_c, G, dt, True, partial)
+    half = 0.5 * dt
+    own = mass / m_c
+    u = vel - v_cm
+    q = pos - centre + half * (jump - own[:, None] * u)
+    scale = 1.0 + own
+    w = u * scale[:, None]
+    sums = np.zeros(9)
+    for i in range(n):
+        increments = kepler_increments(*q[i], *w[i], G * m_c * scale[i], dt)
+        new_q = q[i] + np.array(increments[:3])
+        new_u = (w[i] + np.array(increments[3:])) / scale[i]
+        assert np.array_equal(got_pos[i], new_q) and np.array_equal(got_vel[i], new_u), i
+        for k in range(3):
+            sums[k] += mass[i] * new_u[k]
+            sums[3 + k] += mass[i] * new_q[k]
+            sums[6 + k] += mass[i] * mass[i] * new_u[k]
+    assert np.array_equal(partial[0], sums)
+
+
 def test_a_lone_body_about_a_moving_centre_is_the_two_body_problem():
     # the reduced-mass form: one body of a tenth of the centre's mass, any step, the exact relative orbit
     # (mu = G (M + m)), the centre of mass in uniform motion, the momentum unchanged

@@ -24,6 +24,17 @@ functions::
 The increments are formed directly (``f - 1``, ``g``, ``g' - 1``), so a
 short step loses no digits to cancellation.
 
+Short steps
+-----------
+At most substeps most of a disc's particles drift a tiny fraction of their
+orbit, and the Taylor guess of ``X`` is so close that the first Halley step
+meets the tolerance.  The drifts copy the bodies into plain columns of
+:data:`BLOCK` rows, and :func:`short_step_increments` follows that path for
+all of them with no branch, so that the compiler runs its loop on the vector
+units; the bodies it does not solve go to :func:`kepler_increments`.  Both
+make the same operations in the same order: the results are the same to the
+bit whichever solves a body.
+
 A central mass that moves
 -------------------------
 The bodies then drift in democratic heliocentric coordinates (Duncan, Levison
@@ -99,7 +110,7 @@ def stumpff(z):
     return c0, c1, 2.0 * half * half / (-z), (c1 - 1.0) / (-z)
 
 
-@njit(inline="always", cache=True)
+@njit(cache=True)
 def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
     """Change of position and velocity ``(dx, dy, dz, dvx, dvy, dvz)`` along the Kepler orbit of ``mu`` over ``dt``.
 
@@ -204,6 +215,166 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
             fdot * x + gdot_m1 * vx, fdot * y + gdot_m1 * vy, fdot * z + gdot_m1 * vz)
 
 
+#: rows that :func:`short_step_increments` takes at once: its loop is vectorised over one block's columns
+BLOCK = 128
+
+#: blocks of a chunk that go straight to the full solve after one of which the short path solved under a quarter
+#: (long steps: the same results, without the short path's cost; a chunk's rows are neighbours in the tree order)
+SKIP_AFTER_MISS = 8
+
+# rows of a block's work array: the inputs (position, velocity, mu), the increments and whether each was found; the
+# moving centre's drift adds each body's mass and its velocity's scale (see _to_heliocentric)
+_X, _Y, _Z, _VX, _VY, _VZ, _MU = range(7)
+_DX, _DVX, _SOLVED = 7, 10, 13
+_MASS, _SCALE = 14, 15
+_WORK_ROWS = 16
+
+# the Stumpff series' coefficients of kepler_increments' shortest steps (top = 4), as constants of the compiled code
+_C2_0, _C2_1, _C2_2, _C2_3, _C2_4 = (float(c) for c in _C2[:5])
+_C3_0, _C3_1, _C3_2, _C3_3, _C3_4 = (float(c) for c in _C3[:5])
+
+
+@njit(error_model="numpy", cache=True)
+def short_step_increments(work, dt, count):
+    """:func:`kepler_increments` of the columns ``0 .. count-1`` of ``work`` where its first Halley step converges.
+
+    ``work`` (at least 14 rows, BLOCK columns) holds in its rows 0-6 each body's position and
+    velocity relative to the centre [code length, code velocity] and ``mu``
+    [code length^3 / code time^2]; ``dt`` > 0 [code time].  Rows 7-12
+    receive the increments of position and velocity, row 13 1.0 where they
+    were found, 0.0 where the caller must solve with kepler_increments.
+
+    This is the path kepler_increments takes for a bound orbit and a step
+    shorter than its period, whose Taylor guess of the universal anomaly is
+    so close that one Halley step meets the tolerance (a drift of most of a
+    disc's particles at most substeps): the same operations in the same
+    order, so the same results to the bit, and no branch, so that the loop
+    runs on the vector units.  Where a test fails the values computed are
+    not used (and may be inf or nan: no error is raised).
+    """
+    for k in range(count):
+        x = work[_X, k]
+        y = work[_Y, k]
+        z = work[_Z, k]
+        vx = work[_VX, k]
+        vy = work[_VY, k]
+        vz = work[_VZ, k]
+        mu = work[_MU, k]
+        r0 = math.sqrt(x * x + y * y + z * z)
+        v2 = vx * vx + vy * vy + vz * vz
+        eta0 = x * vx + y * vy + z * vz
+        beta = 2.0 * mu / r0 - v2
+        zeta0 = mu - beta * r0
+        t = dt
+        X = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)
+        root = math.sqrt(beta)
+        period = 2.0 * math.pi * mu / (beta * root)
+        x_period = 2.0 * math.pi / root
+        X2 = X * X
+        s = beta * X2
+        c2 = _C2_3 - s * _C2_4
+        c3 = _C3_3 - s * _C3_4
+        c2 = _C2_2 - s * c2
+        c3 = _C3_2 - s * c3
+        c2 = _C2_1 - s * c2
+        c3 = _C3_1 - s * c3
+        c2 = _C2_0 - s * c2
+        c3 = _C3_0 - s * c3
+        g0 = 1.0 - s * c2
+        g1 = X * (1.0 - s * c3)
+        g2 = X2 * c2
+        f = r0 * X + eta0 * g2 + zeta0 * X2 * X * c3 - t
+        lo = X if f < 0.0 else 0.0
+        hi = x_period if f < 0.0 else X
+        fp = r0 + eta0 * g1 + zeta0 * g2
+        fpp = eta0 * g0 + zeta0 * g1
+        step = f / fp
+        step = f / (fp - 0.5 * step * fpp)
+        new = X - step
+        # kepler_increments' tests, in its order: a bound orbit (no straight line, no whole periods to drop), the
+        # guess inside the bracket, the short series of the Stumpff functions, a Halley step that stays in the
+        # bracket, at least halves it and meets the tolerance
+        found = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X) & (X < x_period) \
+            & (abs(s) < 0.01) & (f != 0.0) & (lo <= new) & (new <= hi) & (abs(step) <= 0.5 * x_period) \
+            & (abs(step) <= 1e-7 * abs(new))
+        g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
+        r = r0 + eta0 * g1 + zeta0 * g2
+        f_m1 = -mu * g2 / r0
+        g = r0 * g1 + eta0 * g2
+        fdot = -mu * g1 / (r0 * r)
+        gdot_m1 = -mu * g2 / r
+        work[_DX, k] = f_m1 * x + g * vx
+        work[_DX + 1, k] = f_m1 * y + g * vy
+        work[_DX + 2, k] = f_m1 * z + g * vz
+        work[_DVX, k] = fdot * x + gdot_m1 * vx
+        work[_DVX + 1, k] = fdot * y + gdot_m1 * vy
+        work[_DVX + 2, k] = fdot * z + gdot_m1 * vz
+        work[_SOLVED, k] = 1.0 if found else 0.0
+
+
+@njit(error_model="numpy", cache=True)
+def _to_heliocentric(work, count, jump, half, m_c, G, reduced):
+    # rows X-Z hold x - x_c, VX-VZ u = v - V_cm and MASS m: the first jump(dt/2), then the Kepler problem of each
+    # body (Q, w, mu_b) in rows X-MU and the scale of w = u (1 + m/M_c) in SCALE (a vectorised loop)
+    for k in range(count):
+        own = work[_MASS, k] / m_c if reduced else 0.0  # the reduced-mass form leaves the body's own momentum out
+        ux = work[_VX, k]
+        uy = work[_VY, k]
+        uz = work[_VZ, k]
+        work[_X, k] = work[_X, k] + half * (jump[0] - own * ux)
+        work[_Y, k] = work[_Y, k] + half * (jump[1] - own * uy)
+        work[_Z, k] = work[_Z, k] + half * (jump[2] - own * uz)
+        scale = 1.0 + own
+        work[_VX, k] = ux * scale
+        work[_VY, k] = uy * scale
+        work[_VZ, k] = uz * scale
+        work[_MU, k] = G * m_c * scale
+        work[_SCALE, k] = scale
+
+
+@njit(error_model="numpy", cache=True)
+def _after_short_steps(work, count):
+    # rows DX-DVZ of the bodies short_step_increments solved: their new Q and u (a vectorised loop; the others'
+    # values are not used)
+    for k in range(count):
+        scale = work[_SCALE, k]
+        work[_DX, k] = work[_X, k] + work[_DX, k]
+        work[_DX + 1, k] = work[_Y, k] + work[_DX + 1, k]
+        work[_DX + 2, k] = work[_Z, k] + work[_DX + 2, k]
+        work[_DVX, k] = (work[_VX, k] + work[_DVX, k]) / scale
+        work[_DVX + 1, k] = (work[_VY, k] + work[_DVX + 1, k]) / scale
+        work[_DVX + 2, k] = (work[_VZ, k] + work[_DVX + 2, k]) / scale
+
+
+@njit(inline="always", cache=True)
+def _load_block(block, pos, vel, centre, frame_velocity, first, count):
+    # rows X-VZ of a block: the positions and velocities of rows first ... first+count-1 relative to the centre
+    # and to the frame's velocity
+    for k in range(count):
+        i = first + k
+        block[_X, k] = pos[i, 0] - centre[0]
+        block[_Y, k] = pos[i, 1] - centre[1]
+        block[_Z, k] = pos[i, 2] - centre[2]
+        block[_VX, k] = vel[i, 0] - frame_velocity[0]
+        block[_VY, k] = vel[i, 1] - frame_velocity[1]
+        block[_VZ, k] = vel[i, 2] - frame_velocity[2]
+
+
+@njit(inline="always", cache=True)
+def block_increments(work, dt, short, k):
+    """The increments of column ``k`` of a block, and whether the short path found them.
+
+    ``short``: whether :func:`short_step_increments` went through the block;
+    where it did not, or did not solve column ``k``, :func:`kepler_increments`
+    solves it.
+    """
+    if short and work[_SOLVED, k] == 1.0:
+        return (work[_DX, k], work[_DX + 1, k], work[_DX + 2, k],
+                work[_DVX, k], work[_DVX + 1, k], work[_DVX + 2, k]), True
+    return kepler_increments(work[_X, k], work[_Y, k], work[_Z, k], work[_VX, k], work[_VY, k], work[_VZ, k],
+                             work[_MU, k], dt), False
+
+
 @njit(parallel=True, cache=True)
 def drift_about_fixed(pos, vel, centre, mu, dt):
     """Move every row of ``pos, vel`` along its Kepler orbit of ``mu`` about the anchored point ``centre``.
@@ -212,16 +383,37 @@ def drift_about_fixed(pos, vel, centre, mu, dt):
     updated in place; ``centre`` (3,) [code length]; ``mu = G M`` [code
     length^3 / code time^2]; ``dt`` [code time].
     """
-    for i in prange(pos.shape[0]):
-        dx, dy, dz, dvx, dvy, dvz = kepler_increments(pos[i, 0] - centre[0], pos[i, 1] - centre[1],
-                                                      pos[i, 2] - centre[2], vel[i, 0], vel[i, 1], vel[i, 2],
-                                                      mu, dt)
-        pos[i, 0] += dx
-        pos[i, 1] += dy
-        pos[i, 2] += dz
-        vel[i, 0] += dvx
-        vel[i, 1] += dvy
-        vel[i, 2] += dvz
+    n = pos.shape[0]
+    n_chunks = 1 if n < SERIAL_BELOW else CHUNKS
+    per_chunk = (n + n_chunks - 1) // n_chunks
+    work = np.empty((n_chunks, _WORK_ROWS, BLOCK))
+    at_rest = np.zeros(3)  # the velocities as they are (v - 0.0 is v to the bit)
+    for c in prange(n_chunks):
+        block = work[c]
+        end = min(n, (c + 1) * per_chunk)
+        skip = 0
+        for first in range(c * per_chunk, end, BLOCK):
+            count = min(BLOCK, end - first)
+            _load_block(block, pos, vel, centre, at_rest, first, count)
+            block[_MU, :count] = mu
+            short = dt > 0.0 and skip == 0
+            if short:
+                short_step_increments(block, dt, count)
+            else:
+                skip = max(skip - 1, 0)
+            solved = 0
+            for k in range(count):
+                i = first + k
+                (dx, dy, dz, dvx, dvy, dvz), found = block_increments(block, dt, short, k)
+                solved += found
+                pos[i, 0] += dx
+                pos[i, 1] += dy
+                pos[i, 2] += dz
+                vel[i, 0] += dvx
+                vel[i, 1] += dvy
+                vel[i, 2] += dvz
+            if short and 4 * solved < count:
+                skip = SKIP_AFTER_MISS
 
 
 def _chunks(n):
@@ -251,42 +443,61 @@ def _kepler_heliocentric(pos, vel, mass, centre, v_cm, jump, m_c, G, dt, reduced
     n_chunks = partial.shape[0]
     per_chunk = (n + n_chunks - 1) // n_chunks
     half = 0.5 * dt
+    work = np.empty((n_chunks, _WORK_ROWS, BLOCK))
     for c in prange(n_chunks):
-        for i in range(c * per_chunk, min(n, (c + 1) * per_chunk)):
-            m = mass[i]
-            own = m / m_c if reduced else 0.0  # the reduced-mass form leaves the body's own momentum out
-            ux = vel[i, 0] - v_cm[0]
-            uy = vel[i, 1] - v_cm[1]
-            uz = vel[i, 2] - v_cm[2]
-            qx = pos[i, 0] - centre[0] + half * (jump[0] - own * ux)
-            qy = pos[i, 1] - centre[1] + half * (jump[1] - own * uy)
-            qz = pos[i, 2] - centre[2] + half * (jump[2] - own * uz)
-            scale = 1.0 + own
-            wx = ux * scale
-            wy = uy * scale
-            wz = uz * scale
-            dx, dy, dz, dwx, dwy, dwz = kepler_increments(qx, qy, qz, wx, wy, wz, G * m_c * scale, dt)
-            qx += dx
-            qy += dy
-            qz += dz
-            ux = (wx + dwx) / scale
-            uy = (wy + dwy) / scale
-            uz = (wz + dwz) / scale
-            pos[i, 0] = qx
-            pos[i, 1] = qy
-            pos[i, 2] = qz
-            vel[i, 0] = ux
-            vel[i, 1] = uy
-            vel[i, 2] = uz
-            partial[c, 0] += m * ux
-            partial[c, 1] += m * uy
-            partial[c, 2] += m * uz
-            partial[c, 3] += m * qx
-            partial[c, 4] += m * qy
-            partial[c, 5] += m * qz
-            partial[c, 6] += m * m * ux
-            partial[c, 7] += m * m * uy
-            partial[c, 8] += m * m * uz
+        block = work[c]
+        end = min(n, (c + 1) * per_chunk)
+        skip = 0
+        for first in range(c * per_chunk, end, BLOCK):
+            count = min(BLOCK, end - first)
+            _load_block(block, pos, vel, centre, v_cm, first, count)
+            block[_MASS, :count] = mass[first:first + count]
+            _to_heliocentric(block, count, jump, half, m_c, G, reduced)
+            short = dt > 0.0 and skip == 0
+            if short:
+                short_step_increments(block, dt, count)
+                _after_short_steps(block, count)
+            else:
+                skip = max(skip - 1, 0)
+            solved = 0
+            for k in range(count):
+                i = first + k
+                m = mass[i]
+                if short and block[_SOLVED, k] == 1.0:
+                    solved += 1
+                    qx = block[_DX, k]
+                    qy = block[_DX + 1, k]
+                    qz = block[_DX + 2, k]
+                    ux = block[_DVX, k]
+                    uy = block[_DVX + 1, k]
+                    uz = block[_DVX + 2, k]
+                else:
+                    dx, dy, dz, dwx, dwy, dwz = kepler_increments(block[_X, k], block[_Y, k], block[_Z, k],
+                                                                  block[_VX, k], block[_VY, k], block[_VZ, k],
+                                                                  block[_MU, k], dt)
+                    qx = block[_X, k] + dx
+                    qy = block[_Y, k] + dy
+                    qz = block[_Z, k] + dz
+                    ux = (block[_VX, k] + dwx) / block[_SCALE, k]
+                    uy = (block[_VY, k] + dwy) / block[_SCALE, k]
+                    uz = (block[_VZ, k] + dwz) / block[_SCALE, k]
+                pos[i, 0] = qx
+                pos[i, 1] = qy
+                pos[i, 2] = qz
+                vel[i, 0] = ux
+                vel[i, 1] = uy
+                vel[i, 2] = uz
+                partial[c, 0] += m * ux
+                partial[c, 1] += m * uy
+                partial[c, 2] += m * uz
+                partial[c, 3] += m * qx
+                partial[c, 4] += m * qy
+                partial[c, 5] += m * qz
+                partial[c, 6] += m * m * ux
+                partial[c, 7] += m * m * uy
+                partial[c, 8] += m * m * uz
+            if short and 4 * solved < count:
+                skip = SKIP_AFTER_MISS
 
 
 @njit(parallel=True, cache=True)
