@@ -15,7 +15,10 @@ disk scene's settings of the code the states were first written with
 (:data:`SEED_DISK`: the seed proposal's toroidal field model, held at the origin,
 since the scene's defaults have changed), and the time stepping of then (:data:`FIRST_STEPPING`:
 the leapfrog and global steps, since the defaults are now the Kepler drift about
-a central mass and block steps in the disk scene).
+a central mass and block steps in the disk scene).  ``kepler_block_disk`` (N = 3000
+for 0.5 yr) is the disk scene with its own settings and a default run's time
+stepping, the Kepler drift in block steps: its states compare codes only while
+the scene's defaults stay the same.
 Run on one thread (``NUMBA_NUM_THREADS=1``): the passes make no cross-thread
 reductions, but one thread is the safe statement.
 """
@@ -43,6 +46,10 @@ CASES = {
     "plummer": ("plummer", [], "0.5 Myr"),
     "accretion_disk": ("accretion_disk", SEED_DISK + ["n_particles=2000"], "1 yr"),
     "wide_block": ("accretion_disk", SEED_DISK + WIDE + ["n_particles=3000", "run.block=true"], "0.6 yr"),
+    # the disk scene's own physics with the time stepping of a default run: the Kepler drift about the sink in
+    # block steps (its states hold only while the scene's defaults stay those of the code that wrote them)
+    "kepler_block_disk": ("accretion_disk", ["n_particles=3000", 'run.integrator="kepler"', "run.block=true"],
+                          "0.5 yr"),
 }
 
 
