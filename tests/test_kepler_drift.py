@@ -161,11 +161,11 @@ def test_drifts_compose_and_reverse():
 
 
 def test_short_steps_are_solved_as_kepler_increments_solves_them():
-    # the drift solves a block's short steps in one vectorised loop (short_step_increments) and the rest with
-    # kepler_increments; both must give what kepler_increments gives for each body, to the bit.  A disc's
-    # near-circular orbits at steps of 1e-4 to 1e-2 of their period take the short path; unbound orbits, long and
-    # backward steps and a body at the centre do not
-    from diskjet.core.kepler import BLOCK, kepler_increments, short_step_increments
+    # the drift solves a block's short steps in vectorised loops (short_step_increments, then
+    # second_iteration_increments) and the rest with kepler_increments; each must give what kepler_increments gives
+    # for each body, to the bit.  A disc's near-circular orbits at steps of 1e-4 to 1e-2 of their period take the
+    # short paths; unbound orbits, long and backward steps and a body at the centre do not
+    from diskjet.core.kepler import BLOCK, kepler_increments, second_iteration_increments, short_step_increments
 
     n = 3 * BLOCK + 17  # several blocks and a partial one
     radius = RNG.uniform(1.0, 150.0, n)
@@ -192,9 +192,14 @@ def test_short_steps_are_solved_as_kepler_increments_solves_them():
     work[6] = 1.0
     short_step_increments(work, 0.05, BLOCK)
     found = np.flatnonzero(work[13] == 1.0)
-    assert found.size > 0.9 * BLOCK  # all but the innermost (0.05 of an orbit's radian there needs two iterations)
-    expected = np.array([kepler_increments(*disc[i], *disc_v[i], 1.0, 0.05) for i in found])
-    assert np.array_equal(work[7:13, found].T, expected)
+    assert 0.9 * BLOCK < found.size < BLOCK  # all but the innermost (0.05 of an orbit's radian there needs two iterations)
+    expected = np.array([kepler_increments(*disc[i], *disc_v[i], 1.0, 0.05) for i in range(BLOCK)])
+    assert np.array_equal(work[7:13, found].T, expected[found])
+    before = work[7:14].copy()
+    second_iteration_increments(work, 0.05, BLOCK)
+    assert np.array_equal(work[7:14, found], before[:, found])  # the columns solved already are left alone
+    assert np.all(work[13] == 1.0)  # and the second iteration solves the innermost
+    assert np.array_equal(work[7:13].T, expected)
     work[0:3] = mixed[:BLOCK].T
     work[3:6] = mixed_v[:BLOCK].T
     short_step_increments(work, 1e-5, BLOCK)

@@ -31,7 +31,9 @@ orbit, and the Taylor guess of ``X`` is so close that the first Halley step
 meets the tolerance.  The drifts copy the bodies into plain columns of
 :data:`BLOCK` rows, and :func:`short_step_increments` follows that path for
 all of them with no branch, so that the compiler runs its loop on the vector
-units; the bodies it does not solve go to :func:`kepler_increments`.  Both
+units, and :func:`second_iteration_increments` the path of those whose second
+Halley step converges (steps up to about a tenth of an orbit's radian); the
+bodies they do not solve go to :func:`kepler_increments`.  All
 make the same operations in the same order: the results are the same to the
 bit whichever solves a body.
 
@@ -218,7 +220,7 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
 #: rows that :func:`short_step_increments` takes at once: its loop is vectorised over one block's columns
 BLOCK = 128
 
-#: blocks of a chunk that go straight to the full solve after one of which the short path solved under a quarter
+#: blocks of a chunk that go straight to the full solve after one of which the short paths solved under a quarter
 #: (long steps: the same results, without the short path's cost; a chunk's rows are neighbours in the tree order)
 SKIP_AFTER_MISS = 8
 
@@ -293,9 +295,10 @@ def short_step_increments(work, dt, count):
         new = X - step
         # kepler_increments' tests, in its order: a bound orbit (no straight line, no whole periods to drop), the
         # guess inside the bracket, the short series of the Stumpff functions, a Halley step that stays in the
-        # bracket, at least halves it and meets the tolerance
+        # bracket, at least halves it and meets the tolerance.  F(X) = 0 exactly, where kepler_increments stops at
+        # X, gives a step of +0.0 here and the same G1, G2 (X > 0, so G1, G2 > 0 and g - 0.0 is g)
         found = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X) & (X < x_period) \
-            & (abs(s) < 0.01) & (f != 0.0) & (lo <= new) & (new <= hi) & (abs(step) <= 0.5 * x_period) \
+            & (abs(s) < 0.01) & (lo <= new) & (new <= hi) & (abs(step) <= 0.5 * x_period) \
             & (abs(step) <= 1e-7 * abs(new))
         g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
         r = r0 + eta0 * g1 + zeta0 * g2
@@ -310,6 +313,105 @@ def short_step_increments(work, dt, count):
         work[_DVX + 1, k] = fdot * y + gdot_m1 * vy
         work[_DVX + 2, k] = fdot * z + gdot_m1 * vz
         work[_SOLVED, k] = 1.0 if found else 0.0
+
+
+@njit(error_model="numpy", cache=True)
+def _halley_step(r0, eta0, zeta0, beta, t, X, lo, hi):
+    # one iteration of kepler_increments' loop from X with the bracket [lo, hi], the short Stumpff series (top = 4):
+    # (the new X, the Halley step, the bracket after F(X), G0, G1, G2 at X, |beta X^2|, F(X))
+    X2 = X * X
+    s = beta * X2
+    c2 = _C2_3 - s * _C2_4
+    c3 = _C3_3 - s * _C3_4
+    c2 = _C2_2 - s * c2
+    c3 = _C3_2 - s * c3
+    c2 = _C2_1 - s * c2
+    c3 = _C3_1 - s * c3
+    c2 = _C2_0 - s * c2
+    c3 = _C3_0 - s * c3
+    g0 = 1.0 - s * c2
+    g1 = X * (1.0 - s * c3)
+    g2 = X2 * c2
+    f = r0 * X + eta0 * g2 + zeta0 * X2 * X * c3 - t
+    lo = X if f < 0.0 else lo
+    hi = hi if f < 0.0 else X
+    fp = r0 + eta0 * g1 + zeta0 * g2
+    fpp = eta0 * g0 + zeta0 * g1
+    step = f / fp
+    step = f / (fp - 0.5 * step * fpp)
+    return X - step, step, lo, hi, g0, g1, g2, abs(s), f
+
+
+@njit(error_model="numpy", cache=True)
+def second_iteration_increments(work, dt, count):
+    """:func:`short_step_increments` for the columns it did not solve, where kepler_increments' second Halley step converges.
+
+    The same ``work`` rows; a column already solved is left as it is.  This
+    is the path of a step of up to about a tenth of an orbit's radian (the
+    Taylor guess then misses by more than the tolerance, and Halley's cubic
+    convergence meets it at the second step): the same operations as
+    kepler_increments, in the same order, in a loop with no branch.
+    """
+    for k in range(count):
+        x = work[_X, k]
+        y = work[_Y, k]
+        z = work[_Z, k]
+        vx = work[_VX, k]
+        vy = work[_VY, k]
+        vz = work[_VZ, k]
+        mu = work[_MU, k]
+        r0 = math.sqrt(x * x + y * y + z * z)
+        v2 = vx * vx + vy * vy + vz * vz
+        eta0 = x * vx + y * vy + z * vz
+        beta = 2.0 * mu / r0 - v2
+        zeta0 = mu - beta * r0
+        t = dt
+        X0 = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)
+        root = math.sqrt(beta)
+        period = 2.0 * math.pi * mu / (beta * root)
+        x_period = 2.0 * math.pi / root
+        X1, step1, lo, hi, _, _, _, s0, f0 = _halley_step(r0, eta0, zeta0, beta, t, X0, 0.0, x_period)
+        # the first iteration moved X inside the bracket, by at most half of it, and not yet within the tolerance
+        # (nor within round-off, where kepler_increments stops without a second one)
+        last = abs(X1 - X0)
+        first = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X0) & (X0 < x_period) \
+            & (s0 < 0.01) & (f0 != 0.0) & (lo <= X1) & (X1 <= hi) & (abs(step1) <= 0.5 * x_period) \
+            & (abs(step1) > 1e-7 * abs(X1)) & (last > 2.2e-16 * abs(X1))
+        # F(X1) = 0 exactly (common: Halley's cubic convergence) is a second step of +0.0, as in short_step_increments
+        X2, step2, lo, hi, g0, g1, g2, s1, _ = _halley_step(r0, eta0, zeta0, beta, t, X1, lo, hi)
+        found = first & (s1 < 0.01) & (lo <= X2) & (X2 <= hi) & (abs(step2) <= 0.5 * last) \
+            & (abs(step2) <= 1e-7 * abs(X2))
+        step = step2
+        g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
+        r = r0 + eta0 * g1 + zeta0 * g2
+        f_m1 = -mu * g2 / r0
+        g = r0 * g1 + eta0 * g2
+        fdot = -mu * g1 / (r0 * r)
+        gdot_m1 = -mu * g2 / r
+        take = found & (work[_SOLVED, k] != 1.0)
+        work[_DX, k] = f_m1 * x + g * vx if take else work[_DX, k]
+        work[_DX + 1, k] = f_m1 * y + g * vy if take else work[_DX + 1, k]
+        work[_DX + 2, k] = f_m1 * z + g * vz if take else work[_DX + 2, k]
+        work[_DVX, k] = fdot * x + gdot_m1 * vx if take else work[_DVX, k]
+        work[_DVX + 1, k] = fdot * y + gdot_m1 * vy if take else work[_DVX + 1, k]
+        work[_DVX + 2, k] = fdot * z + gdot_m1 * vz if take else work[_DVX + 2, k]
+        work[_SOLVED, k] = 1.0 if take else work[_SOLVED, k]
+
+
+@njit(inline="always", cache=True)
+def solve_block(work, dt, count):
+    """The short paths of a block: :func:`short_step_increments`, then :func:`second_iteration_increments` where
+    columns are left; returns how many columns they solved."""
+    short_step_increments(work, dt, count)
+    solved = 0
+    for k in range(count):
+        solved += work[_SOLVED, k] == 1.0
+    if solved < count:
+        second_iteration_increments(work, dt, count)
+        solved = 0
+        for k in range(count):
+            solved += work[_SOLVED, k] == 1.0
+    return solved
 
 
 @njit(error_model="numpy", cache=True)
@@ -362,17 +464,16 @@ def _load_block(block, pos, vel, centre, frame_velocity, first, count):
 
 @njit(inline="always", cache=True)
 def block_increments(work, dt, short, k):
-    """The increments of column ``k`` of a block, and whether the short path found them.
+    """The increments of column ``k`` of a block.
 
-    ``short``: whether :func:`short_step_increments` went through the block;
-    where it did not, or did not solve column ``k``, :func:`kepler_increments`
-    solves it.
+    ``short``: whether :func:`solve_block` went through the block; where it
+    did not, or did not solve column ``k``, :func:`kepler_increments` solves it.
     """
     if short and work[_SOLVED, k] == 1.0:
         return (work[_DX, k], work[_DX + 1, k], work[_DX + 2, k],
-                work[_DVX, k], work[_DVX + 1, k], work[_DVX + 2, k]), True
+                work[_DVX, k], work[_DVX + 1, k], work[_DVX + 2, k])
     return kepler_increments(work[_X, k], work[_Y, k], work[_Z, k], work[_VX, k], work[_VY, k], work[_VZ, k],
-                             work[_MU, k], dt), False
+                             work[_MU, k], dt)
 
 
 @njit(parallel=True, cache=True)
@@ -397,15 +498,14 @@ def drift_about_fixed(pos, vel, centre, mu, dt):
             _load_block(block, pos, vel, centre, at_rest, first, count)
             block[_MU, :count] = mu
             short = dt > 0.0 and skip == 0
-            if short:
-                short_step_increments(block, dt, count)
-            else:
-                skip = max(skip - 1, 0)
             solved = 0
+            if short:
+                solved = solve_block(block, dt, count)
+            elif skip > 0:
+                skip -= 1
             for k in range(count):
                 i = first + k
-                (dx, dy, dz, dvx, dvy, dvz), found = block_increments(block, dt, short, k)
-                solved += found
+                dx, dy, dz, dvx, dvy, dvz = block_increments(block, dt, short, k)
                 pos[i, 0] += dx
                 pos[i, 1] += dy
                 pos[i, 2] += dz
@@ -454,17 +554,16 @@ def _kepler_heliocentric(pos, vel, mass, centre, v_cm, jump, m_c, G, dt, reduced
             block[_MASS, :count] = mass[first:first + count]
             _to_heliocentric(block, count, jump, half, m_c, G, reduced)
             short = dt > 0.0 and skip == 0
-            if short:
-                short_step_increments(block, dt, count)
-                _after_short_steps(block, count)
-            else:
-                skip = max(skip - 1, 0)
             solved = 0
+            if short:
+                solved = solve_block(block, dt, count)
+                _after_short_steps(block, count)
+            elif skip > 0:
+                skip -= 1
             for k in range(count):
                 i = first + k
                 m = mass[i]
                 if short and block[_SOLVED, k] == 1.0:
-                    solved += 1
                     qx = block[_DX, k]
                     qy = block[_DX + 1, k]
                     qz = block[_DX + 2, k]
