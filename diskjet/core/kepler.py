@@ -208,6 +208,19 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
         c0, c1, c2, c3 = stumpff(beta * X * X)
         g1 = X * c1
         g2 = X * X * c2
+    return f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2)
+
+
+@njit(error_model="numpy", cache=True)
+def f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2):
+    """The increments of position and velocity from Gauss's f and g functions at the universal anomaly's ``G1, G2``.
+
+    ``x .. vz`` the position [code length] and velocity [code velocity]
+    relative to the centre, ``mu`` [code length^3 / code time^2], ``r0 =
+    |r|``, ``eta0 = r . v``, ``zeta0 = mu - beta r0`` of the start; ``g1``,
+    ``g2`` the functions ``G1, G2`` of the solved ``X`` (see the module's
+    docstring).
+    """
     r = r0 + eta0 * g1 + zeta0 * g2
     f_m1 = -mu * g2 / r0
     g = r0 * g1 + eta0 * g2
@@ -237,82 +250,29 @@ _C3_0, _C3_1, _C3_2, _C3_3, _C3_4 = (float(c) for c in _C3[:5])
 
 
 @njit(error_model="numpy", cache=True)
-def short_step_increments(work, dt, count):
-    """:func:`kepler_increments` of the columns ``0 .. count-1`` of ``work`` where its first Halley step converges.
-
-    ``work`` (at least 14 rows, BLOCK columns) holds in its rows 0-6 each body's position and
-    velocity relative to the centre [code length, code velocity] and ``mu``
-    [code length^3 / code time^2]; ``dt`` > 0 [code time].  Rows 7-12
-    receive the increments of position and velocity, row 13 1.0 where they
-    were found, 0.0 where the caller must solve with kepler_increments.
-
-    This is the path kepler_increments takes for a bound orbit and a step
-    shorter than its period, whose Taylor guess of the universal anomaly is
-    so close that one Halley step meets the tolerance (a drift of most of a
-    disc's particles at most substeps): the same operations in the same
-    order, so the same results to the bit, and no branch, so that the loop
-    runs on the vector units.  Where a test fails the values computed are
-    not used (and may be inf or nan: no error is raised).
-    """
-    for k in range(count):
-        x = work[_X, k]
-        y = work[_Y, k]
-        z = work[_Z, k]
-        vx = work[_VX, k]
-        vy = work[_VY, k]
-        vz = work[_VZ, k]
-        mu = work[_MU, k]
-        r0 = math.sqrt(x * x + y * y + z * z)
-        v2 = vx * vx + vy * vy + vz * vz
-        eta0 = x * vx + y * vy + z * vz
-        beta = 2.0 * mu / r0 - v2
-        zeta0 = mu - beta * r0
-        t = dt
-        X = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)
-        root = math.sqrt(beta)
-        period = 2.0 * math.pi * mu / (beta * root)
-        x_period = 2.0 * math.pi / root
-        X2 = X * X
-        s = beta * X2
-        c2 = _C2_3 - s * _C2_4
-        c3 = _C3_3 - s * _C3_4
-        c2 = _C2_2 - s * c2
-        c3 = _C3_2 - s * c3
-        c2 = _C2_1 - s * c2
-        c3 = _C3_1 - s * c3
-        c2 = _C2_0 - s * c2
-        c3 = _C3_0 - s * c3
-        g0 = 1.0 - s * c2
-        g1 = X * (1.0 - s * c3)
-        g2 = X2 * c2
-        f = r0 * X + eta0 * g2 + zeta0 * X2 * X * c3 - t
-        lo = X if f < 0.0 else 0.0
-        hi = x_period if f < 0.0 else X
-        fp = r0 + eta0 * g1 + zeta0 * g2
-        fpp = eta0 * g0 + zeta0 * g1
-        step = f / fp
-        step = f / (fp - 0.5 * step * fpp)
-        new = X - step
-        # kepler_increments' tests, in its order: a bound orbit (no straight line, no whole periods to drop), the
-        # guess inside the bracket, the short series of the Stumpff functions, a Halley step that stays in the
-        # bracket, at least halves it and meets the tolerance.  F(X) = 0 exactly, where kepler_increments stops at
-        # X, gives a step of +0.0 here and the same G1, G2 (X > 0, so G1, G2 > 0 and g - 0.0 is g)
-        found = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X) & (X < x_period) \
-            & (abs(s) < 0.01) & (lo <= new) & (new <= hi) & (abs(step) <= 0.5 * x_period) \
-            & (abs(step) <= 1e-7 * abs(new))
-        g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
-        r = r0 + eta0 * g1 + zeta0 * g2
-        f_m1 = -mu * g2 / r0
-        g = r0 * g1 + eta0 * g2
-        fdot = -mu * g1 / (r0 * r)
-        gdot_m1 = -mu * g2 / r
-        work[_DX, k] = f_m1 * x + g * vx
-        work[_DX + 1, k] = f_m1 * y + g * vy
-        work[_DX + 2, k] = f_m1 * z + g * vz
-        work[_DVX, k] = fdot * x + gdot_m1 * vx
-        work[_DVX + 1, k] = fdot * y + gdot_m1 * vy
-        work[_DVX + 2, k] = fdot * z + gdot_m1 * vz
-        work[_SOLVED, k] = 1.0 if found else 0.0
+def _short_orbit(work, k, dt):
+    # column k's orbit as kepler_increments begins it: (its position, velocity and mu, r0, eta0, zeta0, beta, the
+    # Taylor guess of X, the X of a period, whether kepler_increments would start its iterations from the guess: a
+    # bound orbit, no straight line, no whole periods to drop, the guess inside the bracket [0, X of a period])
+    x = work[_X, k]
+    y = work[_Y, k]
+    z = work[_Z, k]
+    vx = work[_VX, k]
+    vy = work[_VY, k]
+    vz = work[_VZ, k]
+    mu = work[_MU, k]
+    r0 = math.sqrt(x * x + y * y + z * z)
+    v2 = vx * vx + vy * vy + vz * vz
+    eta0 = x * vx + y * vy + z * vz
+    beta = 2.0 * mu / r0 - v2
+    zeta0 = mu - beta * r0
+    t = dt
+    X = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)
+    root = math.sqrt(beta)
+    period = 2.0 * math.pi * mu / (beta * root)
+    x_period = 2.0 * math.pi / root
+    starts = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X) & (X < x_period)
+    return (x, y, z, vx, vy, vz, mu), r0, eta0, zeta0, beta, X, x_period, starts
 
 
 @njit(error_model="numpy", cache=True)
@@ -343,6 +303,54 @@ def _halley_step(r0, eta0, zeta0, beta, t, X, lo, hi):
 
 
 @njit(error_model="numpy", cache=True)
+def _converged_increments(body, r0, eta0, zeta0, beta, step, g0, g1, g2):
+    # kepler_increments' end after its last Halley step: G1, G2 at the new X from their Taylor series, then the
+    # increments of the body's position and velocity (body: as _short_orbit returns it) from the f and g functions
+    x, y, z, vx, vy, vz, mu = body
+    g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
+    return f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2)
+
+
+@njit(error_model="numpy", cache=True)
+def _store_increments(work, k, increments, take):
+    # rows DX-DVZ of column k: the increments where take, as they were elsewhere
+    for row in range(6):
+        work[_DX + row, k] = increments[row] if take else work[_DX + row, k]
+
+
+@njit(error_model="numpy", cache=True)
+def short_step_increments(work, dt, count):
+    """:func:`kepler_increments` of the columns ``0 .. count-1`` of ``work`` where its first Halley step converges.
+
+    ``work`` (at least 14 rows, BLOCK columns) holds in its rows 0-6 each
+    body's position and velocity relative to the centre [code length, code
+    velocity] and ``mu`` [code length^3 / code time^2]; ``dt`` > 0 [code
+    time].  Rows 7-12 receive the increments of position and velocity, row 13
+    1.0 where they were found, 0.0 where the caller must solve with
+    kepler_increments.
+
+    This is the path kepler_increments takes for a bound orbit and a step
+    shorter than its period, whose Taylor guess of the universal anomaly is
+    so close that one Halley step meets the tolerance (a drift of most of a
+    disc's particles at most substeps): the same operations in the same
+    order, so the same results to the bit, and no branch, so that the loop
+    runs on the vector units.  Where a test fails the values computed are
+    not used (and may be inf or nan: no error is raised).
+    """
+    for k in range(count):
+        body, r0, eta0, zeta0, beta, X0, x_period, starts = _short_orbit(work, k, dt)
+        X1, step, lo, hi, g0, g1, g2, s0, _ = _halley_step(r0, eta0, zeta0, beta, dt, X0, 0.0, x_period)
+        # kepler_increments' tests, in its order: the short series of the Stumpff functions, a Halley step that
+        # stays in the bracket, at least halves it and meets the tolerance.  F(X) = 0 exactly, where
+        # kepler_increments stops at X, gives a step of +0.0 here and the same G1, G2 (X > 0, so G1, G2 > 0 and
+        # g - 0.0 is g)
+        found = starts & (s0 < 0.01) & (lo <= X1) & (X1 <= hi) & (abs(step) <= 0.5 * x_period) \
+            & (abs(step) <= 1e-7 * abs(X1))
+        _store_increments(work, k, _converged_increments(body, r0, eta0, zeta0, beta, step, g0, g1, g2), True)
+        work[_SOLVED, k] = 1.0 if found else 0.0
+
+
+@njit(error_model="numpy", cache=True)
 def second_iteration_increments(work, dt, count):
     """:func:`short_step_increments` for the columns it did not solve, where kepler_increments' second Halley step converges.
 
@@ -353,48 +361,19 @@ def second_iteration_increments(work, dt, count):
     kepler_increments, in the same order, in a loop with no branch.
     """
     for k in range(count):
-        x = work[_X, k]
-        y = work[_Y, k]
-        z = work[_Z, k]
-        vx = work[_VX, k]
-        vy = work[_VY, k]
-        vz = work[_VZ, k]
-        mu = work[_MU, k]
-        r0 = math.sqrt(x * x + y * y + z * z)
-        v2 = vx * vx + vy * vy + vz * vz
-        eta0 = x * vx + y * vy + z * vz
-        beta = 2.0 * mu / r0 - v2
-        zeta0 = mu - beta * r0
-        t = dt
-        X0 = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)
-        root = math.sqrt(beta)
-        period = 2.0 * math.pi * mu / (beta * root)
-        x_period = 2.0 * math.pi / root
-        X1, step1, lo, hi, _, _, _, s0, f0 = _halley_step(r0, eta0, zeta0, beta, t, X0, 0.0, x_period)
+        body, r0, eta0, zeta0, beta, X0, x_period, starts = _short_orbit(work, k, dt)
+        X1, step1, lo, hi, _, _, _, s0, f0 = _halley_step(r0, eta0, zeta0, beta, dt, X0, 0.0, x_period)
         # the first iteration moved X inside the bracket, by at most half of it, and not yet within the tolerance
         # (nor within round-off, where kepler_increments stops without a second one)
         last = abs(X1 - X0)
-        first = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X0) & (X0 < x_period) \
-            & (s0 < 0.01) & (f0 != 0.0) & (lo <= X1) & (X1 <= hi) & (abs(step1) <= 0.5 * x_period) \
+        first = starts & (s0 < 0.01) & (f0 != 0.0) & (lo <= X1) & (X1 <= hi) & (abs(step1) <= 0.5 * x_period) \
             & (abs(step1) > 1e-7 * abs(X1)) & (last > 2.2e-16 * abs(X1))
         # F(X1) = 0 exactly (common: Halley's cubic convergence) is a second step of +0.0, as in short_step_increments
-        X2, step2, lo, hi, g0, g1, g2, s1, _ = _halley_step(r0, eta0, zeta0, beta, t, X1, lo, hi)
+        X2, step2, lo, hi, g0, g1, g2, s1, _ = _halley_step(r0, eta0, zeta0, beta, dt, X1, lo, hi)
         found = first & (s1 < 0.01) & (lo <= X2) & (X2 <= hi) & (abs(step2) <= 0.5 * last) \
             & (abs(step2) <= 1e-7 * abs(X2))
-        step = step2
-        g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
-        r = r0 + eta0 * g1 + zeta0 * g2
-        f_m1 = -mu * g2 / r0
-        g = r0 * g1 + eta0 * g2
-        fdot = -mu * g1 / (r0 * r)
-        gdot_m1 = -mu * g2 / r
         take = found & (work[_SOLVED, k] != 1.0)
-        work[_DX, k] = f_m1 * x + g * vx if take else work[_DX, k]
-        work[_DX + 1, k] = f_m1 * y + g * vy if take else work[_DX + 1, k]
-        work[_DX + 2, k] = f_m1 * z + g * vz if take else work[_DX + 2, k]
-        work[_DVX, k] = fdot * x + gdot_m1 * vx if take else work[_DVX, k]
-        work[_DVX + 1, k] = fdot * y + gdot_m1 * vy if take else work[_DVX + 1, k]
-        work[_DVX + 2, k] = fdot * z + gdot_m1 * vz if take else work[_DVX + 2, k]
+        _store_increments(work, k, _converged_increments(body, r0, eta0, zeta0, beta, step2, g0, g1, g2), take)
         work[_SOLVED, k] = 1.0 if take else work[_SOLVED, k]
 
 
