@@ -192,7 +192,7 @@ def test_short_steps_are_solved_as_kepler_increments_solves_them():
     work[6] = 1.0
     short_step_increments(work, 0.05, BLOCK)
     found = np.flatnonzero(work[13] == 1.0)
-    assert 0.9 * BLOCK < found.size < BLOCK  # all but the innermost (0.05 of an orbit's radian there needs two iterations)
+    assert 0.9 * BLOCK < found.size < BLOCK  # all but the innermost (there 0.05 of an orbit's radian takes two steps)
     expected = np.array([kepler_increments(*disc[i], *disc_v[i], 1.0, 0.05) for i in range(BLOCK)])
     assert np.array_equal(work[7:13, found].T, expected[found])
     before = work[7:14].copy()
@@ -218,7 +218,7 @@ def test_moving_centre_kepler_step_is_each_bodys_kepler_increments(dt):
     from diskjet.core.kepler import _kepler_heliocentric, kepler_increments
 
     n = 1000  # one chunk of eight blocks
-    radius = np.sort(RNG.uniform(0.3, 150.0, n))[::-1]  # the inner edge last: blocks that miss follow blocks that do not
+    radius = np.sort(RNG.uniform(0.3, 150.0, n))[::-1]  # the inner edge last: blocks that miss follow ones that do not
     phi = RNG.uniform(0.0, 2.0 * math.pi, n)
     speed = np.sqrt(1.0 / radius) * RNG.uniform(0.9, 1.1, n)
     pos = np.stack([radius * np.cos(phi), radius * np.sin(phi), 0.05 * radius * RNG.normal(size=n)], axis=1)

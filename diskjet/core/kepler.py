@@ -352,7 +352,7 @@ def short_step_increments(work, dt, count):
 
 @njit(error_model="numpy", cache=True)
 def second_iteration_increments(work, dt, count):
-    """:func:`short_step_increments` for the columns it did not solve, where kepler_increments' second Halley step converges.
+    """:func:`short_step_increments` for the columns it left, where kepler_increments' second Halley step converges.
 
     The same ``work`` rows; a column already solved is left as it is.  This
     is the path of a step of up to about a tenth of an orbit's radian (the
@@ -415,8 +415,8 @@ def _to_heliocentric(work, count, jump, half, m_c, G, reduced):
 
 @njit(error_model="numpy", cache=True)
 def _after_short_steps(work, count):
-    # rows DX-DVZ of the bodies short_step_increments solved: their new Q and u (a vectorised loop; the others'
-    # values are not used)
+    # rows DX-DVZ of the bodies the short paths solved: their new Q and u (a vectorised loop; the others' values
+    # are not used)
     for k in range(count):
         scale = work[_SCALE, k]
         work[_DX, k] = work[_X, k] + work[_DX, k]
