@@ -217,7 +217,7 @@ def test_moving_centre_kepler_step_is_each_bodys_kepler_increments(dt):
     # what kepler_increments gives for that body, and the chunk's sums are those of the rows in order
     from diskjet.core.kepler import _kepler_heliocentric, kepler_increments
 
-    n = 1000  # one chunk of eight blocks
+    n = 1000  # one chunk (below the serial threshold), several blocks
     radius = np.sort(RNG.uniform(0.3, 150.0, n))[::-1]  # the inner edge last: blocks that miss follow ones that do not
     phi = RNG.uniform(0.0, 2.0 * math.pi, n)
     speed = np.sqrt(1.0 / radius) * RNG.uniform(0.9, 1.1, n)

@@ -230,8 +230,10 @@ def f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2):
             fdot * x + gdot_m1 * vx, fdot * y + gdot_m1 * vy, fdot * z + gdot_m1 * vz)
 
 
-#: rows that :func:`short_step_increments` takes at once: its loop is vectorised over one block's columns
-BLOCK = 128
+#: rows that :func:`short_step_increments` takes at once: its loop is vectorised over one block's columns.  The
+#: work arrays of a drift's 64 chunks (16 rows of BLOCK) then take 512 KiB, below the allocator's threshold for
+#: mapping fresh pages (diskjet.allocator.MMAP_THRESHOLD): with 128, each drift mapped and faulted in 1 MiB anew
+BLOCK = 64
 
 #: blocks of a chunk that go straight to the full solve after one of which the short paths solved under a quarter
 #: (long steps: the same results, without the short path's cost; a chunk's rows are neighbours in the tree order)
