@@ -395,6 +395,19 @@ def solve_block(work, dt, count):
     return solved
 
 
+@njit(inline="always", cache=True)
+def try_short_paths(work, dt, count, skip):
+    """:func:`solve_block` unless the chunk skips it: ``(whether it ran, the chunk's skip count after the block)``.
+
+    ``skip`` counts the blocks still to go straight to the full solve; a block
+    whose short paths solved under a quarter of it sets :data:`SKIP_AFTER_MISS`.
+    """
+    if dt > 0.0 and skip == 0:
+        solved = solve_block(work, dt, count)
+        return True, (SKIP_AFTER_MISS if 4 * solved < count else 0)
+    return False, max(skip - 1, 0)
+
+
 @njit(error_model="numpy", cache=True)
 def _to_heliocentric(work, count, jump, half, m_c, G, reduced):
     # rows X-Z hold x - x_c, VX-VZ u = v - V_cm and MASS m: the first jump(dt/2), then the Kepler problem of each
@@ -478,12 +491,7 @@ def drift_about_fixed(pos, vel, centre, mu, dt):
             count = min(BLOCK, end - first)
             _load_block(block, pos, vel, centre, at_rest, first, count)
             block[_MU, :count] = mu
-            short = dt > 0.0 and skip == 0
-            solved = 0
-            if short:
-                solved = solve_block(block, dt, count)
-            elif skip > 0:
-                skip -= 1
+            short, skip = try_short_paths(block, dt, count, skip)
             for k in range(count):
                 i = first + k
                 dx, dy, dz, dvx, dvy, dvz = block_increments(block, dt, short, k)
@@ -493,8 +501,6 @@ def drift_about_fixed(pos, vel, centre, mu, dt):
                 vel[i, 0] += dvx
                 vel[i, 1] += dvy
                 vel[i, 2] += dvz
-            if short and 4 * solved < count:
-                skip = SKIP_AFTER_MISS
 
 
 def _chunks(n):
@@ -534,13 +540,9 @@ def _kepler_heliocentric(pos, vel, mass, centre, v_cm, jump, m_c, G, dt, reduced
             _load_block(block, pos, vel, centre, v_cm, first, count)
             block[_MASS, :count] = mass[first:first + count]
             _to_heliocentric(block, count, jump, half, m_c, G, reduced)
-            short = dt > 0.0 and skip == 0
-            solved = 0
+            short, skip = try_short_paths(block, dt, count, skip)
             if short:
-                solved = solve_block(block, dt, count)
                 _after_short_steps(block, count)
-            elif skip > 0:
-                skip -= 1
             for k in range(count):
                 i = first + k
                 m = mass[i]
@@ -576,8 +578,6 @@ def _kepler_heliocentric(pos, vel, mass, centre, v_cm, jump, m_c, G, dt, reduced
                 partial[c, 6] += m * m * ux
                 partial[c, 7] += m * m * uy
                 partial[c, 8] += m * m * uz
-            if short and 4 * solved < count:
-                skip = SKIP_AFTER_MISS
 
 
 @njit(parallel=True, cache=True)
