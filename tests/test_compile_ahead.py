@@ -141,3 +141,49 @@ def test_without_a_second_process_this_one_compiles_the_list(tmp_path, monkeypat
     monkeypatch.setattr(compile_ahead, "compile_claimed", record)
     assert compile_ahead.compile_ahead("accretion_disk", manifest) > 0.0
     assert compiled == ["diskjet.core.guards.any_nonzero"]
+
+
+_HYDRO_PASSES = textwrap.dedent("""
+    import json
+    import numpy as np
+    from diskjet.core import density, forces
+    from diskjet.core.kernels import CUBIC
+    from diskjet.core.tree import Tree, sort_order
+
+    rng = np.random.default_rng(3)
+    n = 400
+    pos = rng.random((n, 3))
+    order, keys = sort_order(pos)
+    pos = np.ascontiguousarray(pos[order])
+    h = np.full(n, 0.15)
+    tree = Tree(pos, 2.0 * h, np.zeros(3), keys=keys)
+    vel = rng.standard_normal((n, 3))
+    mass = np.full(n, 1.0 / n)
+    every = np.zeros(0, dtype=np.bool_)
+    rho, omega, div_v = np.empty(n), np.empty(n), np.empty(n)
+    n_neighbours, status = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    density.density_pass(tree.leaves, every, pos, vel, mass, h, (CUBIC, 2.0, 1.2, 1e-6, 50), tree.arrays, rho,
+                         omega, div_v, n_neighbours, status, np.zeros(0))
+    radius = 2.0 * h
+    tree.update_radii(radius)
+    gas = (rho, omega, rho.copy(), np.ones(n), np.zeros(1), np.zeros(1))
+    constants = (CUBIC, True, 1.0, 2.0, 0.0, False, True)
+    forces.hydro_force_pass(tree.leaves, every, pos, vel, mass, h, radius, gas, constants, tree.arrays,
+                            (np.zeros((n, 3)), np.zeros(1), np.empty(n)), (0.0, np.zeros(0), np.zeros(0)))
+    print(json.dumps({name: [str(sig) for sig in function.signatures] for name, function in
+                      (("_density_chunk", density._density_chunk), ("_solve_h", density._solve_h),
+                       ("_force_chunk", forces._force_chunk))}))
+""")
+
+
+def test_the_hydro_passes_compile_their_chunk_functions_once(tmp_path):
+    # The parallel loop hands its body an unsigned index where the serial typing has a signed one: a chunk
+    # function called with the bare index compiled twice (3.5 s for each pass on this machine's first run), and
+    # so did the smoothing-length solve, reached with a literal 0 as well as an int64 neighbour count.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    done = subprocess.run([sys.executable, "-c", _HYDRO_PASSES], env=env, capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    signatures = json.loads(done.stdout.strip().splitlines()[-1])
+    for name, compiled in signatures.items():
+        assert len(compiled) == 1, f"{name} compiled {len(compiled)} times: {compiled}"

@@ -115,10 +115,11 @@ def _sums_and_divergence_leaf(kernel, h, support, kidx, r2, nfound, xi, yi, zi, 
     return rho * inv_h3, drho_dh * inv_h4, dv * inv_h4, nn
 
 
-@njit(inline="always", cache=True)
+@njit(cache=True)
 def _within(n_cand, cand_idx, d2, c2, idx, kidx, r2):
     # the candidates with d2 < c2 into idx (particle), kidx (row of the leaf's table) and r2; without a
-    # branch: most candidates of a leaf are outside one particle's reach
+    # branch: most candidates of a leaf are outside one particle's reach.  Not inlined by Numba: its counter,
+    # inlined, reached _solve_h as a literal 0 as well as an int64, which compiled that twice (LLVM inlines it)
     nfound = 0
     for k in range(n_cand):
         idx[nfound] = cand_idx[k]
@@ -331,8 +332,10 @@ def density_pass(leaves, active, pos, vel, mass, h, h_solve, tree, rho, omega, d
     some = active.size == pos.shape[0]
     want_zeta = zeta_omega.size == pos.shape[0]
     for chunk in prange(n_chunks):
-        _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega,
-                       div_v, n_neighbours, status, zeta_omega)
+        # int64: the parallel loop's index is unsigned, the serial typing's signed, and either would compile
+        # the chunk's function once more (3.5 s)
+        _density_chunk(np.int64(chunk), leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho,
+                       omega, div_v, n_neighbours, status, zeta_omega)
 
 
 @njit(cache=True)

@@ -238,5 +238,6 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, gas, hydro_const
     """
     n_chunks = (leaves.size + LEAF_CHUNK - 1) // LEAF_CHUNK
     for chunk in prange(n_chunks):
-        _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out,
+        # int64, as in density_pass: one compilation of the chunk's function, not two
+        _force_chunk(np.int64(chunk), leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out,
                      self_gravity)
