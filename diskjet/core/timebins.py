@@ -290,6 +290,36 @@ def _source_groups(sources, levels_apart, node_max, lower, upper, rmax):
     return box, radius, required
 
 
+@njit(cache=True)
+def _flag_reached(g, sources, margin, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period, bins, box,
+                  radius, group_required, flags):
+    # one group's walk of reached_leaves: flags the leaves it reaches
+    n_nodes = nxt.size
+    if bins and group_required[g] == NO_BIN:
+        return  # no source of the group asks for a bin
+    lx, ly, lz, ux, uy, uz = box[g, 0], box[g, 1], box[g, 2], box[g, 3], box[g, 4], box[g, 5]
+    r_group = radius[g]
+    node = 0
+    while node < n_nodes:
+        reach = margin * max(r_group, rmax[node])
+        if ((not bins or node_min[node] < group_required[g])
+                and box_node_distance2(lx, ly, lz, ux, uy, uz, lower, upper, node, period) < reach * reach):
+            if nxt[node] == node + 1:
+                for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
+                    source = sources[a]
+                    if bins and (node_max[source] < 0 or node_min[node] >= node_max[source] - levels_apart):
+                        continue
+                    reach = margin * max(rmax[source], rmax[node])
+                    if box_box_distance2(lower, upper, source, node, period) < reach * reach:
+                        flags[node] = True
+                        break
+                node = nxt[node]
+            else:
+                node += 1
+        else:
+            node = nxt[node]
+
+
 @njit(parallel=True, cache=True)
 def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower, upper, rmax, period):
     """Flags (one per node) of the leaves within ``margin * max(rmax[source], rmax[leaf])`` of a leaf in ``sources``.
@@ -313,29 +343,9 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
     bins = node_max.size == n_nodes
     box, radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
     for g in prange(radius.size):
-        if bins and group_required[g] == NO_BIN:
-            continue  # no source of the group asks for a bin
-        lx, ly, lz, ux, uy, uz = box[g, 0], box[g, 1], box[g, 2], box[g, 3], box[g, 4], box[g, 5]
-        r_group = radius[g]
-        node = 0
-        while node < n_nodes:
-            reach = margin * max(r_group, rmax[node])
-            if ((not bins or node_min[node] < group_required[g])
-                    and box_node_distance2(lx, ly, lz, ux, uy, uz, lower, upper, node, period) < reach * reach):
-                if nxt[node] == node + 1:
-                    for a in range(g * WALK_GROUP, min((g + 1) * WALK_GROUP, sources.size)):
-                        source = sources[a]
-                        if bins and (node_max[source] < 0 or node_min[node] >= node_max[source] - levels_apart):
-                            continue
-                        reach = margin * max(rmax[source], rmax[node])
-                        if box_box_distance2(lower, upper, source, node, period) < reach * reach:
-                            flags[node] = True
-                            break
-                    node = nxt[node]
-                else:
-                    node += 1
-            else:
-                node = nxt[node]
+        # the walk in a function of its own (with a signed index): the parallel loop's body stays small to compile
+        _flag_reached(np.int64(g), sources, margin, levels_apart, node_max, node_min, nxt, lower, upper, rmax,
+                      period, bins, box, radius, group_required, flags)
     return flags
 
 

@@ -79,9 +79,11 @@ def _highest_bit(x):
 
 @njit(cache=True)
 def _grown(array, size):
-    # a longer copy of array (its first array.size values)
+    # a longer copy of array (its first array.size values); a loop, which compiles in a fraction of the
+    # time of a slice's assignment
     out = np.empty(size, dtype=array.dtype)
-    out[:array.size] = array
+    for k in range(array.size):
+        out[k] = array[k]
     return out
 
 
