@@ -295,8 +295,6 @@ def _flag_reached(g, sources, margin, levels_apart, node_max, node_min, nxt, low
                   radius, group_required, flags):
     # one group's walk of reached_leaves: flags the leaves it reaches
     n_nodes = nxt.size
-    if bins and group_required[g] == NO_BIN:
-        return  # no source of the group asks for a bin
     lx, ly, lz, ux, uy, uz = box[g, 0], box[g, 1], box[g, 2], box[g, 3], box[g, 4], box[g, 5]
     r_group = radius[g]
     node = 0
@@ -343,6 +341,8 @@ def reached_leaves(sources, margin, levels_apart, node_max, node_min, nxt, lower
     bins = node_max.size == n_nodes
     box, radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
     for g in prange(radius.size):
+        if bins and group_required[g] == NO_BIN:
+            continue  # no source of the group asks for a bin (tested here: a call passes many arrays)
         # the walk in a function of its own (with a signed index): the parallel loop's body stays small to compile
         _flag_reached(np.int64(g), sources, margin, levels_apart, node_max, node_min, nxt, lower, upper, rmax,
                       period, bins, box, radius, group_required, flags)
