@@ -87,6 +87,23 @@ def read_manifest(path=MANIFEST_FILE):
     return entries
 
 
+def _type_text(numba_type):
+    # the Numba type as text that read_manifest evaluates back to it: a first-class function type (the loops of
+    # diskjet.core.ranges) as FunctionType(return_type(arguments)), every other type as its repr
+    from numba.core import types
+
+    if isinstance(numba_type, types.FunctionType):
+        signature = numba_type.signature
+        arguments = ", ".join(_type_text(argument) for argument in signature.args)
+        return f"FunctionType({_type_text(signature.return_type)}({arguments}))"
+    return repr(numba_type)
+
+
+def _arguments_text(args):
+    texts = [_type_text(argument) for argument in args]
+    return "(" + ", ".join(texts) + ("," if len(texts) == 1 else "") + ")"
+
+
 def write_manifest(entries, path=MANIFEST_FILE):
     """Write ``entries`` (:class:`Entry`) to a manifest file, longest compilation first."""
     lines = ["# The Numba functions a default `diskjet run` calls from Python: seconds of compilation when",
@@ -94,7 +111,7 @@ def write_manifest(entries, path=MANIFEST_FILE):
              "# Made by `python -m benchmarks.record_compile_manifest`; read by diskjet.compile_ahead."]
     for entry in sorted(entries, key=lambda entry: -entry.seconds):
         after = "\t" + ",".join(entry.after) if entry.after else ""
-        lines.append(f"{entry.seconds:.2f}\t{entry.module}:{entry.qualname}\t{entry.args!r}{after}")
+        lines.append(f"{entry.seconds:.2f}\t{entry.module}:{entry.qualname}\t{_arguments_text(entry.args)}{after}")
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 

@@ -22,6 +22,19 @@ def test_manifest_round_trips_and_lists_the_longest_first(tmp_path):
     assert read_manifest(path) == [entries[1], entries[0]]
 
 
+def test_a_first_class_function_argument_round_trips(tmp_path):
+    # the parallel loops of diskjet.core.ranges take their range function as a FunctionType argument, whose
+    # repr (FunctionType[none(int64, array(float64, 1d, C))]) does not read back
+    loop_function = types.FunctionType(types.none(types.int64, types.int64, types.UniTuple(ARRAY_1D, 2),
+                                                  types.boolean))
+    entries = [Entry("diskjet.core.density", "_density_chunks", (loop_function, INDICES, types.boolean), 0.7),
+               Entry("diskjet.core.guards", "any_nonzero", (ARRAY_1D,), 0.5)]
+    path = tmp_path / "manifest.txt"
+    write_manifest(entries, path)
+    assert read_manifest(path) == entries
+    assert "FunctionType(none(int64, int64, UniTuple(" in path.read_text(encoding="utf-8")
+
+
 def test_an_entry_keeps_the_entries_it_follows_through_the_file(tmp_path):
     entries = [Entry("diskjet.core.density", "density_pass", (ARRAY_1D,), 9.0),
                Entry("diskjet.core.forces", "hydro_force_pass", (ARRAY_1D,), 8.0,
@@ -49,7 +62,9 @@ def test_the_shipped_manifest_names_functions_of_this_code():
     assert len(entries) > 20
     names = [entry.name for entry in entries]
     # the two passes that cost most to compile lead the list, so that the two processes share them
-    assert set(names[:4]) >= {"diskjet.core.forces.hydro_force_pass", "diskjet.core.density.density_pass"}
+    assert set(names[:4]) >= {"diskjet.core.forces.force_leaves", "diskjet.core.density.density_leaves"}
+    # ... and their parallel loops, which receive them as first-class functions (diskjet.core.ranges)
+    assert {"diskjet.core.forces._force_chunks", "diskjet.core.density._density_chunks"} <= set(names)
     missing = [entry.name for entry in entries if compile_ahead.dispatcher(entry) is None]
     assert not missing, f"no longer in the code (python -m benchmarks.record_compile_manifest): {missing}"
 
@@ -170,20 +185,31 @@ _HYDRO_PASSES = textwrap.dedent("""
     constants = (CUBIC, True, 1.0, 2.0, 0.0, False, True)
     forces.hydro_force_pass(tree.leaves, every, pos, vel, mass, h, radius, gas, constants, tree.arrays,
                             (np.zeros((n, 3)), np.zeros(1), np.empty(n)), (0.0, np.zeros(0), np.zeros(0)))
-    print(json.dumps({name: [str(sig) for sig in function.signatures] for name, function in
-                      (("_density_chunk", density._density_chunk), ("_solve_h", density._solve_h),
-                       ("_force_chunk", forces._force_chunk))}))
+    signatures = {name: [str(sig) for sig in function.signatures] for name, function in
+                  (("density_leaves", density.density_leaves), ("_solve_h", density._solve_h),
+                   ("force_leaves", forces.force_leaves), ("_density_chunks", density._density_chunks),
+                   ("_force_chunks", forces._force_chunks))}
+    # the functions each parallel loop's compiled module defines (with what it linked in)
+    defined = {loop.__name__: [line for line in "".join(loop.inspect_llvm().values()).splitlines()
+                               if line.startswith("define")]
+               for loop in (density._density_chunks, forces._force_chunks)}
+    print(json.dumps({"signatures": signatures, "defined": defined}))
 """)
 
 
-def test_the_hydro_passes_compile_their_chunk_functions_once(tmp_path):
-    # The parallel loop hands its body an unsigned index where the serial typing has a signed one: a chunk
-    # function called with the bare index compiled twice (3.5 s for each pass on this machine's first run), and
-    # so did the smoothing-length solve, reached with a literal 0 as well as an int64 neighbour count.
+def test_the_hydro_passes_compile_their_range_functions_once(tmp_path):
+    # Each function compiles once: a chunk function called with the parallel loop's bare (unsigned) index
+    # compiled twice (3.5 s for each pass on this machine's first run), and so did the smoothing-length solve,
+    # reached with a literal 0 as well as an int64 neighbour count.  And the parallel loops call the range
+    # functions by address: a loop that linked one in compiled its code again (2.3 s for each pass).
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     done = subprocess.run([sys.executable, "-c", _HYDRO_PASSES], env=env, capture_output=True, text=True,
                           timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
-    signatures = json.loads(done.stdout.strip().splitlines()[-1])
-    for name, compiled in signatures.items():
+    found = json.loads(done.stdout.strip().splitlines()[-1])
+    for name, compiled in found["signatures"].items():
         assert len(compiled) == 1, f"{name} compiled {len(compiled)} times: {compiled}"
+    for loop, definitions in found["defined"].items():
+        assert definitions, f"no compiled code inspected for {loop}"
+        linked = [line for line in definitions if "_leaves" in line or "gather_leaf" in line or "_solve_h" in line]
+        assert not linked, f"{loop} links the code of its range function: {linked[:3]}"

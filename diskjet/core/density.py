@@ -22,6 +22,7 @@ from numba import njit, prange
 
 from .kernels import shape
 from .softening import dphi_dh_shape
+from .ranges import run_ranges
 from .tree import active_box, candidate_buffers, gather, gather_leaf_grown, min_image, node_centre
 
 #: relative margin of the neighbour cache radius over the current support radius
@@ -217,18 +218,23 @@ def _solve_h(i, h_start, m_i, h_solve, pos, mass, tree, idx, r2, nfound, cache_r
     return hm, h_hi - h_lo < tolerance * h_lo, rho_sum, drho_dh, idx, r2, nfound
 
 
-@njit(error_model="numpy", cache=True)
-def _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega, div_v,
+@njit(nogil=True, error_model="numpy", cache=True)
+def density_leaves(first, last, leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega, div_v,
                    n_neighbours, status, zeta_omega):
-    # one parallel chunk of density_pass (its own function: the parallel loop's body stays small to compile)
+    """:func:`density_pass` for the leaves ``leaves[first:last]`` (one thread's chunk; the arguments are its own).
+
+    ``some`` says whether ``active`` picks the particles (else every
+    particle of the leaves is updated) and ``want_zeta`` whether
+    ``zeta_omega`` is filled.  Compiled on its own and called by address from
+    the pass's parallel loop (:mod:`diskjet.core.ranges`).
+    """
     kernel, support, h_fact, tolerance, max_iterations = h_solve
     start, count, nxt, lower, upper, rmax, period = tree
-    n_leaves = leaves.size
     cap = LEAF_CANDIDATES
     cand_idx, cand_dx = candidate_buffers(cap)
     idx, kidx, r2, d2, cand = _leaf_buffers(cap)
     box = np.empty((2, 3))
-    for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
+    for li in range(first, last):
         leaf = leaves[li]
         reach = _CACHE_MARGIN * rmax[leaf]
         # the candidates within reach of the particles updated, not of the whole leaf (block steps); the
@@ -309,7 +315,6 @@ def _density_chunk(chunk, leaves, active, some, want_zeta, pos, vel, mass, h, h_
             n_neighbours[i] = nn
 
 
-@njit(parallel=True, error_model="numpy", cache=True)
 def density_pass(leaves, active, pos, vel, mass, h, h_solve, tree, rho, omega, div_v, n_neighbours, status,
                  zeta_omega):
     """Update ``h``, ``rho``, ``omega``, ``div_v`` and ``n_neighbours`` of the particles in ``leaves`` in place.
@@ -328,14 +333,21 @@ def density_pass(leaves, active, pos, vel, mass, h, h_solve, tree, rho, omega, d
     kernel softening with this kernel [length^3/mass] (self-gravity's grad-h
     term, from the same neighbours); size 0 skips it.
     """
-    n_chunks = (leaves.size + LEAF_CHUNK - 1) // LEAF_CHUNK
     some = active.size == pos.shape[0]
     want_zeta = zeta_omega.size == pos.shape[0]
+    args = (leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega, div_v, n_neighbours,
+            status, zeta_omega)
+    run_ranges(_density_chunks, density_leaves, args)
+
+
+@njit(parallel=True, cache=True)
+def _density_chunks(leaf_range, leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho, omega, div_v,
+                    n_neighbours, status, zeta_omega):
+    n_chunks = (leaves.size + LEAF_CHUNK - 1) // LEAF_CHUNK
     for chunk in prange(n_chunks):
-        # int64: the parallel loop's index is unsigned, the serial typing's signed, and either would compile
-        # the chunk's function once more (3.5 s)
-        _density_chunk(np.int64(chunk), leaves, active, some, want_zeta, pos, vel, mass, h, h_solve, tree, rho,
-                       omega, div_v, n_neighbours, status, zeta_omega)
+        first = np.int64(chunk) * LEAF_CHUNK
+        leaf_range(first, min(first + LEAF_CHUNK, leaves.size), leaves, active, some, want_zeta, pos, vel, mass, h,
+                   h_solve, tree, rho, omega, div_v, n_neighbours, status, zeta_omega)
 
 
 @njit(cache=True)

@@ -43,6 +43,7 @@ from numba import njit, prange
 from .density import LEAF_CANDIDATES, LEAF_CHUNK
 from .kernels import shape
 from .softening import pair_softening_minus_newton
+from .ranges import run_ranges
 from .tree import active_box, candidate_buffers, gather_leaf_grown, node_centre
 
 # columns of the per-leaf candidate table of hydro_force_pass (one row of 80 bytes per candidate: a pair
@@ -59,15 +60,18 @@ def _leaf_buffers(cap):
             np.empty(cap), np.empty(cap))
 
 
-@njit(error_model="numpy", cache=True)
-def _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity):
-    # one parallel chunk of hydro_force_pass (its own function: the parallel loop's body stays small to compile)
+@njit(nogil=True, error_model="numpy", cache=True)
+def force_leaves(first, last, leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity):
+    """:func:`hydro_force_pass` for the leaves ``leaves[first:last]`` (one thread's chunk; the arguments are its own).
+
+    Compiled on its own and called by address from the pass's parallel loop
+    (:mod:`diskjet.core.ranges`).
+    """
     rho, omega, pressure, sound_speed, u, alpha = gas
     kernel, viscosity_on, alpha_constant, beta, conductivity_alpha, energy_on, all_pairs = hydro_constants
     start, count, nxt, lower, upper, rmax, period = tree
     acc, du_dt, vsig_max = out
     grav_G, zeta_omega, grav_pot = self_gravity
-    n_leaves = leaves.size
     per_particle_alpha = alpha.size == pos.shape[0]
     some = active.size == pos.shape[0]
     gravity = grav_G > 0.0
@@ -76,7 +80,7 @@ def _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_co
     cand_idx, cand_dx = candidate_buffers(cap)
     cand, pairs, d2, reach2, cand_radius, cand_zeta = _leaf_buffers(cap)
     box = np.empty((2, 3))
-    for li in range(chunk * LEAF_CHUNK, min((chunk + 1) * LEAF_CHUNK, n_leaves)):
+    for li in range(first, last):
         leaf = leaves[li]
         # the candidates of the particles updated (a block step's few in a leaf need far fewer than the leaf)
         reach = active_box(leaf, active, pos, radius, start, count, lower, upper, rmax, box)
@@ -194,7 +198,6 @@ def _force_chunk(chunk, leaves, active, pos, vel, mass, h, radius, gas, hydro_co
             vsig_max[i] = vsig_i
 
 
-@njit(parallel=True, error_model="numpy", cache=True)
 def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity):
     """Add to the acceleration; overwrite ``du_dt`` (if energy is on) and ``vsig_max`` of the particles in ``leaves``.
 
@@ -236,8 +239,15 @@ def hydro_force_pass(leaves, active, pos, vel, mass, h, radius, gas, hydro_const
         of the updated particles are overwritten with the pairs' potential
         [length^2/time^2].
     """
+    args = (leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out, self_gravity)
+    run_ranges(_force_chunks, force_leaves, args)
+
+
+@njit(parallel=True, cache=True)
+def _force_chunks(leaf_range, leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out,
+                  self_gravity):
     n_chunks = (leaves.size + LEAF_CHUNK - 1) // LEAF_CHUNK
     for chunk in prange(n_chunks):
-        # int64, as in density_pass: one compilation of the chunk's function, not two
-        _force_chunk(np.int64(chunk), leaves, active, pos, vel, mass, h, radius, gas, hydro_constants, tree, out,
-                     self_gravity)
+        first = np.int64(chunk) * LEAF_CHUNK
+        leaf_range(first, min(first + LEAF_CHUNK, leaves.size), leaves, active, pos, vel, mass, h, radius, gas,
+                   hydro_constants, tree, out, self_gravity)
