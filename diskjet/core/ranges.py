@@ -58,7 +58,7 @@ def compile_ranges(loop, function, argtypes):
     """
     arguments = (types.int64, types.int64) + tuple(argtypes)
     function.compile(arguments)  # by the argument types alone, the key of Numba's cache (a full signature is not)
-    result = function.get_compile_result(types.none(*arguments))
+    result = function.overloads[arguments]
     address = result.library.get_pointer_to_function(result.fndesc.llvm_cfunc_wrapper_name)
     range_function = RangeFunction(address, result.signature)
     return loop.compile((types.FunctionType(result.signature),) + tuple(argtypes)), range_function
@@ -69,11 +69,11 @@ def run_ranges(loop, function, args):
 
     ``loop`` is a Numba function (a ``prange`` over ranges) that calls its
     first argument; both are compiled for the types of ``args`` the first
-    time they are seen.
+    time they are seen.  Returns what ``loop`` returns.
     """
     key = (loop, function, _fingerprint(args))
     found = _compiled.get(key)
     if found is None:
         found = _compiled[key] = compile_ranges(loop, function, tuple(typeof(value) for value in args))
     entry, range_function = found
-    entry(range_function, *args)
+    return entry(range_function, *args)

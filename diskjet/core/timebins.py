@@ -19,13 +19,16 @@ that fails it is *woken*: its step is cut to end at the next step of the
 particles that triggered it.
 
 Code units throughout; all passes are compiled ``prange`` loops except the
-bottom-up node maxima (a few operations per node).
+bottom-up node maxima (a few operations per node).  The limiter's loop over
+the leaves to raise calls :func:`raise_leaves` by address
+(:mod:`diskjet.core.ranges`), so that its code is compiled once.
 """
 import math
 
 import numpy as np
 from numba import njit, prange
 
+from .ranges import run_ranges
 from .tree import box_box_distance2, box_distance2, box_node_distance2, min_image
 
 #: largest number of levels (ticks are int64 and the cycle has 2**(L-1) of them)
@@ -259,6 +262,9 @@ def _node_bin_range(bins, mask, start, count, nxt):
 #: source leaves taken together by a walk (consecutive in tree order, so near each other): the walk prunes with
 #: their common box, and tests each of them only at the leaves it reaches
 WALK_GROUP = 8
+
+#: leaves per call of the limiter's range function from its parallel loop
+LIMITER_CHUNK = 16
 #: "asks for no bin" (lower than any bin a source asks of its neighbours)
 NO_BIN = np.iinfo(np.int64).min
 
@@ -431,7 +437,6 @@ def _raise_leaf(leaf, levels_apart, node_min, node_max, given, sources, group_bo
     return woken
 
 
-@njit(parallel=True, cache=True)
 def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, tick_start, tick_end, woken_end,
             within_reach, sources):
     """Saitoh & Makino (2009) limiter: no particle more than ``levels_apart`` bins above a neighbour's.
@@ -477,8 +482,21 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, 
     int
         Number of particles woken.
     """
-    start, count, nxt, lower, upper, rmax, period = tree
+    reached, node_min, node_max, given, highest, groups = _limiter_setup(leaves, mask, levels_apart, tree, bins,
+                                                                        within_reach, sources)
+    group_box, group_radius, group_required = groups
     top = np.int64(1) << np.int64(n_levels - 1)
+    return run_ranges(_limiter_loop, raise_leaves,
+                      (leaves, reached, highest, levels_apart, node_min, node_max, given, sources, group_box,
+                       group_radius, group_required, mask, now, n_levels, top, pos, radius, tree, bins, tick_end,
+                       woken_end))
+
+
+@njit(parallel=True, cache=True)
+def _limiter_setup(leaves, mask, levels_apart, tree, bins, within_reach, sources):
+    # the limiter's bin ranges per node, the leaves within reach of a source, the bins as they were and the
+    # sources' groups: (reached, node_min, node_max, given, highest, (group_box, group_radius, group_required))
+    start, count, nxt, lower, upper, rmax, period = tree
     n_nodes = start.size
     # the pass reads the bins as they were (``given``) and writes the raised ones: no cascade within a pass, and
     # no dependence on the order in which the threads take the leaves
@@ -519,9 +537,36 @@ def limiter(leaves, mask, now, n_levels, levels_apart, pos, radius, tree, bins, 
             reached = reached_leaves(leaves, 1.0, levels_apart, node_max, node_min, nxt, lower, upper, rmax,
                                      period)
         given = bins.copy()
-    group_box, group_radius, group_required = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
+    groups = _source_groups(sources, levels_apart, node_max, lower, upper, rmax)
+    return reached, node_min, node_max, given, highest, groups
+
+
+@njit(parallel=True, cache=True)
+def _limiter_loop(leaf_range, leaves, reached, highest, levels_apart, node_min, node_max, given, sources, group_box,
+                  group_radius, group_required, mask, now, n_levels, top, pos, radius, tree, bins, tick_end,
+                  woken_end):
+    n_chunks = (leaves.size + LIMITER_CHUNK - 1) // LIMITER_CHUNK
     total = 0
-    for li in prange(leaves.size):
+    for chunk in prange(n_chunks):
+        first = np.int64(chunk) * LIMITER_CHUNK
+        total += leaf_range(first, min(first + LIMITER_CHUNK, leaves.size), leaves, reached, highest, levels_apart,
+                            node_min, node_max, given, sources, group_box, group_radius, group_required, mask,
+                            now, n_levels, top, pos, radius, tree, bins, tick_end, woken_end)
+    return total
+
+
+@njit(nogil=True, cache=True)
+def raise_leaves(first, last, leaves, reached, highest, levels_apart, node_min, node_max, given, sources, group_box,
+                 group_radius, group_required, mask, now, n_levels, top, pos, radius, tree, bins, tick_end,
+                 woken_end):
+    """The limiter's raises in the leaves ``leaves[first:last]``; returns the particles woken there.
+
+    One thread's chunk of :func:`limiter` (the other arguments are those it
+    prepared), compiled on its own and called by address from its parallel
+    loop (:mod:`diskjet.core.ranges`).
+    """
+    total = 0
+    for li in range(first, last):
         leaf = leaves[li]
         # most leaves are skipped: tested here, since a call passes its many arrays at a cost (their reference
         # counts), which every leaf paid when the test was inside the call
