@@ -1,4 +1,8 @@
 """Parallel loops that call a compiled range function by address (diskjet.core.ranges)."""
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from numba import njit, prange
@@ -69,3 +73,17 @@ def test_the_loop_does_not_compile_the_function_into_itself():
     ir = _over_chunks.inspect_llvm(_over_chunks.signatures[-1])
     defined = [line for line in ir.splitlines() if line.startswith("define")]
     assert defined and not [line for line in defined if "_scaled_cumulative" in line]
+
+
+def test_without_the_compiler_the_loop_calls_the_python_function():
+    # NUMBA_DISABLE_JIT=1 (debugging, coverage): the same results from the plain functions
+    script = ("import numpy as np\n"
+              "from diskjet.core.ranges import run_ranges\n"
+              "import test_core_ranges as t\n"
+              "values = np.arange(1.0, 31.0); out = np.zeros(30); calls = np.zeros(5, dtype=np.int64)\n"
+              "run_ranges(t._over_chunks, t._scaled_cumulative, (values, 2.0, out, calls))\n"
+              "assert np.array_equal(out, t._expected(values, 2.0)) and np.all(calls == 1)\n"
+              "print('ok')\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=os.path.dirname(os.path.abspath(__file__)), capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, NUMBA_DISABLE_JIT="1"))
+    assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-2000:]

@@ -9,7 +9,12 @@ receives the function as an argument (a :class:`RangeFunction`) calls it
 through its address instead, so the function is compiled once, on its own:
 :func:`run_ranges` compiles both for the types of the arguments and calls
 the loop.
+
+The call goes through Numba's C wrapper of the function, which cannot pass
+an exception back: a range function raises none, and reports what went
+wrong through its outputs (as the density pass's ``status`` does).
 """
+import numba
 from numba import typeof, types
 
 try:  # private: the dispatcher's own key of argument types (0.5 us for a pass's arguments, 10 us in Python)
@@ -71,6 +76,8 @@ def run_ranges(loop, function, args):
     first argument; both are compiled for the types of ``args`` the first
     time they are seen.  Returns what ``loop`` returns.
     """
+    if numba.config.DISABLE_JIT:  # plain Python functions: the loop calls the function itself
+        return loop(function, *args)
     key = (loop, function, _fingerprint(args))
     found = _compiled.get(key)
     if found is None:

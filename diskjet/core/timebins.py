@@ -265,6 +265,7 @@ WALK_GROUP = 8
 
 #: leaves per call of the limiter's range function from its parallel loop
 LIMITER_CHUNK = 16
+
 #: "asks for no bin" (lower than any bin a source asks of its neighbours)
 NO_BIN = np.iinfo(np.int64).min
 
