@@ -282,8 +282,13 @@ def plot_column_density(snapshots, path, index=-1, n_pixels=256, half_width=None
         Decades of column density below the brightest pixel on the edge-on
         colour scale (face-on: at most :data:`FACE_ON_RANGE`).
     """
-    plt = _pyplot()
     snap = read_snapshot(snapshots, index, variables=MAP_VARIABLES + ("velocity",))
+    return _column_density_figure(snap, path, n_pixels, half_width, centre, dynamic_range)
+
+
+def _column_density_figure(snap, path, n_pixels, half_width, centre, dynamic_range):
+    # plot_column_density of a snapshot already read (read_snapshot's dict)
+    plt = _pyplot()
     length = snap["position"].unit
     half = None if half_width is None else float(u.Quantity(half_width).to_value(length))
     pos = _relative(snap, centre)
@@ -339,9 +344,14 @@ def plot_inclined(snapshots, path, index=-1, inclination=INCLINATION, n_pixels=2
     dynamic_range : float
         Decades of column density below the brightest pixel on the colour scale.
     """
-    plt = _pyplot()
     angle = _radians(inclination)
     snap = read_snapshot(snapshots, index, variables=MAP_VARIABLES)
+    return _inclined_figure(snap, path, angle, n_pixels, half_width, centre, dynamic_range)
+
+
+def _inclined_figure(snap, path, angle, n_pixels, half_width, centre, dynamic_range):
+    # plot_inclined of a snapshot already read, at ``angle`` radians from face-on
+    plt = _pyplot()
     length = snap["position"].unit
     half = None if half_width is None else float(u.Quantity(half_width).to_value(length))
     extent = view_frame(_relative(snap, centre), angle, half)
@@ -479,9 +489,13 @@ def plot_run(outdir, animate=False, n_pixels=256, inclination=INCLINATION):
     if not snapshots.is_file():
         raise FileNotFoundError(f"diskjet plot: {str(outdir)!r} holds no {SNAPSHOT_FILE} (expected a directory "
                                 f"written by 'diskjet run')")
-    _radians(inclination)  # refused before anything is drawn
-    written = [plot_column_density(snapshots, outdir / "column_density.png", n_pixels=n_pixels),
-               plot_inclined(snapshots, outdir / "inclined.png", inclination=inclination, n_pixels=n_pixels)]
+    angle = _radians(inclination)  # refused before anything is drawn
+    # both maps are of the last snapshot: read once (the velocities only for the first)
+    last = read_snapshot(snapshots, -1, variables=MAP_VARIABLES + ("velocity",))
+    written = [_column_density_figure(last, outdir / "column_density.png", n_pixels, None, None, DYNAMIC_RANGE)]
+    last.pop("velocity", None)
+    written.append(_inclined_figure(last, outdir / "inclined.png", angle, n_pixels, None, None, DYNAMIC_RANGE))
+    del last
     if (outdir / DIAGNOSTICS_FILE).is_file():
         written.append(plot_timeseries(outdir, outdir / "timeseries.png"))
         written.append(plot_surface_density(outdir, outdir / "surface_density.png"))
