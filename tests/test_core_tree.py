@@ -181,3 +181,67 @@ def test_radii_of_flagged_leaves_equal_a_full_update():
     full = t.rmax.copy()
     tree.node_radii(radius, t.start, t.count, t.next, full, np.zeros(0, dtype=np.bool_))
     assert np.array_equal(partial, full) and not np.array_equal(full, t.rmax)
+
+
+def test_open_box_walks_get_no_period():
+    """A tree with no periodic axis hands its passes ``period`` None (walks specialised without images)."""
+    rng = np.random.default_rng(3)
+    pos = rng.random((200, 3))
+    _, _, open_tree = sorted_tree(pos, np.full(200, 0.1), np.zeros(3))
+    _, _, box_tree = sorted_tree(pos, np.full(200, 0.1), np.array([1.0, 0.0, 0.0]))
+    assert open_tree.walk_period is None and open_tree.arrays[6] is None
+    assert np.array_equal(open_tree.period, np.zeros(3))  # what the rest of the code reads stays an array
+    assert box_tree.arrays[6] is box_tree.period
+    assert tree.axis_period(None, 1) == 0.0 and tree.axis_period(np.array([1.0, 2.0, 3.0]), 1) == 2.0
+
+
+@pytest.mark.parametrize("symmetric", [False, True])
+def test_open_box_gather_equals_the_zero_period_one(symmetric):
+    """``period`` None and ``period`` zeros are the same open box: the same candidates, to the bit."""
+    rng = np.random.default_rng(8)
+    n = 3000
+    pos, radii, t = sorted_tree(clustered_disk(n, rng), 0.02 + 0.05 * rng.random(n), np.zeros(3), leaf_size=32)
+    idx = [np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)]
+    dx = [np.empty((3, n)), np.empty((3, n))]
+    for leaf in t.leaves[::7]:
+        box = np.array([t.lower[leaf], t.upper[leaf]])
+        found = [tree.gather_leaf(leaf, t.rmax[leaf], symmetric, pos, radii, t.start, t.count, t.next, t.lower,
+                                  t.upper, t.rmax, period, idx[k], dx[k], box)
+                 for k, period in enumerate((None, np.zeros(3)))]
+        assert found[0] == found[1] > 0
+        assert np.array_equal(idx[0][:found[0]], idx[1][:found[1]])
+        assert np.array_equal(dx[0][:, :found[0]], dx[1][:, :found[1]])
+    r2 = [np.empty(n), np.empty(n)]
+    for i in rng.choice(n, 100, replace=False):  # the per-particle walk of the density pass's fallback
+        counts = [tree.gather(i, radii[i], pos, t.start, t.count, t.next, t.lower, t.upper, period, idx[k], r2[k])
+                  for k, period in enumerate((None, np.zeros(3)))]
+        assert counts[0] == counts[1]
+        assert np.array_equal(idx[0][:counts[0]], idx[1][:counts[1]])
+        assert np.array_equal(r2[0][:counts[0]], r2[1][:counts[1]])
+
+
+def test_open_box_gather_compiles_without_the_images(tmp_path):
+    """The periodic images' walk (``_gather_leaf_images``) is not compiled for an open box: a fresh process with
+    an empty cache compiles ``gather_leaf`` for ``period`` None and leaves it uncompiled."""
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "import numpy as np\n"
+        "from diskjet.core import tree\n"
+        "pos = np.random.default_rng(1).random((100, 3))\n"
+        "order, keys = tree.sort_order(pos)\n"
+        "pos = np.ascontiguousarray(pos[order])\n"
+        "radii = np.full(100, 0.2)\n"
+        "t = tree.Tree(pos, radii, np.zeros(3), keys=keys)\n"
+        "leaf = t.leaves[0]\n"
+        "box = np.array([t.lower[leaf], t.upper[leaf]])\n"
+        "found = tree.gather_leaf(leaf, 0.2, False, pos, radii, *t.arrays, np.empty(100, dtype=np.int64),\n"
+        "                         np.empty((3, 100)), box)\n"
+        "assert found > 0\n"
+        "print(len(tree._gather_leaf_images.signatures))\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "0"

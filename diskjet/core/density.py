@@ -23,7 +23,7 @@ from numba import njit, prange
 from .kernels import shape
 from .softening import dphi_dh_shape
 from .ranges import run_ranges
-from .tree import active_box, candidate_buffers, gather, gather_leaf_grown, min_image, node_centre
+from .tree import active_box, axis_period, candidate_buffers, gather, gather_leaf_grown, min_image, node_centre
 
 #: relative margin of the neighbour cache radius over the current support radius
 _CACHE_MARGIN = 1.05
@@ -77,9 +77,9 @@ def _sums_and_divergence(i, kernel, h, support, idx, r2, nfound, mass, pos, vel,
             drho_dh -= m * (3.0 * f + q * df)
             nn += 1
             if r > 0.0:
-                dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-                dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-                dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+                dx = min_image(pos[i, 0] - pos[j, 0], axis_period(period, 0))
+                dy = min_image(pos[i, 1] - pos[j, 1], axis_period(period, 1))
+                dz = min_image(pos[i, 2] - pos[j, 2], axis_period(period, 2))
                 vr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
                 dv += m * vr * df / r
     # the kernel's powers of 1/h once per particle, not per pair

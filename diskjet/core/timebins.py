@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from .ranges import run_ranges
-from .tree import box_box_distance2, box_distance2, box_node_distance2, min_image
+from .tree import axis_period, box_box_distance2, box_distance2, box_node_distance2, min_image
 
 #: largest number of levels (ticks are int64 and the cycle has 2**(L-1) of them)
 MAX_LEVELS = 40
@@ -372,9 +372,9 @@ def _raise_needs(s, c, node, required, need, given, mask, levels_apart, pos, rad
             b = given[i] - levels_apart
             if b <= need[k] or not mask[i]:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+            dx = min_image(pos[i, 0] - pos[j, 0], axis_period(period, 0))
+            dy = min_image(pos[i, 1] - pos[j, 1], axis_period(period, 1))
+            dz = min_image(pos[i, 2] - pos[j, 2], axis_period(period, 2))
             reach_ij = max(radius[j], radius[i])
             if dx * dx + dy * dy + dz * dz < reach_ij * reach_ij:
                 need[k] = b

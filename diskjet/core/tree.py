@@ -19,6 +19,8 @@ into the box.
 """
 import numpy as np
 from numba import njit, prange
+from numba.core import types
+from numba.extending import overload
 
 #: bits per axis in a Morton key (3 * 21 = 63 bits)
 MORTON_BITS = 21
@@ -236,6 +238,24 @@ def node_bounds(pos, support_radius, start, count, nxt):
     return lower, upper, rmax
 
 
+def axis_period(period, k):
+    """The period of axis ``k`` [code length]; 0.0 (not periodic) where ``period`` is None.
+
+    :attr:`Tree.arrays` carries ``period`` None for a box with no periodic
+    axis, so that the compiled walks of such a box are specialised without
+    the periodic images (a function of the walks compiles for the type of
+    ``period``).
+    """
+    return 0.0 if period is None else period[k]
+
+
+@overload(axis_period, inline="always")
+def _axis_period_compiled(period, k):
+    if isinstance(period, types.NoneType):
+        return lambda period, k: 0.0
+    return lambda period, k: period[k]
+
+
 @njit(inline="always", cache=True)
 def box_distance2(x, y, z, lower, upper, node, period):
     """Squared distance from a point to a node's box (minimum image on periodic axes)."""
@@ -249,7 +269,7 @@ def box_distance2(x, y, z, lower, upper, node, period):
             d = lo - c
         elif c > hi:
             d = c - hi
-        L = period[k]
+        L = axis_period(period, k)
         if L > 0.0 and d > 0.0:
             # the image of the point on the other side of the box may be closer
             if c < lo:
@@ -288,9 +308,9 @@ def _walk_point(i, radius_i, symmetric, pos, support_radius, start, count, nxt, 
         if box_distance2(x, y, z, lower, upper, node, period) < reach * reach:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
-                    dx = min_image(pos[j, 0] - x, period[0])
-                    dy = min_image(pos[j, 1] - y, period[1])
-                    dz = min_image(pos[j, 2] - z, period[2])
+                    dx = min_image(pos[j, 0] - x, axis_period(period, 0))
+                    dy = min_image(pos[j, 1] - y, axis_period(period, 1))
+                    dz = min_image(pos[j, 2] - z, axis_period(period, 2))
                     r2 = dx * dx + dy * dy + dz * dz
                     rj = max(radius_i, support_radius[j]) if symmetric else radius_i
                     if r2 < rj * rj:
@@ -337,7 +357,7 @@ def box_node_distance2(lx, ly, lz, ux, uy, uz, lower, upper, node, period):
         lo = lx if k == 0 else (ly if k == 1 else lz)
         hi = ux if k == 0 else (uy if k == 1 else uz)
         gap = max(lower[node, k] - hi, lo - upper[node, k], 0.0)
-        L = period[k]
+        L = axis_period(period, k)
         if L > 0.0 and gap > 0.0:
             gap = min(gap, max(lower[node, k] - L - hi, lo - (upper[node, k] - L), 0.0),
                       max(lower[node, k] + L - hi, lo - (upper[node, k] + L), 0.0))
@@ -382,9 +402,10 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
     hx = 0.5 * (upper[leaf, 0] - lower[leaf, 0])
     hy = 0.5 * (upper[leaf, 1] - lower[leaf, 1])
     hz = 0.5 * (upper[leaf, 2] - lower[leaf, 2])
-    if _thin_axes(hx, hy, hz, max(reach, rmax[0]) if symmetric else reach, period):
-        return _gather_leaf_images(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax,
-                                   period, out_idx, out_dx)
+    if period is not None:  # (a branch that an open box, period None, compiles without)
+        if _thin_axes(hx, hy, hz, max(reach, rmax[0]) if symmetric else reach, period):
+            return _gather_leaf_images(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, upper, rmax,
+                                       period, out_idx, out_dx)
     # the box's centre relative to the leaf's (zero for the leaf's own box) and its half sides
     sx = 0.5 * (box[0, 0] + box[1, 0]) - cx
     sy = 0.5 * (box[0, 1] + box[1, 1]) - cy
@@ -401,9 +422,9 @@ def gather_leaf(leaf, reach, symmetric, pos, radius, start, count, nxt, lower, u
                               period) < r * r:
             if nxt[node] == node + 1:
                 for j in range(start[node], start[node] + count[node]):
-                    dx = min_image(pos[j, 0] - cx, period[0])
-                    dy = min_image(pos[j, 1] - cy, period[1])
-                    dz = min_image(pos[j, 2] - cz, period[2])
+                    dx = min_image(pos[j, 0] - cx, axis_period(period, 0))
+                    dy = min_image(pos[j, 1] - cy, axis_period(period, 1))
+                    dz = min_image(pos[j, 2] - cz, axis_period(period, 2))
                     # distance from j to the box
                     gx = max(abs(dx - sx) - bx, 0.0)
                     gy = max(abs(dy - sy) - by, 0.0)
@@ -564,6 +585,8 @@ class Tree:
 
     def __init__(self, pos, support_radius, period, leaf_size=LEAF_SIZE, keys=None):
         self.period = np.asarray(period, dtype=np.float64)
+        #: what the compiled walks get: ``period``, or None where no axis is periodic (see :func:`axis_period`)
+        self.walk_period = self.period if np.any(self.period > 0.0) else None
         if keys is None:
             keys = morton_keys(pos, *bounding_cube(pos))
         self.start, self.count, self.next = build_nodes(keys, leaf_size)
@@ -594,11 +617,13 @@ class Tree:
             ``(start, count, next, lower, upper, rmax, period)``: node particle
             ranges (int64), next-sibling links (int64), node boxes [length]
             (n_nodes, 3), largest support radius [length] and periods
-            [length] (3,).  The tuple holds the current array objects (made at
+            [length] (3,), or None where no axis is periodic (the passes
+            then compile without the periodic images; :func:`axis_period`
+            reads either).  The tuple holds the current array objects (made at
             each call, so it follows :meth:`refit`, which assigns new boxes,
             and :meth:`update_radii`, which writes ``rmax`` in place).
         """
-        return self.start, self.count, self.next, self.lower, self.upper, self.rmax, self.period
+        return self.start, self.count, self.next, self.lower, self.upper, self.rmax, self.walk_period
 
 
 @njit(cache=True)

@@ -459,7 +459,7 @@ class BlockSteps(Integrator):
                 passes_mask = mask
                 self._walks(leaves)
                 flags = core_timebins.reached_leaves(leaves, READ_MARGIN, 0, self._no_leaves, self._no_leaves,
-                                                     tree.next, tree.lower, tree.upper, tree.rmax, tree.period)
+                                                     tree.next, tree.lower, tree.upper, tree.rmax, tree.walk_period)
                 self.light()
                 read = core_timebins.flagged_particles(tree.leaves, flags, tree.start, tree.count)
             # only the particles that the active ones read are brought to the current tick (the others when
