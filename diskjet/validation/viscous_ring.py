@@ -12,11 +12,12 @@ A Shakura-Sunyaev disk has constant ``nu = alpha c_s H`` when
 Any consistent units (the functions take plain floats or arrays).
 """
 import numpy as np
-from scipy.special import ive
 
 
 def surface_density(radius, tau, ring_mass=1.0, ring_radius=1.0):
     """Sigma(R) of the ring at dimensionless time ``tau`` (> 0)."""
+    from scipy.special import ive  # here, not at import: scipy.special takes 0.1-0.2 s to import, for every run
+
     x = np.asarray(radius, dtype=np.float64) / ring_radius
     z = 2.0 * x / tau
     # I_1/4(z) e^-(1+x^2)/tau = ive(1/4, z) e^-(1-x)^2/tau: no overflow at small tau
