@@ -173,6 +173,31 @@ def test_missing_particle_leaves_fill_values(tmp_path):
         read_snapshot(path, 2)
 
 
+def test_read_snapshot_equals_the_dataset(tmp_path):
+    """read_snapshot gives what the xarray Dataset holds: the present particles' rows, the
+    values widened from float32 exactly, integers kept, the units; and a subset of variables reads only those."""
+    path = tmp_path / "snapshots.nc"
+    variables = dict(VARIABLES, mass=dict(kind=SCALAR, units="solMass", long_name="mass", dtype="f4"))
+    present = np.array([4, 0, 3, 1])
+    with SnapshotWriter(path, N, variables, "yr", ATTRS) as w:
+        w.write(0.0, np.arange(N), dict(snapshot_data(0), mass=np.linspace(0.1, 0.5, N)))
+        w.write(1.0, present, dict(snapshot_data(1, present), mass=np.linspace(0.2, 0.8, 4)))
+    ds = open_snapshots(path)
+    for index in (0, 1, -1):
+        snap = read_snapshot(path, index)
+        one = ds.isel(snapshot=index)
+        rows = one["id"].values >= 0
+        assert list(snap) == [name for name in variables] + ["time"]
+        for name in variables:
+            expected = quantity(one[name].isel(particle=rows))
+            assert snap[name].unit == expected.unit and snap[name].dtype == expected.dtype
+            np.testing.assert_array_equal(snap[name].value, expected.value)
+        assert snap["time"] == quantity(one["time"])
+    some = read_snapshot(path, 1, variables=("mass", "nothing"))
+    assert set(some) == {"mass", "id", "time"}
+    assert some["mass"].dtype == np.float64 and some["mass"].shape == (4,)
+
+
 def test_written_in_chunks_reads_back_the_values(tmp_path, monkeypatch):
     # 40 ids in chunks of 7, 33 present in a shuffled order: every chunk is gathered from scattered rows
     monkeypatch.setattr(snapshots, "CHUNK_PARTICLES", 7)
