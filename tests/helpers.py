@@ -57,3 +57,16 @@ class Pull(PhysicsPiece):
             a -= self.gm * x / r[:, None] ** 3
         if np.any(self.force):
             a += self.force
+
+
+def load_closed(path, **options):
+    """``xarray.open_dataset(path, **options)`` read into memory and closed.
+
+    A dataset left open keeps the file open in the process; netCDF4 can then
+    crash on a later mix of xarray and plain netCDF4 opens of that file
+    (docs/performance.md, "the figures' reads without xarray").
+    """
+    import xarray as xr
+
+    with xr.open_dataset(path, **options) as ds:
+        return ds.load()

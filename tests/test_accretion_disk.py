@@ -12,9 +12,9 @@ from pathlib import Path
 import astropy.units as u
 import numpy as np
 import pytest
-import xarray as xr
 
 from diskjet.cli import main
+from helpers import load_closed
 
 SMALL = ["n_particles=3000", "run.n_snapshots=2", 'run.t_end="2 yr"']
 #: the seed proposal's model, one setting away from the default: the toroidal field alone, every particle charged
@@ -30,7 +30,7 @@ def run_disk(tmp_path, name, extra=(), scene="accretion_disk"):
     for o in SMALL + list(extra):
         args += ["--set", o]
     assert main(args) == 0
-    ds = xr.open_dataset(out / "diagnostics.nc", decode_timedelta=False).load()
+    ds = load_closed(out / "diagnostics.nc", decode_timedelta=False)
     ds.attrs["outdir"] = str(out)  # in memory only: where the run's files are
     return ds
 
@@ -276,7 +276,7 @@ def test_diagnostics_survive_sigkill(tmp_path):
                 copy = tmp_path / "copy.nc"
                 shutil.copyfile(path, copy)
                 try:
-                    rows = xr.open_dataset(copy, decode_timedelta=False).load().sizes["time"]
+                    rows = load_closed(copy, decode_timedelta=False).sizes["time"]
                 except (OSError, ValueError):
                     rows = 0
                 if rows >= 4:
@@ -285,7 +285,7 @@ def test_diagnostics_survive_sigkill(tmp_path):
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     assert rows >= 4
-    ds = xr.open_dataset(path, decode_timedelta=False).load()
+    ds = load_closed(path, decode_timedelta=False)
     assert ds.sizes["time"] >= rows
     # every row written before the kill is complete
     assert np.all(np.isfinite(ds.mass_disk.values))

@@ -6,12 +6,12 @@ import subprocess
 import sys
 
 import numpy as np
-import xarray as xr
 
 from diskjet.cli import main
 from diskjet.io.snapshots import open_snapshots
 from diskjet.run import run_scene
 from diskjet.scenes import load_scene
+from helpers import load_closed
 
 DISK = ["n_particles=600", "run.n_snapshots=2", "run.diagnostics_per_snapshot=2", 'run.t_end="0.5 yr"']
 WALL_CLOCK = ("wall_time", "particle_updates_per_second")
@@ -39,8 +39,8 @@ def test_resolved_scene_file_reproduces_the_run(tmp_path):
     # the written scene file alone, with no --set, gives the same run
     assert main(["run", str(first / "scene.toml"), "-o", str(again), "-q", "--no-plots"]) == 0
     assert same_snapshots(first, again)
-    da = xr.open_dataset(first / "diagnostics.nc", decode_timedelta=False).load()
-    db = xr.open_dataset(again / "diagnostics.nc", decode_timedelta=False).load()
+    da = load_closed(first / "diagnostics.nc", decode_timedelta=False)
+    db = load_closed(again / "diagnostics.nc", decode_timedelta=False)
     for name in da.data_vars:
         if name not in WALL_CLOCK:
             assert np.array_equal(da[name].values, db[name].values, equal_nan=True), name

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from diskjet.diagnostics import disk_jet_row, record_window, window_rates
+from helpers import load_closed
 
 GM = 1.0
 JET_HEIGHT = 1.0
@@ -209,14 +210,13 @@ def test_jet_speed_of_a_run_is_that_of_its_snapshot(real_run):
     # values (each rounded by up to 6e-8 of itself): means and maxima agree to 1e-6
     import astropy.constants as const
     import astropy.units as u
-    import xarray as xr
 
     import diskjet
     from diskjet.io.snapshots import read_snapshot
     from diskjet.jet_metrics import jet_criteria_code
 
     snap = read_snapshot(real_run / "snapshots.nc", -1)
-    ds = xr.open_dataset(real_run / "diagnostics.nc", decode_timedelta=False).load()
+    ds = load_closed(real_run / "diagnostics.nc", decode_timedelta=False)
     assert float(ds.time[-1]) == pytest.approx(snap["time"].to_value(u.yr), rel=1e-14)
     sim = diskjet.from_checkpoint(real_run / "checkpoint.npz")
     star = sim.central_mass
@@ -244,9 +244,7 @@ def test_jet_speed_of_a_run_is_that_of_its_snapshot(real_run):
 
 def test_accretion_rate_and_mass_loading_follow_from_the_rows_of_the_window(real_run):
     # recomputed from the file's own columns: the rows within 0.06 yr before each (at least the previous one)
-    import xarray as xr
-
-    ds = xr.open_dataset(real_run / "diagnostics.nc", decode_timedelta=False).load()
+    ds = load_closed(real_run / "diagnostics.nc", decode_timedelta=False)
     time, accreted = ds.time.values, ds.mass_accreted.values
     outflow = (ds.outflow_rate_north + ds.outflow_rate_south).values
     assert accreted[-1] > accreted[-2] > accreted[-3] > 0  # the premise: it accretes, and goes on accreting

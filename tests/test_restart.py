@@ -7,6 +7,7 @@ import diskjet.run as run_module
 from diskjet.cli import main
 from diskjet.io.snapshots import open_snapshots
 from diskjet.scenes import load_scene
+from helpers import load_closed
 
 OVERRIDES = ["n_x=24", "run.n_snapshots=4", 'run.t_end="0.1 s"']
 
@@ -77,8 +78,6 @@ DISK = ["n_particles=400", 'inner_radius="0.6 AU"', 'outer_radius="1 AU"', 'infa
 
 
 def test_disk_diagnostics_window_survives_a_restart(tmp_path, monkeypatch):
-    import xarray as xr
-
     args = sum([["--set", o] for o in DISK], [])
     full = tmp_path / "full"
     assert main(["run", "accretion_disk", "-o", str(full), "-q", "--no-plots"] + args) == 0
@@ -97,8 +96,8 @@ def test_disk_diagnostics_window_survives_a_restart(tmp_path, monkeypatch):
         main(["run", "accretion_disk", "-o", str(crashed), "-q", "--no-plots"] + args)
     monkeypatch.setattr(run_module, "write_snapshot", original)
     assert main(["run", "--restart", str(crashed), "-q", "--no-plots"]) == 0
-    a = xr.open_dataset(full / "diagnostics.nc", decode_timedelta=False).load()
-    b = xr.open_dataset(crashed / "diagnostics.nc", decode_timedelta=False).load()
+    a = load_closed(full / "diagnostics.nc", decode_timedelta=False)
+    b = load_closed(crashed / "diagnostics.nc", decode_timedelta=False)
     assert a.sizes == b.sizes
     # the rows after the restart average over rows written before it: their window came back with the checkpoint
     assert float(a.mass_accreted[-1]) > float(a.mass_accreted[6]) > 0  # the premise: it accretes after the restart

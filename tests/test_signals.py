@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from diskjet.io.checkpoint import read_checkpoint
 from diskjet.io.snapshots import open_snapshots
+from helpers import load_closed
 
 # 800 particles to 3 yr: about 370 steps, 3-4 s of stepping
 SCENE = ["n_particles=800", "run.n_snapshots=4", "run.diagnostics_per_snapshot=3", 'run.t_end="3 yr"']
@@ -76,8 +76,8 @@ def assert_same_run(a, b):
     assert sa.sizes == sb.sizes
     for name in list(sa.data_vars) + ["time"]:
         assert np.array_equal(sa[name].values, sb[name].values, equal_nan=True), name
-    da = xr.open_dataset(a / "diagnostics.nc", decode_timedelta=False).load()
-    db = xr.open_dataset(b / "diagnostics.nc", decode_timedelta=False).load()
+    da = load_closed(a / "diagnostics.nc", decode_timedelta=False)
+    db = load_closed(b / "diagnostics.nc", decode_timedelta=False)
     assert da.sizes == db.sizes
     for name in da.data_vars:
         if name not in WALL_CLOCK:
@@ -108,7 +108,7 @@ def test_sigkill_leaves_readable_files_and_a_checkpoint_to_continue(tmp_path, re
     assert status == -signal.SIGKILL
     # everything written before the kill reads back
     assert open_snapshots(out / "snapshots.nc").sizes["snapshot"] >= 3
-    assert xr.open_dataset(out / "diagnostics.nc", decode_timedelta=False).load().sizes["time"] >= 7
+    assert load_closed(out / "diagnostics.nc", decode_timedelta=False).sizes["time"] >= 7
     done = restart(out)
     assert done.returncode == 0, done.stderr
     assert_same_run(reference, out)

@@ -18,6 +18,7 @@ from diskjet.run import run_scene
 from diskjet.scenes import load_scene
 from diskjet.sweep import load_sweep, parse_sweep, resume_sweep, run_status, run_sweep
 from diskjet.sweep.layout import read_record, write_json
+from helpers import load_closed
 
 distributed = pytest.importorskip("distributed")
 
@@ -51,7 +52,7 @@ def physics(ds):
 
 
 def diagnostics(path):
-    return xr.open_dataset(path / "diagnostics.nc", decode_times=False, decode_timedelta=False).load()
+    return load_closed(path / "diagnostics.nc", decode_times=False, decode_timedelta=False)
 
 
 def assert_bitwise_equal(a, b, where):
