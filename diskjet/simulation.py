@@ -26,7 +26,7 @@ import numpy as np
 
 from . import guards
 from .core import integrate as core_integrate
-from .core.tree import sort_order
+from .core.tree import morton_order, sort_order
 from .errors import SimulationError
 from .integrators import make_integrator
 from .io.checkpoint import read_checkpoint, restore, write_checkpoint
@@ -307,39 +307,73 @@ class Simulation:
     # ------------------------------------------------ particles in and out
     def reorder(self):
         """Sort every per-particle array along the Morton curve; return (and keep as ``sort_keys``) the keys."""
-        s = self._state
         self.sort_keys = None  # the last sort's keys go before the new ones are made
-        order, keys = sort_order(s["position"])
-        # one work array for every permutation, freed when they are done (the tree built next needs the room), read
-        # as float64 or int64: the rows of the widest array while that is small, else N values, a column at a time
-        width = max((values.shape[1] for values in s.values() if values.ndim == 2), default=1)
-        by_rows = 8 * width * self.n <= ROW_PERMUTATION_BYTES
-        scratch = np.empty(self.n * width if by_rows else self.n)
-        line = scratch[:self.n]
-        for name, values in s.items():
-            if values.ndim == 2 and by_rows:  # (N, 3), or one column triple per sink (block steps)
-                core_integrate.permute_rows(values, order, scratch[:values.size].reshape(values.shape))
-            elif values.ndim == 2:
-                core_integrate.permute_columns(values, order, line)
-            elif values.dtype == np.int64:
-                core_integrate.permute_scalar(values, order, line.view(np.int64))
-            else:
-                core_integrate.permute_scalar(values, order, line)
+        order, keys = morton_order(self._state["position"])
+        if order is not None:  # None: in order already (remove_particles keeps a sorted state sorted)
+            self._take_rows(order)
         self.sort_keys = keys
         return keys
+
+    def _take_rows(self, rows, names=None):
+        """``values = values[rows]`` for the state arrays ``names`` (None: every one), in place.
+
+        ``rows``: int64, at most as many as the arrays' rows.  With fewer, the
+        arrays become views of their first ``rows.size`` rows: no new array is
+        allocated.
+        """
+        s = self._state
+        m = rows.size
+        chosen = {name: s[name] for name in (s if names is None else names)}
+        # one work array for every permutation, freed when they are done (the tree built next needs the room), read
+        # as float64 or int64: the rows of the widest array while that is small, else m values, a column at a time
+        width = max((values.shape[1] for values in chosen.values() if values.ndim == 2), default=1)
+        by_rows = 8 * width * m <= ROW_PERMUTATION_BYTES
+        scratch = np.empty(m * width if by_rows else m)
+        line = scratch[:m]
+        for name, values in chosen.items():
+            if values.ndim == 2 and by_rows:  # (N, 3), or one column triple per sink (block steps)
+                core_integrate.permute_rows(values, rows, scratch[:m * values.shape[1]].reshape(m, values.shape[1]))
+            elif values.ndim == 2:
+                core_integrate.permute_columns(values, rows, line)
+            elif values.dtype == np.int64:
+                core_integrate.permute_scalar(values, rows, line.view(np.int64))
+            else:
+                core_integrate.permute_scalar(values, rows, line)
+            if values.shape[0] != m:
+                s[name] = values[:m]
 
     def remove_particles(self, remove):
         """Drop the particles where the boolean (N,) mask ``remove`` is True from every state array.
 
         Pieces that take particles away (accretion onto a sink, escape) call
         this after doing their bookkeeping; ids of the others are unchanged.
+        The others keep their order, except in a state that :meth:`reorder`
+        has sorted (``sort_keys`` set): that comes back in the Morton order of
+        the current positions, as the next :meth:`reorder` would put it.
         """
-        removed = np.flatnonzero(np.asarray(remove, dtype=bool))
+        remove = np.asarray(remove, dtype=bool)
+        removed = np.flatnonzero(remove)
         if removed.size == 0:
             return
         s = self._state
-        for name in list(s):
-            s[name] = _without_rows(s[name], removed)
+        if self.sort_keys is None or removed.size == self.n:
+            for name in list(s):
+                s[name] = _without_rows(s[name], removed)
+        else:
+            # a state that its integrator keeps in Morton order is reordered after every removal: the survivors
+            # go straight into their new order, in place, instead of into new arrays that are permuted next (the
+            # survivors' positions first, which the sort reads; one index array of N rows more than a reorder holds)
+            self.sort_keys = None
+            del removed
+            kept = np.flatnonzero(~remove)
+            self._take_rows(kept, names=("position",))
+            order, keys = sort_order(s["position"])
+            rows = kept[order]
+            del kept
+            self._take_rows(order, names=("position",))
+            del order
+            self._take_rows(rows, names=[name for name in s if name != "position"])
+            self.sort_keys = keys
         self._resized()
 
     def add_particles(self, position, velocity, mass, **arrays):

@@ -11,7 +11,7 @@ import pytest
 
 import diskjet.simulation
 from diskjet.core import integrate as core_integrate
-from diskjet.core.tree import sort_order
+from diskjet.core.tree import morton_order, sort_order
 from diskjet.scenes import load_scene
 
 
@@ -48,6 +48,7 @@ def test_reorder_permutes_every_state_array(monkeypatch, row_bytes):
 def test_removed_particles_leave_every_state_array(n_removed):
     sim = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.3"]).build()
     sim.step()
+    sim.sort_keys = None  # a state no reorder keeps sorted: the others keep their order
     s = sim.state
     remove = np.zeros(sim.n, dtype=bool)
     remove[np.random.default_rng(n_removed).choice(sim.n, n_removed, replace=False)] = True
@@ -58,3 +59,41 @@ def test_removed_particles_leave_every_state_array(n_removed):
     for name, values in before.items():
         assert s[name].flags.c_contiguous and np.array_equal(s[name], values[~remove]), name
     sim.step()  # the next step runs on the smaller state
+
+
+@pytest.mark.parametrize("row_bytes", [diskjet.simulation.ROW_PERMUTATION_BYTES, 0])
+@pytest.mark.parametrize("n_removed", [1, 5, 200])
+def test_removal_from_a_sorted_state_equals_removal_then_reorder(monkeypatch, row_bytes, n_removed):
+    monkeypatch.setattr(diskjet.simulation, "ROW_PERMUTATION_BYTES", row_bytes)
+    sim = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.3"]).build()
+    sim.step()
+    assert sim.sort_keys is not None  # the hydro pass sorted it
+    s = sim.state
+    # particles moved since the sort: the survivors' Morton order is not their order
+    s["position"][:] += 0.02 * np.random.default_rng(11).standard_normal(s["position"].shape)
+    remove = np.zeros(sim.n, dtype=bool)
+    remove[np.random.default_rng(n_removed).choice(sim.n, n_removed, replace=False)] = True
+    before = {name: s[name][~remove].copy() for name in s}
+    order, keys = sort_order(before["position"])
+    assert not np.array_equal(order, np.arange(order.size))
+    sim.remove_particles(remove)
+    assert sim.n == remove.size - remove.sum()
+    for name, values in before.items():
+        assert s[name].flags.c_contiguous and np.array_equal(s[name], values[order]), name
+    assert np.array_equal(sim.sort_keys, keys)
+    after = {name: s[name].copy() for name in s}
+    assert np.array_equal(sim.reorder(), keys)  # already in order: nothing moves
+    for name, values in after.items():
+        assert np.array_equal(s[name], values), name
+    sim.step()  # the next step runs on the smaller state (its arrays views of the first rows)
+
+
+def test_morton_order_is_none_for_sorted_keys_else_the_stable_sort():
+    rng = np.random.default_rng(5)
+    pos = rng.standard_normal((500, 3))
+    pos[7] = pos[3]  # equal keys: the stable sort keeps their order
+    order, keys = sort_order(pos)
+    again, same = morton_order(pos)
+    assert np.array_equal(again, order) and np.array_equal(same, keys)
+    in_order, sorted_keys = morton_order(pos[order])
+    assert in_order is None and np.array_equal(sorted_keys, keys)

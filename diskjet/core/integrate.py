@@ -142,9 +142,10 @@ def force_timestep(active, length, acc, factor, out):
 
 @njit(parallel=True, cache=True)
 def permute_rows(values, order, scratch):
-    """Reorder the rows of an (N, k) array in place: ``values[:] = values[order]``, a row at a time.
+    """Reorder the rows of an (N, k) array in place: ``values[:m] = values[order]``, a row at a time.
 
-    ``scratch`` is an (N, k) work array (float64; the fastest way, but k N values of work space).
+    ``order`` holds m <= N rows; ``scratch`` is an (m, k) work array (float64; the fastest way, but k m
+    values of work space).
     """
     n = order.size
     width = values.shape[1]
@@ -158,10 +159,10 @@ def permute_rows(values, order, scratch):
 
 @njit(parallel=True, cache=True)
 def permute_columns(values, order, scratch):
-    """Reorder the rows of an (N, k) array in place: ``values[:] = values[order]``, a column at a time.
+    """Reorder the rows of an (N, k) array in place: ``values[:m] = values[order]``, a column at a time.
 
-    ``scratch`` is an (N,) work array: a vector of N rows needs N values of
-    work space, not 3 N (about twice the time of :func:`permute_rows`).
+    ``order`` holds m <= N rows; ``scratch`` is an (m,) work array: a vector needs m values of work
+    space, not 3 m (about twice the time of :func:`permute_rows`).
     """
     n = order.size
     for k in range(values.shape[1]):
@@ -173,7 +174,7 @@ def permute_columns(values, order, scratch):
 
 @njit(parallel=True, cache=True)
 def permute_scalar(values, order, scratch):
-    """Reorder an (N,) array in place: ``values[:] = values[order]``."""
+    """Reorder an (N,) array in place: ``values[:m] = values[order]`` (``order``: m <= N rows, ``scratch``: (m,))."""
     n = order.size
     for i in prange(n):
         scratch[i] = values[order[i]]

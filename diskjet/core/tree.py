@@ -655,3 +655,16 @@ def sort_order(pos):
     # particle set that was sorted at the previous step
     order = np.argsort(keys, kind="stable")
     return order, keys[order]
+
+
+def morton_order(pos):
+    """Like :func:`sort_order`, with None for the permutation where the particles are in Morton order already.
+
+    A stable sort of keys that are already in order is the identity, so the
+    caller can skip permuting its arrays.
+    """
+    keys = morton_keys(pos, *bounding_cube(pos))
+    if keys.size < 2 or bool(np.all(keys[1:] >= keys[:-1])):
+        return None, keys
+    order = np.argsort(keys, kind="stable")
+    return order, keys[order]
