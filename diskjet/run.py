@@ -1,5 +1,6 @@
 """Running a scene: snapshots to netCDF as the run goes, with a progress bar."""
 import contextlib
+import copy
 import datetime
 import os
 import re
@@ -191,9 +192,20 @@ class DiagnosticsOutput:
 
     def write(self, sim):
         """Append one row for the current state of ``sim`` (converted from code units to the file's units)."""
+        self.put(sim, self.row(sim))
+
+    def row(self, sim):
+        """One row for the current state of ``sim`` in the file's units, ``(time, values)``, not written yet."""
         clock = time.perf_counter()
-        row = self.scene.spec.diagnostics(sim, self.scene.parameters, self.state)
-        self.writer.write(sim.time_code * self.time_factor, {k: v * self.convert[k] for k, v in row.items()})
+        values = self.scene.spec.diagnostics(sim, self.scene.parameters, self.state)
+        row = sim.time_code * self.time_factor, {k: v * self.convert[k] for k, v in values.items()}
+        sim.profile.lap("io", clock)
+        return row
+
+    def put(self, sim, row):
+        """Append a row made by :meth:`row`."""
+        clock = time.perf_counter()
+        self.writer.write(*row)
         sim.profile.lap("io", clock)
 
     def close(self, sim=None, run_seconds=None):
@@ -212,21 +224,42 @@ def _evolve_outputs(sim, scene, first_output, first_row, per, after_step, after_
     """Evolve ``sim`` to each remaining output time of ``scene``, in ``per`` rows per output interval.
 
     ``after_step(sim)`` follows every step, ``after_row(sim)`` (None: no
-    diagnostics) every row's evolution, ``after_output(k)`` the last row of
-    output ``k``; ``at`` (a dict) is kept at the output and row being evolved
-    to.  The run and the repetition of its steps after a failure
-    (:func:`_repeat_to_last_good`) both go through here, so that they take the
-    same steps.
+    diagnostics) every row (block steps may reach several rows inside one
+    cycle: :meth:`diskjet.Simulation.evolve`), ``after_output(k)`` the last
+    row of output ``k``; ``at`` (a dict) is kept at the output and row being
+    evolved to as of the last moment when every particle was synchronised.
+    The run and the repetition of its steps after a failure
+    (:func:`_repeat_to_last_good`) both go through here, so that they take
+    the same steps.
     """
+    import astropy.units as u
+
     t_end = scene.t_end
     n_out = scene.run["n_snapshots"]
     for k in range(first_output, n_out + 1):
-        for j in range(first_row if k == first_output else 1, per + 1):
+        first = first_row if k == first_output else 1
+        row = [first]  # the row being evolved to
+        if at is not None:
+            at.update(output=k, row=first)
+
+        def step_done(s):
             if at is not None:
-                at.update(output=k, row=j)
-            sim.evolve(t_end * ((k - 1) * per + j) / (n_out * per), callback=after_step)
-            if after_row is not None:
-                after_row(sim)
+                at["row"] = row[0]  # the rows before this synchronised moment are done
+            after_step(s)
+
+        def row_done(s):
+            after_row(s)
+            row[0] += 1
+            if at is not None and s.synchronised:
+                at["row"] = row[0]
+
+        times = u.Quantity([t_end * ((k - 1) * per + j) / (n_out * per) for j in range(first, per + 1)])
+        if after_row is None:
+            sim.evolve(times[-1], callback=step_done)
+        else:
+            sim.evolve(times[-1], callback=step_done, rows=times[:-1] if times.size > 1 else None,
+                       on_row=row_done if times.size > 1 else None)
+            after_row(sim)
         after_output(k)
 
 
@@ -264,7 +297,8 @@ def _repeat_to_last_good(sim, scene, checkpoint, good, per, diagnostics):
 
     def row(s):
         scene.spec.diagnostics(s, scene.parameters, rows_state)  # what a row does to the Simulation
-        moment(s)
+        if s.synchronised:  # a row inside a cycle is no state to continue from
+            moment(s)
 
     def output(k):
         raise RuntimeError(f"repeating the run from {checkpoint} reached output {k} before its last good state "
@@ -323,7 +357,18 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
         bar.set_postfix_str(f"steps={s.steps_taken}, {rate:.3g} particle updates/s", refresh=False)
         bar.update(0)
 
+    pending = []  # rows made inside the cycle in progress: written when it ends synchronised
+    rows_state = [copy.deepcopy(diagnostics.state) if diagnostics is not None else None]  # at the last synchronised moment
+
+    def synchronised():
+        if diagnostics is not None:
+            for row in pending:
+                diagnostics.put(sim, row)
+            pending.clear()
+            rows_state[0] = copy.deepcopy(diagnostics.state)
+
     def after_step(s):
+        synchronised()
         good.capture(s)  # the step passed the guards
         if bar is not None:
             show(s)
@@ -331,7 +376,11 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
             stop.check()
 
     def after_row(s):
+        if not s.synchronised:
+            pending.append(diagnostics.row(s))
+            return
         diagnostics.write(s)
+        synchronised()
         good.capture(s)  # a row resets the step range
 
     def bookkeeping(next_output, next_row):
@@ -356,6 +405,9 @@ def _continue(sim, scene, writer, outdir, first_output, progress, diagnostics=No
             sim.steps_taken
         raise
     except SimulationError as error:
+        if diagnostics is not None:  # the rows of the failed cycle go with it
+            pending.clear()
+            diagnostics.state = rows_state[0]
         report = outdir / FAILURE_FILE
         write_failure_report(report, error, sim, lambda kind: output_unit(scene, kind, sim.units), checkpoint,
                              good, time_unit)

@@ -526,10 +526,13 @@ class Simulation:
         self._take_step(dt_code)
         self.wall_time += wallclock.perf_counter() - started
 
-    def _take_step(self, dt_code):
+    def _take_step(self, dt_code, pauses=0, on_pause=None):
         self._stepping = True
         try:
-            self.integrator.step(dt_code)
+            if pauses:
+                self.integrator.step(dt_code, pauses, on_pause)
+            else:
+                self.integrator.step(dt_code)
         finally:
             self._stepping = False
         if not self._initialised:  # particles were added between steps by a callback
@@ -564,7 +567,7 @@ class Simulation:
         restore(self, *read_checkpoint(path))
         return self
 
-    def evolve(self, t_end, dt=None, progress=False, callback=None):
+    def evolve(self, t_end, dt=None, progress=False, callback=None, rows=None, on_row=None):
         """Integrate until ``t_end`` (the last step is shortened to land on it exactly).
 
         Parameters
@@ -577,23 +580,67 @@ class Simulation:
             Show a progress bar (simulated time, steps, particle updates per second).
         callback : callable, optional
             Called as ``callback(sim)`` after every step.
+        rows : Quantity [time] (k,), optional
+            Increasing times from now to before ``t_end`` at which ``on_row(sim)``
+            is called (diagnostics rows).  Global steps land on each.  Block steps
+            land on a row or run one cycle across several evenly spaced ones,
+            where the particles' steps allow: the cycle is then a power of two
+            times the rows' spacing and the rows fall on ticks of it, where it
+            pauses.  At such a row :attr:`synchronised` is False and
+            ``state["velocity"]`` (and ``state["internal_energy"]``) hold each
+            particle's value predicted to the row's time, to first order in its
+            own step; ``on_row`` must not change the state.  The
+            cycles are those of a run without rows that ended a cycle at each
+            row only where the particles' steps are shorter than the rows'
+            spacing.
+        on_row : callable, optional
+            Called as ``on_row(sim)`` at each of ``rows`` (required with them).
         """
         target = self.units.to_code(t_end, "time", "t_end")
         fixed = None if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
+        marks = self._row_times(rows, on_row, target)
         self.initialise()
         bar = _progress_bar(progress, self, target)
         started = wallclock.perf_counter()
         updates0 = self.particle_updates
+        row = 0  # the next of marks
         try:
-            while self._time < target * (1 - 1e-14) and target - self._time > 1e-300:
+            while True:
+                goal = marks[row] if row < len(marks) else target
+                if not (self._time < goal * (1 - 1e-14) and goal - self._time > 1e-300):
+                    if row == len(marks):
+                        break
+                    on_row(self)  # landed on it
+                    row += 1
+                    continue
                 step_start = wallclock.perf_counter()
                 step = fixed if fixed is not None else self.integrator.next_step()
-                remaining = target - self._time
+                pauses, goal = self._rows_within(step, marks[row:], target) if fixed is None else (0, goal)
+                remaining = goal - self._time
                 if step >= remaining * (1 - 1e-12):
                     step = remaining
                 elif step > 0.5 * remaining and fixed is None:
                     step = 0.5 * remaining  # avoid a tiny last step
-                self._take_step(step)
+                if pauses:
+                    clock = [step_start]
+                    paused = iter(marks[row:row + pauses])
+
+                    def pause():
+                        now = wallclock.perf_counter()
+                        self.wall_time += now - clock[0]  # a row's rate counts the stepping up to it
+                        ticked = self._time
+                        self._time = next(paused)  # the row's own time (the tick's differs in the last bits)
+                        try:
+                            on_row(self)
+                        finally:
+                            self._time = ticked
+                        clock[0] = wallclock.perf_counter()
+
+                    self._take_step(step, pauses, pause)
+                    row += pauses
+                    step_start = clock[0]
+                else:
+                    self._take_step(step)
                 self.wall_time += wallclock.perf_counter() - step_start
                 if callback is not None:
                     callback(self)
@@ -607,6 +654,48 @@ class Simulation:
         finally:
             if bar is not None and bar is not progress:
                 bar.close()
+
+    def _row_times(self, rows, on_row, target):
+        """``rows`` of :meth:`evolve` in code time (a list), checked."""
+        if rows is None:
+            if on_row is not None:
+                raise ValueError("evolve: on_row is given without rows (the times to call it at)")
+            return []
+        if on_row is None or not callable(on_row):
+            raise ValueError(f"evolve: rows need on_row, a function to call at each, got {on_row!r}")
+        marks = np.atleast_1d(self.units.to_code(rows, "time", "rows")).astype(np.float64).tolist()
+        if marks and not (np.all(np.diff(marks) > 0) and marks[0] >= self._time * (1 - 1e-14)
+                          and marks[-1] < target):
+            raise ValueError(f"evolve: rows must increase from the current time (t = {self.time}) to before "
+                             f"t_end = {target * self.units.unit('time')}, got {rows}")
+        return marks
+
+    def _rows_within(self, step, ahead, target):
+        """How many rows of ``ahead`` one step may pause at, and where it then ends (code time).
+
+        From a row's time (the rows' spacing behind), a step whose length
+        reaches several evenly spaced rows runs across the largest power of two
+        of them that fits (with ``target`` as the row after the last); else it
+        ends at the next row, as a step does that lands on each.
+        """
+        goal = ahead[0] if ahead else target
+        limit = self.integrator.max_pauses
+        if not ahead or not limit or step < (goal - self._time) * (1 - 1e-12):
+            return 0, goal
+        ends = ahead + [target]
+        spacing = ends[0] - self._time
+        count = 1
+        while (2 * count <= len(ends) and 2 * count - 1 <= limit
+               and ends[2 * count - 1] - self._time <= step * (1 + 1e-12)
+               and all(abs(ends[j] - self._time - (j + 1) * spacing) <= 1e-9 * (j + 1) * spacing
+                       for j in range(count, 2 * count))):
+            count *= 2
+        return count - 1, ends[count - 1]
+
+    @property
+    def synchronised(self):
+        """Whether every particle is at the Simulation's time (False only at a row inside a block-step cycle)."""
+        return not self._stepping
 
     def __repr__(self):
         pieces = [f"hydro={self.hydro!r}" if self.hydro else "hydro=None",

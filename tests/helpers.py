@@ -70,3 +70,21 @@ def load_closed(path, **options):
 
     with xr.open_dataset(path, **options) as ds:
         return ds.load()
+
+
+def crash_at_snapshot(monkeypatch, n):
+    """Make the ``n``-th snapshot write of ``diskjet run`` raise KeyboardInterrupt (after that output's
+    checkpoint, before its snapshot); returns a function that puts the writer back."""
+    import diskjet.run as run_module
+
+    original = run_module.write_snapshot
+    calls = {"n": 0}
+
+    def crash(*args):
+        calls["n"] += 1
+        if calls["n"] == n:
+            raise KeyboardInterrupt
+        return original(*args)
+
+    monkeypatch.setattr(run_module, "write_snapshot", crash)
+    return lambda: monkeypatch.setattr(run_module, "write_snapshot", original)

@@ -3,11 +3,10 @@ import numpy as np
 import pytest
 
 import diskjet
-import diskjet.run as run_module
 from diskjet.cli import main
 from diskjet.io.snapshots import open_snapshots
 from diskjet.scenes import load_scene
-from helpers import load_closed
+from helpers import crash_at_snapshot, load_closed
 
 OVERRIDES = ["n_x=24", "run.n_snapshots=4", 'run.t_end="0.1 s"']
 
@@ -34,19 +33,10 @@ def test_cli_restart_after_a_crash_matches_uninterrupted(tmp_path, monkeypatch):
     assert main(["run", "shock_tube", "-o", str(full), "-q"] + sum([["--set", o] for o in OVERRIDES], [])) == 0
 
     crashed = tmp_path / "crashed"
-    original = run_module.write_snapshot
-    calls = {"n": 0}
-
-    def crash_on_third(*args):
-        calls["n"] += 1
-        if calls["n"] == 3:  # after the checkpoint of output 2, before its snapshot
-            raise KeyboardInterrupt
-        return original(*args)
-
-    monkeypatch.setattr(run_module, "write_snapshot", crash_on_third)
+    restore = crash_at_snapshot(monkeypatch, 3)  # after the checkpoint of output 2, before its snapshot
     with pytest.raises(KeyboardInterrupt):
         main(["run", "shock_tube", "-o", str(crashed), "-q"] + sum([["--set", o] for o in OVERRIDES], []))
-    monkeypatch.setattr(run_module, "write_snapshot", original)
+    restore()
     assert open_snapshots(crashed / "snapshots.nc").sizes["snapshot"] == 2
     assert main(["run", "--restart", str(crashed), "-q"]) == 0
 
@@ -82,19 +72,10 @@ def test_disk_diagnostics_window_survives_a_restart(tmp_path, monkeypatch):
     full = tmp_path / "full"
     assert main(["run", "accretion_disk", "-o", str(full), "-q", "--no-plots"] + args) == 0
     crashed = tmp_path / "crashed"
-    original = run_module.write_snapshot
-    calls = {"n": 0}
-
-    def crash_on_third(*args):
-        calls["n"] += 1
-        if calls["n"] == 3:  # after the checkpoint of output 2, before its snapshot
-            raise KeyboardInterrupt
-        return original(*args)
-
-    monkeypatch.setattr(run_module, "write_snapshot", crash_on_third)
+    restore = crash_at_snapshot(monkeypatch, 3)  # after the checkpoint of output 2, before its snapshot
     with pytest.raises(KeyboardInterrupt):
         main(["run", "accretion_disk", "-o", str(crashed), "-q", "--no-plots"] + args)
-    monkeypatch.setattr(run_module, "write_snapshot", original)
+    restore()
     assert main(["run", "--restart", str(crashed), "-q", "--no-plots"]) == 0
     a = load_closed(full / "diagnostics.nc", decode_timedelta=False)
     b = load_closed(crashed / "diagnostics.nc", decode_timedelta=False)

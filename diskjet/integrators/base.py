@@ -12,6 +12,10 @@ and the step counters.  The protocol, in the order the Simulation calls it:
 ``step(dt)``
     advance every particle by ``dt`` [code time] and end synchronised (a block-step
     integrator takes a whole cycle);
+``step(dt, pauses, on_pause)``
+    only up to :attr:`Integrator.max_pauses` pauses: the same, calling
+    ``on_pause()`` at each of ``pauses`` evenly spaced moments inside the step
+    (``pauses + 1`` a power of two), where the particles are not synchronised;
 ``synchronise()``
     bring every particle to the Simulation's time (a no-op for integrators whose
     steps always end synchronised, as both built-in ones do);
@@ -41,6 +45,11 @@ class Integrator:
 
     #: the tick [code time] of per-particle steps that the hydro viscosity switch reads (None: one global step)
     step_tick = None
+
+    #: how many evenly spaced pauses :meth:`step` can make inside a step (``step(dt, pauses, on_pause)``; 0: none):
+    #: the Simulation then lets a step run across the rows of ``evolve`` that fall on its pauses instead of ending a
+    #: step at each
+    max_pauses = 0
 
     def __init__(self, sim):
         self.sim = sim

@@ -5,8 +5,14 @@ Each particle steps with the longest power-of-two fraction of a *cycle*
 gyration; see :mod:`diskjet.core.timebins` for the bins and the integer time
 line).  A cycle runs from one moment when every particle is synchronised to
 the next; ``Simulation.step`` and every call of the ``evolve`` callback take
-whole cycles, so checkpoints, diagnostics and snapshots always see a
-synchronised state.
+whole cycles, so checkpoints and snapshots always see a synchronised state.
+A cycle may pause at evenly spaced ticks inside it (``step(dt, pauses,
+on_pause)``): ``Simulation.evolve`` runs one cycle across several diagnostics
+rows where the particles' steps allow, instead of ending every step at each
+row (a synchronisation costs the density and forces of every particle), and
+the rows see the state predicted to their time (:meth:`BlockSteps.predicted_state`),
+as the energy file of Phantom's individual time steps is written between its
+synchronisations.
 
 Within a cycle every particle follows its own kick-drift-kick leapfrog:
 ``v += a dt_i/2`` when its step starts, a drift with the rest, and
@@ -44,6 +50,7 @@ particles (limited) then give the next cycle, as the global step is chosen
 after a global step.  With one bin (``max_levels=1``) this is the global
 leapfrog.
 """
+import contextlib
 import math
 import time as wallclock
 
@@ -124,6 +131,7 @@ class BlockSteps(Integrator):
         self.levels = int(ts.max_levels)
         self.apart = int(ts.limiter_levels)
         self.top = 1 << (self.levels - 1)
+        self._pause_every = 0  # ticks between the pauses of the cycle in progress (0: none)
         self.tick = 0.0
         self.now = 0
         self.keys = None
@@ -308,6 +316,54 @@ class BlockSteps(Integrator):
         self._woken_end[woken] = -1
         return woken, ends
 
+    def _pause(self, on_pause):
+        """Call ``on_pause()`` inside the cycle, with every thread and the predicted state (timed apart)."""
+        self.heavy()
+        try:
+            with self.predicted_state():
+                on_pause()
+        finally:
+            self.light()
+
+    @contextlib.contextmanager
+    def predicted_state(self):
+        """Inside a cycle: the state's velocities (and internal energies) predicted to the current tick.
+
+        A particle between the ends of its step holds the velocity half kicked
+        at its start; ``v + a ((now - start) - (end - start)/2) tick`` is its
+        velocity now to first order in its step (the prediction its neighbours
+        read, :func:`diskjet.core.timebins.predict_particles`), and exact for a
+        particle whose step has just ended.  Inside the ``with`` block
+        ``state["velocity"]`` (and ``state["internal_energy"]``) hold the
+        predictions, in the arrays of the predicted values (which a substep
+        writes anew before it reads them), so nothing is allocated; nothing
+        may change the state there.
+        """
+        sim = self.sim
+        s = sim.state
+        clock = wallclock.perf_counter()
+        start, end = s["tick_start"], s["tick_end"]
+        lever = (self.now - start).astype(np.float64)
+        lever -= 0.5 * (end - start)
+        lever *= self.tick
+        swapped = [("velocity", "acceleration", "velocity_predicted")]
+        if sim.evolves_energy:
+            swapped.append(("internal_energy", "du_dt", "internal_energy_predicted"))
+        kept = {}
+        for name, rate, predicted in swapped:
+            values = s[name]
+            out = s[predicted] if predicted in s else np.empty_like(values)
+            np.multiply(s[rate], lever[:, None] if values.ndim == 2 else lever, out=out)
+            out += values
+            kept[name] = values
+            s[name] = out
+        del lever
+        sim.profile.lap("drift", clock)
+        try:
+            yield s
+        finally:
+            s.update(kept)
+
     def _plan_next(self, previous):
         """Length of the next cycle from the desired steps of every particle (all synchronised now)."""
         sim = self.sim
@@ -383,14 +439,27 @@ class BlockSteps(Integrator):
         sim.profile.lap("tree", clock)
 
     # --------------------------------------------------------------- cycle
-    def step(self, dt):
-        """One cycle of ``dt`` [code time]: every particle in block steps, ending synchronised."""
-        self.cycle(dt)
+    @property
+    def max_pauses(self):
+        """A cycle can pause at every tick inside it (see :meth:`step`)."""
+        return self.top - 1
 
-    def cycle(self, dt_top):
-        """Advance every particle by ``dt_top`` (code time) in block steps, ending synchronised."""
+    def step(self, dt, pauses=0, on_pause=None):
+        """One cycle of ``dt`` [code time]: every particle in block steps, ending synchronised.
+
+        ``pauses``: call ``on_pause()`` at each of the ``pauses`` evenly spaced
+        ticks inside the cycle (``pauses + 1`` a power of two up to the number
+        of ticks), with the state predicted there (:meth:`predicted_state`).
+        """
+        self.cycle(dt, pauses, on_pause)
+
+    def cycle(self, dt_top, pauses=0, on_pause=None):
+        """Advance every particle by ``dt_top`` (code time) in block steps, ending synchronised (see :meth:`step`)."""
         sim = self.sim
         s = sim.state
+        if pauses and ((pauses + 1) & pauses or pauses + 1 > self.top):
+            raise ValueError(f"a cycle pauses at 2^k - 1 evenly spaced ticks (at most {self.top - 1}), not {pauses}")
+        self._pause_every = self.top // (pauses + 1) if pauses else 0
         self.tick = dt_top / self.top  # exact: a power of two
         t0 = sim.time_code
         clock = wallclock.perf_counter()
@@ -411,8 +480,11 @@ class BlockSteps(Integrator):
         try:
             self.light()
             self._kick(everyone, +1)  # opening half kicks of every particle
+            every = self._pause_every
             while self.now < self.top:
                 self._substep(t0, dt_top)
+                if every and self.now % every == 0 and self.now < self.top:
+                    self._pause(on_pause)
         finally:
             self.heavy()  # the caller's threads again
         sim.set_time(t0 + dt_top)
@@ -431,6 +503,8 @@ class BlockSteps(Integrator):
         if body < np.inf:
             step = top >> core_timebins.bin_of(body, dt_top, self.levels)
             end = min(end, (now // step + 1) * step)
+        if self._pause_every:  # a substep ends at each pause
+            end = min(end, (now // self._pause_every + 1) * self._pause_every)
         dt_sub = (end - now) * tick
         sim.profile.lap("timesteps", clock)
         self.light()
