@@ -589,10 +589,9 @@ class Simulation:
             pauses.  At such a row :attr:`synchronised` is False and
             ``state["velocity"]`` (and ``state["internal_energy"]``) hold each
             particle's value predicted to the row's time, to first order in its
-            own step; ``on_row`` must not change the state.  The
-            cycles are those of a run without rows that ended a cycle at each
-            row only where the particles' steps are shorter than the rows'
-            spacing.
+            own step; ``on_row`` must not change the state.  Where the
+            particles' steps are shorter than the rows' spacing, the steps are
+            those of separate ``evolve`` calls to each row.
         on_row : callable, optional
             Called as ``on_row(sim)`` at each of ``rows`` (required with them).
         """
@@ -694,7 +693,8 @@ class Simulation:
 
     @property
     def synchronised(self):
-        """Whether every particle is at the Simulation's time (False only at a row inside a block-step cycle)."""
+        """Whether every particle is at the Simulation's time (False inside a step: a piece's hooks, a row of
+        :meth:`evolve` inside a block-step cycle)."""
         return not self._stepping
 
     def __repr__(self):
