@@ -58,7 +58,7 @@ def test_the_rows_state_is_the_synchronised_one_to_first_order():
     velocity, reference = velocity[mine], landed.state["velocity"][theirs]
     scale = np.sqrt(np.mean(np.sum(reference ** 2, axis=1)))
     error = np.sqrt(np.mean(np.sum((velocity - reference) ** 2, axis=1))) / scale
-    assert error < 1e-4, error  # measured 6.5e-6
+    assert error < 1e-4, error  # measured 6.5e-6; the half-kicked velocities, unpredicted, differ by 6.0e-4
 
 
 def test_rows_leave_the_state_as_it_was():
