@@ -26,7 +26,7 @@ import numpy as np
 
 from . import guards
 from .core import integrate as core_integrate
-from .core.tree import morton_order, sort_order
+from .core.tree import morton_order
 from .errors import SimulationError
 from .integrators import make_integrator
 from .io.checkpoint import read_checkpoint, restore, write_checkpoint
@@ -35,7 +35,7 @@ from .physics.base import ForceRequest, PhysicsPiece
 from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
 from .profiling import PassTimer
-from .state import State
+from .state import State, drop_rows, without_rows
 from .timestepping import TimeStepping
 from .units import UnitSystem
 
@@ -43,26 +43,7 @@ from .units import UnitSystem
 #: time of column by column, whose work array is a third of the size (N = 1e6 disks permute column by column).
 ROW_PERMUTATION_BYTES = 16 * 2**20
 
-#: :meth:`Simulation.remove_particles` copies the runs between the removed rows when there are at most this many
-FEW_ROWS = 64
-
 __all__ = ["Simulation", "SimulationError", "TimeStepping"]
-
-
-def _without_rows(values, removed):
-    """A new C-contiguous copy of ``values`` (N, ...) without the rows ``removed`` (sorted int64 indices)."""
-    if removed.size > FEW_ROWS:
-        return values.take(np.delete(np.arange(values.shape[0]), removed), axis=0)
-    # a sink accretes a few particles at a time: the runs between them are copied whole (a boolean mask of an
-    # (N, 3) array takes ten times as long)
-    out = np.empty((values.shape[0] - removed.size,) + values.shape[1:], dtype=values.dtype)
-    start = at = 0
-    for row in removed.tolist():
-        out[at:at + row - start] = values[start:row]
-        at += row - start
-        start = row + 1
-    out[at:] = values[start:]
-    return out
 
 
 class Simulation:
@@ -347,34 +328,39 @@ class Simulation:
 
         Pieces that take particles away (accretion onto a sink, escape) call
         this after doing their bookkeeping; ids of the others are unchanged.
-        The others keep their order, except in a state that :meth:`reorder`
-        has sorted (``sort_keys`` set): that comes back in the Morton order of
-        the current positions, as the next :meth:`reorder` would put it.
+        The others keep their order, in place: each array becomes a view of
+        its first rows (nothing is allocated).  A state that :meth:`reorder`
+        sorted keeps the last sort's keys of the survivors (``sort_keys``), and
+        ``tree`` the particles left (:meth:`Tree.drop_rows
+        <diskjet.core.tree.Tree.drop_rows>`; None where a leaf would be
+        left empty): block steps go on with that order and tree, or build a
+        tree on those keys, without sorting again.
         """
         remove = np.asarray(remove, dtype=bool)
         removed = np.flatnonzero(remove)
         if removed.size == 0:
             return
         s = self._state
-        if self.sort_keys is None or removed.size == self.n:
-            for name in list(s):
-                s[name] = _without_rows(s[name], removed)
+        m = self.n - removed.size
+        keys = self.sort_keys
+        for name in list(s):
+            values = s[name]
+            if values.size == 0:  # (N, 0): a column per sink, and no sink
+                s[name] = values[:m]
+            elif values.flags.c_contiguous and m > 0:
+                drop_rows(values, removed)
+                s[name] = values[:m]
+            else:
+                s[name] = without_rows(values, removed)
+        if keys is not None and keys.size == remove.size and m > 0:
+            drop_rows(keys, removed)
+            self.sort_keys = keys[:m]
         else:
-            # a state that its integrator keeps in Morton order is reordered after every removal: the survivors
-            # go straight into their new order, in place, instead of into new arrays that are permuted next (the
-            # survivors' positions first, which the sort reads; one index array of N rows more than a reorder holds)
             self.sort_keys = None
-            del removed
-            kept = np.flatnonzero(~remove)
-            self._take_rows(kept, names=("position",))
-            order, keys = sort_order(s["position"])
-            rows = kept[order]
-            del kept
-            self._take_rows(order, names=("position",))
-            del order
-            self._take_rows(rows, names=[name for name in s if name != "position"])
-            self.sort_keys = keys
+        tree = self.tree
         self._resized()
+        if tree is not None and m > 0 and tree.drop_rows(removed):
+            self.tree = tree  # its boxes still bound the particles left: no new topology at each accretion event
 
     def add_particles(self, position, velocity, mass, **arrays):
         """Append particles to the state (code units); return their new ids (int64).

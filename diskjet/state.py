@@ -19,6 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .core import integrate as core_integrate
+
+#: :func:`drop_rows` moves each run between the removed rows with one copy when there are at most this many, and
+#: row by row in a compiled loop when there are more
+FEW_ROWS = 64
+
 
 @dataclass(frozen=True)
 class ArraySpec:
@@ -142,3 +148,46 @@ class State(dict):
             what = f"{spec.kind}, {spec.owner}: {spec.holds}" if spec else "undeclared"
             lines.append(f"{name} {values.shape} {values.dtype}: {what}")
         return "\n".join(lines)
+
+
+def drop_rows(values, removed):
+    """Move the rows of the C-contiguous ``values`` (N, ...) that follow each of ``removed`` up, in place.
+
+    ``removed``: sorted int64 row indices, at least one.  The first
+    ``N - removed.size`` rows then hold the rows kept, in their order, bit for
+    bit (any dtype and units; nothing is allocated).  At most
+    :data:`FEW_ROWS` removed rows: one overlapping numpy copy per run between
+    them; more: the compiled loop :func:`diskjet.core.integrate.drop_rows`.
+    """
+    width = values.size // values.shape[0]
+    flat = values.reshape(-1)
+    if removed.size > FEW_ROWS and values.itemsize == 8:
+        core_integrate.drop_rows(flat.view(np.int64), removed, width)
+        return
+    # a sink accretes a few particles at a time: each run between them is one overlapping copy, a memmove that
+    # outruns any compiled row loop (docs/performance/phantom_disc.md, "Accretion events without a sort")
+    write = int(removed[0])
+    bounds = removed.tolist() + [values.shape[0]]
+    for row, stop in zip(bounds[:-1], bounds[1:]):
+        start = row + 1
+        flat[write * width:(write + stop - start) * width] = flat[start * width:stop * width]
+        write += stop - start
+
+
+def without_rows(values, removed):
+    """A new C-contiguous copy of ``values`` (N, ...) without the rows ``removed`` (sorted int64 indices).
+
+    For arrays that :func:`drop_rows` cannot move in place (not C-contiguous).
+    """
+    if removed.size > FEW_ROWS:
+        return values.take(np.delete(np.arange(values.shape[0]), removed), axis=0)
+    # a sink accretes a few particles at a time: the runs between them are copied whole (a boolean mask of an
+    # (N, 3) array takes ten times as long)
+    out = np.empty((values.shape[0] - removed.size,) + values.shape[1:], dtype=values.dtype)
+    start = at = 0
+    for row in removed.tolist():
+        out[at:at + row - start] = values[start:row]
+        at += row - start
+        start = row + 1
+    out[at:] = values[start:]
+    return out

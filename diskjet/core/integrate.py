@@ -182,6 +182,25 @@ def permute_scalar(values, order, scratch):
         values[i] = scratch[i]
 
 
+@njit(cache=True)
+def drop_rows(flat, removed, width):
+    """Move the rows that follow each removed row up over it, in place, in an array of ``width`` values a row.
+
+    ``flat``: the array's values, one after the other (a C-contiguous array's
+    ``reshape(-1)``); ``removed``: the removed rows, sorted, at least one.  The
+    first ``N - removed.size`` rows then hold the others in their order.
+    Callers pass any 8-byte array viewed as int64 (a bit copy), so one
+    compiled version serves every dtype.  Serial: the copies overlap.
+    """
+    n = flat.size // width
+    write = removed[0] * width
+    for r in range(removed.size):
+        stop = removed[r + 1] if r + 1 < removed.size else n
+        for j in range((removed[r] + 1) * width, stop * width):
+            flat[write] = flat[j]
+            write += 1
+
+
 @njit(parallel=True, cache=True)
 def predict_smoothing_length(h, div_v, dt):
     """``h *= exp(div_v dt / 3)`` (continuity equation): the Newton iteration then starts close to its root."""

@@ -161,6 +161,28 @@ def build_nodes(keys, leaf_size):
 
 
 @njit(cache=True)
+def drop_node_rows(start, count, nxt, removed):
+    """Take the sorted rows ``removed`` out of every node's particle range, in place.
+
+    The rows after each removed one move up by one (as
+    :meth:`diskjet.Simulation.remove_particles` moves them).  Returns False,
+    changing nothing, where a leaf would be left empty.
+    """
+    for node in range(start.size):
+        if nxt[node] == node + 1:
+            lo = np.searchsorted(removed, start[node])
+            hi = np.searchsorted(removed, start[node] + count[node])
+            if hi - lo == count[node]:
+                return False
+    for node in range(start.size):
+        lo = np.searchsorted(removed, start[node])
+        hi = np.searchsorted(removed, start[node] + count[node])
+        start[node] -= lo
+        count[node] -= hi - lo
+    return True
+
+
+@njit(cache=True)
 def node_radii(support_radius, start, count, nxt, rmax, leaf_flags):
     """The largest support radius of every node, bottom-up, into ``rmax`` (as :func:`node_bounds` gives it).
 
@@ -598,6 +620,16 @@ class Tree:
     def refit(self, pos, support_radius):
         """Recompute node boxes after particles moved, keeping the topology (code units)."""
         self.lower, self.upper, self.rmax = node_bounds(pos, support_radius, self.start, self.count, self.next)
+
+    def drop_rows(self, removed):
+        """Take the particles of the sorted rows ``removed`` (int64) out, keeping the topology and the boxes.
+
+        For a state whose rows after each removed one moved up by one: the
+        boxes and largest radii still bound the particles left, as they did
+        before.  Returns False, changing nothing, where a leaf would be left
+        empty (build a new tree then).
+        """
+        return drop_node_rows(self.start, self.count, self.next, removed)
 
     def update_radii(self, support_radius, leaf_flags=None):
         """Recompute the nodes' largest support radii in place after ``h`` changed and no particle moved.

@@ -134,7 +134,6 @@ class BlockSteps(Integrator):
         self._pause_every = 0  # ticks between the pauses of the cycle in progress (0: none)
         self.tick = 0.0
         self.now = 0
-        self.keys = None
         self.updates = 0
         self.woken = 0
         self.clipped = 0
@@ -419,21 +418,28 @@ class BlockSteps(Integrator):
         if n == 0:  # every particle accreted or escaped: the sinks coast
             return
         clock = wallclock.perf_counter()
-        # periodic boxes: a particle that wraps round would stretch its leaf across the box, so no refits
-        rebuild = (self._rebuild or self.updates >= REBUILD_FRACTION * n or self.keys is None
-                   or self.keys.size != n or self._periodic)
+        # periodic boxes: a particle that wraps round would stretch its leaf across the box, so no refits.
+        # Particles taken away keep the others in the last sort's order, with its keys (Simulation.remove_particles)
+        keys = sim.sort_keys
+        rebuild = (self._rebuild or self.updates >= REBUILD_FRACTION * n or keys is None or keys.size != n
+                   or self._periodic)
         if sim.hydro is not None:
             support = sim.hydro.support
             core_integrate.support_radius(s["smoothing_length"], support, s["support_radius"])
-            if rebuild or sim.tree is None:
-                self.keys = sim.tree = None  # the last order and tree go before the new ones are made
-                self.keys = sim.reorder()
-                sim.tree = Tree(s["position"], s["support_radius"], sim.period, keys=self.keys)
+            if rebuild:
+                sim.tree = None  # the last tree goes before the new order and tree are made
+                keys = sim.reorder()
+                sim.tree = Tree(s["position"], s["support_radius"], sim.period, keys=keys)
                 self.updates = 0
+            elif sim.tree is None:
+                # particles were taken away and a leaf emptied: a new topology on the survivors' last sort, boxes
+                # of their current positions (as good as a refit; sorting again moved every array at every
+                # accretion event)
+                sim.tree = Tree(s["position"], s["support_radius"], sim.period, keys=keys)
             else:
                 sim.tree.refit(s["position"], s["support_radius"])
         elif rebuild and any(piece.needs_morton_order(sim) for piece in sim.pieces):
-            self.keys = sim.reorder()  # self-gravity builds its tree on this order (see SelfGravity.accelerate)
+            sim.reorder()  # self-gravity builds its tree on this order (see SelfGravity.accelerate)
             self.updates = 0
         self._rebuild = False
         sim.profile.lap("tree", clock)

@@ -387,9 +387,10 @@ class CentralMass(PhysicsPiece):
                                              self._mass, self._racc, self._G, self._target)
         if found == 0:
             return
-        target = self._target
-        for k in np.unique(target[target >= 0]):
-            chosen = target == k
+        accreted = np.flatnonzero(self._target >= 0)  # a few rows: the sums below run on them, not on N
+        target = self._target[accreted]
+        for k in np.unique(target):
+            chosen = accreted[target == k]
             m = s["mass"][chosen]
             x = s["position"][chosen]
             v = s["velocity"][chosen]
@@ -411,10 +412,10 @@ class CentralMass(PhysicsPiece):
                 self._spin[k] += (m[:, None] * np.cross(x - self._pos[k], v - self._vel[k])).sum(axis=0)
             self._mass[k] = m1
             self._accreted_mass[k] += dm
-            self._accreted_number[k] += int(chosen.sum())
+            self._accreted_number[k] += chosen.size
             self._accreted_momentum[k] += dp
             self._accreted_angular_momentum[k] += dl
-        sim.remove_particles(target >= 0)
+        sim.remove_particles(self._target >= 0)
 
     def timestep(self, sim):
         """Fraction of the shortest orbital period about the sinks, and the softened sinks' force criterion."""
