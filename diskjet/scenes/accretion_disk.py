@@ -219,7 +219,7 @@ def disk_setup(values, units):
     n_infall = int(round(code.infall_fraction * n))
     disk = disk_particles(n - n_infall, r_in, r_out, m_disk, p, q, h0, r0, gm, G=G, seed=code.seed,
                           taper=code.edge_taper, self_gravity=code.self_gravity)
-    pos, vel, mass = disk["position"], disk["velocity"], disk["mass"]
+    pos, vel, mass, density = disk["position"], disk["velocity"], disk["mass"], disk["density"]
     if n_infall:
         r_fall = code.infall_outer_radius
         if not r_fall > r_out:
@@ -232,7 +232,8 @@ def disk_setup(values, units):
         pos = np.vstack([pos, ring["position"]])
         vel = np.vstack([vel, code.infall_rotation * ring["velocity"]])
         mass = np.concatenate([mass, ring["mass"]])
-    return pos, vel, mass, disk["sound_speed_r0"]
+        density = np.concatenate([density, ring["density"]])
+    return pos, vel, mass, disk["sound_speed_r0"], density
 
 
 @register("accretion_disk", "gas disk around a central mass with a field anchored in it: a collimated bipolar jet",
@@ -253,7 +254,7 @@ def build_accretion_disk(values, units, timestepping=None):
         values = {**values, "star_mass": dump.star_mass, "accretion_radius": dump.accretion_radius}
         mass = dump.particles.mass
     else:
-        pos, vel, mass, c0 = disk_setup(values, units)
+        pos, vel, mass, c0, density = disk_setup(values, units)
     L, V, M = units.unit("length"), units.unit("velocity"), units.unit("mass")
     values = model_values(values)
     check_star_velocity(values)
@@ -287,24 +288,31 @@ def build_accretion_disk(values, units, timestepping=None):
                 * units.unit("specific_energy")
         if moving:
             vel = vel + boost
+        hydro = Hydro(eos=eos, viscosity=viscosity)
+        # the first guess of h from the profile's density: the first density pass starts next to its root
+        # instead of at a leaf's mean density, which a thin disk's leaves underestimate
+        smoothing = (u.Quantity(hydro.h_fact * np.cbrt(mass / density), L, copy=False)
+                     if np.all(density > 0.0) else None)  # None: the leaves' estimate
+        del density
         # Quantities on the arrays themselves (no copies): Particles copies them once, and they are freed before
         # the Simulation allocates its state
         particles = Particles(position=u.Quantity(pos, L, copy=False), velocity=u.Quantity(vel, V, copy=False),
                               mass=u.Quantity(mass, M, copy=False), charge_to_mass=charge,
-                              internal_energy=energy, units=units)
+                              smoothing_length=smoothing, internal_energy=energy,
+                              units=units)
         central_mass = CentralMass(mass=values["star_mass"], accretion_radius=values["accretion_radius"],
                                    velocity=values["star_velocity"] if moving else None)
-        del pos, vel, mass, gas_position
+        del pos, vel, mass, gas_position, smoothing
     else:
         if values["cooling_beta"] > 0:
             raise ValueError(f"accretion_disk.cooling_beta ({values['cooling_beta']}) starts the scene's own disk on "
                              f"its isothermal profile; with initial_conditions the dump's EOS is kept: set "
                              f"cooling_beta = 0")
         particles, eos, central_mass = dump.gas(charge_to_mass=charge, units=units), dump.eos, dump.central_mass
+        hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact)
     supply = disk_supply(values, units, supplied_mass,
                          gamma=values["adiabatic_index"] if values["cooling_beta"] > 0 else None)
     ionisation = inflow_ionisation(values, units)
-    hydro = Hydro(eos=eos, viscosity=viscosity, h_fact=dump.h_fact if dump is not None else None)
     # handed over as the only reference, so that the Simulation frees them as soon as it has copied them
     handover = [particles]
     del particles

@@ -158,7 +158,8 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
     -------
     dict
         ``position`` (n, 3), ``velocity`` (n, 3), ``mass`` (n,), ``sound_speed_r0``
-        (c_s at r0), ``scale_height`` (H of each particle) in code units.
+        (c_s at r0), ``scale_height`` (H of each particle) and ``density`` (the
+        profile's gas density at each particle) in code units.
     """
     placed = DiskPlacement(r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central, G=G,
                            self_gravity=self_gravity, taper=taper).place(halton(n, seed))
@@ -168,6 +169,7 @@ def disk_particles(n, r_in, r_out, disk_mass, p, q, aspect_ratio, r0, gm_central
         "mass": np.full(n, disk_mass / n),
         "sound_speed_r0": placed["sound_speed_r0"],
         "scale_height": placed["scale_height"],
+        "density": placed["density"],
     }
 
 
@@ -190,6 +192,7 @@ class DiskPlacement:
             grid, shape, slope_grid = _tapered_profile(r_in, r_out, p, q, aspect_ratio, r0, taper)
             dm = 2.0 * math.pi * grid * shape
             cdf = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
+            self._sigma_grid = disk_mass * shape / cdf[-1]
             cdf /= cdf[-1]
             self._grid, self._slope_grid, self._cdf = grid, slope_grid, cdf
 
@@ -199,14 +202,41 @@ class DiskPlacement:
         r_max = self._grid[-1] if self.taper > 0.0 else self.r_out
         return r_max, _Z_MAX * self.aspect_ratio * self.r0 * (r_max / self.r0) ** (1.5 - self.q)
 
+    def surface_density(self, radius):
+        """Sigma at cylindrical ``radius`` [code length] (code mass per code area): the profile the gas follows.
+
+        Zero outside the radii where gas is placed (a power law's edges take
+        its edge values within round-off of them, where sampled radii fall).
+        """
+        radius = np.asarray(radius, dtype=np.float64)
+        if self.taper > 0.0:
+            return np.interp(radius, self._grid, self._sigma_grid, left=0.0, right=0.0)
+        p, r_in, r_out = self.p, self.r_in, self.r_out
+        if abs(p - 2.0) < 1e-12:
+            norm = 2.0 * math.pi * math.log(r_out / r_in)
+        else:
+            norm = 2.0 * math.pi * (r_out ** (2.0 - p) - r_in ** (2.0 - p)) / (2.0 - p)
+        inside = (radius >= r_in * (1.0 - 1e-12)) & (radius <= r_out * (1.0 + 1e-12))
+        return np.where(inside, self.disk_mass * np.clip(radius, r_in, r_out) ** -p / norm, 0.0)
+
+    def density(self, radius, z, height):
+        """Gas density of the profile [code density]: ``Sigma / (sqrt(2 pi) H) exp(-z^2 / 2 H^2)``.
+
+        ``radius``, ``z``, ``height`` in code lengths (``height``: the scale
+        height at ``radius``, as :meth:`place` returns it).
+        """
+        return (self.surface_density(radius) / (math.sqrt(2.0 * math.pi) * height)
+                * np.exp(-0.5 * (z / height) ** 2))
+
     def place(self, u):
         """Positions, velocities and scale heights of the gas at points ``u`` (k, 3) of the unit cube.
 
         Returns
         -------
         dict
-            ``position`` (k, 3), ``velocity`` (k, 3), ``scale_height`` (k,), ``radius`` (k,)
-            and ``sound_speed_r0`` (c_s at r0), code units.
+            ``position`` (k, 3), ``velocity`` (k, 3), ``scale_height`` (k,), ``radius`` (k,),
+            ``density`` (k,: the profile's, :meth:`density`) and ``sound_speed_r0`` (c_s at r0),
+            code units.
         """
         n = u.shape[0]
         p, q, r0, gm_central = self.p, self.q, self.r0, self.gm_central
@@ -233,4 +263,4 @@ class DiskPlacement:
         v_phi = np.sqrt(np.maximum(gravity + c_s ** 2 * dlnp, 0.0))
         velocity = np.column_stack([-v_phi * np.sin(phi), v_phi * np.cos(phi), np.zeros(n)])
         return {"position": position, "velocity": velocity, "scale_height": height, "radius": radius,
-                "sound_speed_r0": c0}
+                "density": self.density(radius, z, height), "sound_speed_r0": c0}
