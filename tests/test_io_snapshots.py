@@ -134,7 +134,10 @@ def test_file_compression_and_chunking(tmp_path):
         for name, spec in VARIABLES.items():
             var = nc.variables[name]
             filters = var.filters()
-            assert filters["zlib"] and filters["complevel"] == 1
+            if spec["kind"] == VECTOR:  # stored as they are
+                assert not filters["zlib"]
+            else:
+                assert filters["zlib"] and filters["complevel"] == 1 and filters["shuffle"]
             expected = [1, N, 3] if spec["kind"] == VECTOR else [1, N]
             assert var.chunking() == expected
 

@@ -20,8 +20,10 @@ int64 (``"i8"``). Each has ``units`` (an astropy-parsable string)
 and ``long_name`` (and ``coordinates = "time"``, so that xarray shows
 ``time`` as a coordinate along ``snapshot``). Float variables use ``_FillValue = NaN``, integer variables
 ``_FillValue = -1``; a particle absent from a snapshot (e.g. accreted) keeps
-fill values in its column. Data variables are zlib-compressed (level 1) and
-chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
+fill values in its column. SCALAR variables are zlib-compressed (level 1,
+with the byte shuffle); VECTOR variables are stored as they are (their float
+mantissas compress by a sixth at thirty times the cost of writing them).  Every
+variable is chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
 
 Writing
 -------
@@ -94,7 +96,9 @@ def _small_chunk_caches(ds):
         var.set_var_chunk_cache(size=CHUNK_CACHE_BYTES, nelems=61, preemption=1.0)
 _SPEC_KEYS = frozenset({"kind", "units", "long_name", "dtype"})
 
-_COMPRESSION = dict(zlib=True, complevel=1, shuffle=True)
+#: the filters of each kind of variable: a snapshot of 1e6 particles took 0.83 s with zlib on every variable (33 MB;
+#: 55 MB unpacked), 0.5 s of it for position and velocity, which it made 17% smaller
+_COMPRESSION = {SCALAR: dict(zlib=True, complevel=1, shuffle=True), VECTOR: dict(zlib=False)}
 
 # Default netCDF fill value of a float64 variable without its own _FillValue
 # (the time coordinate); a trailing snapshot whose time still holds it was
@@ -313,7 +317,7 @@ class SnapshotWriter:
                 dims,
                 fill_value=_FILL_VALUES[spec["dtype"]],
                 chunksizes=chunks,
-                **_COMPRESSION,
+                **_COMPRESSION[spec["kind"]],
             )
             # CF auxiliary coordinate: makes ``time`` a coordinate in xarray
             var.setncatts(
