@@ -20,10 +20,8 @@ int64 (``"i8"``). Each has ``units`` (an astropy-parsable string)
 and ``long_name`` (and ``coordinates = "time"``, so that xarray shows
 ``time`` as a coordinate along ``snapshot``). Float variables use ``_FillValue = NaN``, integer variables
 ``_FillValue = -1``; a particle absent from a snapshot (e.g. accreted) keeps
-fill values in its column. SCALAR variables are zlib-compressed (level 1,
-with the byte shuffle); VECTOR variables are stored as they are (their float
-mantissas compress by a sixth at thirty times the cost of writing them).  Every
-variable is chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
+fill values in its column. SCALAR variables are zlib-compressed (level 1), VECTOR
+ones stored as they are; all are chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
 
 Writing
 -------
@@ -96,8 +94,7 @@ def _small_chunk_caches(ds):
         var.set_var_chunk_cache(size=CHUNK_CACHE_BYTES, nelems=61, preemption=1.0)
 _SPEC_KEYS = frozenset({"kind", "units", "long_name", "dtype"})
 
-#: the filters of each kind of variable: a snapshot of 1e6 particles took 0.83 s with zlib on every variable (33 MB;
-#: 55 MB unpacked), 0.5 s of it for position and velocity, which it made 17% smaller
+#: filters of each kind: zlib shrank position and velocity by a sixth at thirty times the cost of writing them
 _COMPRESSION = {SCALAR: dict(zlib=True, complevel=1, shuffle=True), VECTOR: dict(zlib=False)}
 
 # Default netCDF fill value of a float64 variable without its own _FillValue
