@@ -35,7 +35,7 @@ from .physics.base import ForceRequest, PhysicsPiece
 from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
 from .profiling import PassTimer
-from .state import State, drop_rows, without_rows
+from .state import State, drop_rows
 from .timestepping import TimeStepping
 from .units import UnitSystem
 
@@ -345,13 +345,11 @@ class Simulation:
         keys = self.sort_keys
         for name in list(s):
             values = s[name]
-            if values.size == 0:  # (N, 0): a column per sink, and no sink
-                s[name] = values[:m]
-            elif values.flags.c_contiguous and m > 0:
+            if values.size and m > 0:  # not (N, 0), a column per sink with no sink, and not every row removed
+                if not values.flags.c_contiguous:
+                    values = np.ascontiguousarray(values)
                 drop_rows(values, removed)
-                s[name] = values[:m]
-            else:
-                s[name] = without_rows(values, removed)
+            s[name] = values[:m]
         if keys is not None and keys.size == remove.size and m > 0:
             drop_rows(keys, removed)
             self.sort_keys = keys[:m]

@@ -172,22 +172,3 @@ def drop_rows(values, removed):
         start = row + 1
         flat[write * width:(write + stop - start) * width] = flat[start * width:stop * width]
         write += stop - start
-
-
-def without_rows(values, removed):
-    """A new C-contiguous copy of ``values`` (N, ...) without the rows ``removed`` (sorted int64 indices).
-
-    For arrays that :func:`drop_rows` cannot move in place (not C-contiguous).
-    """
-    if removed.size > FEW_ROWS:
-        return values.take(np.delete(np.arange(values.shape[0]), removed), axis=0)
-    # a sink accretes a few particles at a time: the runs between them are copied whole (a boolean mask of an
-    # (N, 3) array takes ten times as long)
-    out = np.empty((values.shape[0] - removed.size,) + values.shape[1:], dtype=values.dtype)
-    start = at = 0
-    for row in removed.tolist():
-        out[at:at + row - start] = values[start:row]
-        at += row - start
-        start = row + 1
-    out[at:] = values[start:]
-    return out
