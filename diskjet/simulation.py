@@ -295,23 +295,17 @@ class Simulation:
         self.sort_keys = keys
         return keys
 
-    def _take_rows(self, rows, names=None):
-        """``values = values[rows]`` for the state arrays ``names`` (None: every one), in place.
-
-        ``rows``: int64, at most as many as the arrays' rows.  With fewer, the
-        arrays become views of their first ``rows.size`` rows: no new array is
-        allocated.
-        """
-        s = self._state
+    def _take_rows(self, rows):
+        """``values = values[rows]`` for every state array, in place (``rows``: a permutation, int64)."""
         m = rows.size
-        chosen = {name: s[name] for name in (s if names is None else names)}
+        arrays = list(self._state.values())
         # one work array for every permutation, freed when they are done (the tree built next needs the room), read
         # as float64 or int64: the rows of the widest array while that is small, else m values, a column at a time
-        width = max((values.shape[1] for values in chosen.values() if values.ndim == 2), default=1)
+        width = max((values.shape[1] for values in arrays if values.ndim == 2), default=1)
         by_rows = 8 * width * m <= ROW_PERMUTATION_BYTES
         scratch = np.empty(m * width if by_rows else m)
         line = scratch[:m]
-        for name, values in chosen.items():
+        for values in arrays:
             if values.ndim == 2 and by_rows:  # (N, 3), or one column triple per sink (block steps)
                 core_integrate.permute_rows(values, rows, scratch[:m * values.shape[1]].reshape(m, values.shape[1]))
             elif values.ndim == 2:
@@ -320,8 +314,6 @@ class Simulation:
                 core_integrate.permute_scalar(values, rows, line.view(np.int64))
             else:
                 core_integrate.permute_scalar(values, rows, line)
-            if values.shape[0] != m:
-                s[name] = values[:m]
 
     def remove_particles(self, remove):
         """Drop the particles where the boolean (N,) mask ``remove`` is True from every state array.

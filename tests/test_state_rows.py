@@ -13,8 +13,8 @@ import pytest
 import diskjet
 import diskjet.simulation
 from diskjet.core import integrate as core_integrate
-from diskjet.physics.base import PhysicsPiece
 from diskjet.core.tree import Tree, morton_order, sort_order
+from diskjet.physics.base import PhysicsPiece
 from diskjet.scenes import load_scene
 
 from helpers import gas
