@@ -165,7 +165,8 @@ def test_short_steps_are_solved_as_kepler_increments_solves_them():
     # second_iteration_increments) and the rest with kepler_increments; each must give what kepler_increments gives
     # for each body, to the bit.  A disc's near-circular orbits at steps of 1e-4 to 1e-2 of their period take the
     # short paths; unbound orbits, long and backward steps and a body at the centre do not
-    from diskjet.core.kepler import BLOCK, kepler_increments, second_iteration_increments, short_step_increments
+    from diskjet.core.kepler import (BLOCK, SECOND_TRY, kepler_increments, second_iteration_increments,
+                                     short_step_increments)
 
     n = 3 * BLOCK + 17  # several blocks and a partial one
     radius = RNG.uniform(1.0, 150.0, n)
@@ -185,20 +186,29 @@ def test_short_steps_are_solved_as_kepler_increments_solves_them():
         expected = np.array([kepler_increments(*pos[i], *vel[i], 1.0, dt) for i in range(n)])
         assert np.array_equal(drifted_pos, pos + expected[:, :3])
         assert np.array_equal(drifted_vel, vel + expected[:, 3:])
-    # the short path is taken where it should be, and what it finds is kepler_increments' answer
+    # the short path is taken where it should be, and what it finds is kepler_increments' answer: the disc's
+    # near-circular orbits at a step of 0.03 (at most 0.03 of their radian) in one Halley step; three eccentric
+    # orbits (e = 0.6, pericentre at 1, away from it), where the third-order guess misses by more, in two
+    block, block_v = disc[:BLOCK].copy(), disc_v[:BLOCK].copy()
+    e, anomaly = 0.6, np.array([-1.2, 0.9, 0.3])
+    radius = (1.0 + e) / (1.0 + e * np.cos(anomaly))
+    block[:3] = np.stack([radius * np.cos(anomaly), radius * np.sin(anomaly), 0.0 * anomaly], axis=1)
+    block_v[:3] = np.stack([-np.sin(anomaly), e + np.cos(anomaly), 0.0 * anomaly], axis=1) / math.sqrt(1.0 + e)
+    dt = 0.03
     work = np.empty((14, BLOCK))
-    work[0:3] = disc[:BLOCK].T
-    work[3:6] = disc_v[:BLOCK].T
+    work[0:3] = block.T
+    work[3:6] = block_v.T
     work[6] = 1.0
-    short_step_increments(work, 0.05, BLOCK)
+    short_step_increments(work, dt, BLOCK)
     found = np.flatnonzero(work[13] == 1.0)
-    assert 0.9 * BLOCK < found.size < BLOCK  # all but the innermost (there 0.05 of an orbit's radian takes two steps)
-    expected = np.array([kepler_increments(*disc[i], *disc_v[i], 1.0, 0.05) for i in range(BLOCK)])
+    assert found.size == BLOCK - 3 and found[0] == 3  # all but the eccentric ones
+    assert np.all(work[13, :3] == SECOND_TRY)  # marked for a second step
+    expected = np.array([kepler_increments(*block[i], *block_v[i], 1.0, dt) for i in range(BLOCK)])
     assert np.array_equal(work[7:13, found].T, expected[found])
     before = work[7:14].copy()
-    second_iteration_increments(work, 0.05, BLOCK)
+    second_iteration_increments(work, dt, BLOCK)
     assert np.array_equal(work[7:14, found], before[:, found])  # the columns solved already are left alone
-    assert np.all(work[13] == 1.0)  # and the second iteration solves the innermost
+    assert np.all(work[13] == 1.0)  # and the second iteration solves the eccentric ones
     assert np.array_equal(work[7:13].T, expected)
     work[0:3] = mixed[:BLOCK].T
     work[3:6] = mixed_v[:BLOCK].T
@@ -229,16 +239,17 @@ def test_moving_centre_kepler_step_is_each_bodys_kepler_increments(dt):
     got_pos, got_vel, partial = pos.copy(), vel.copy(), np.zeros((1, 9))
     _kepler_heliocentric(got_pos, got_vel, mass, centre, v_cm, jump, m_c, G, dt, True, partial)
     half = 0.5 * dt
-    own = mass / m_c
+    own = mass * (1.0 / m_c)
     u = vel - v_cm
     q = pos - centre + half * (jump - own[:, None] * u)
     scale = 1.0 + own
     w = u * scale[:, None]
+    inv_scale = 1.0 / scale
     sums = np.zeros(9)
     for i in range(n):
         increments = kepler_increments(*q[i], *w[i], G * m_c * scale[i], dt)
         new_q = q[i] + np.array(increments[:3])
-        new_u = (w[i] + np.array(increments[3:])) / scale[i]
+        new_u = (w[i] + np.array(increments[3:])) * inv_scale[i]
         assert np.array_equal(got_pos[i], new_q) and np.array_equal(got_vel[i], new_u), i
         for k in range(3):
             sums[k] += mass[i] * new_u[k]

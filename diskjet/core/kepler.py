@@ -27,15 +27,17 @@ short step loses no digits to cancellation.
 Short steps
 -----------
 At most substeps most of a disc's particles drift a tiny fraction of their
-orbit, and the Taylor guess of ``X`` is so close that the first Halley step
-meets the tolerance.  The drifts copy the bodies into plain columns of
+orbit, and the Taylor guess of ``X`` (to third order in the step) is so close
+that the first Halley step meets the tolerance: on a near-circular orbit up to
+a tenth of its radian.  The drifts copy the bodies into plain columns of
 :data:`BLOCK` rows, and :func:`short_step_increments` follows that path for
 all of them with no branch, so that the compiler runs its loop on the vector
 units, and :func:`second_iteration_increments` the path of those whose second
-Halley step converges (steps up to about a tenth of an orbit's radian); the
-bodies they do not solve go to :func:`kepler_increments`.  All
-make the same operations in the same order: the results are the same to the
-bit whichever solves a body.
+Halley step converges (the longer steps of eccentric orbits); the bodies they
+do not solve go to :func:`kepler_increments`.  All make the same operations in
+the same order: the results are the same to the bit whichever solves a body.
+Divisions, which bound the vector loops' speed, are few: one for ``1/r0``, one
+for the period's anomaly, one per Halley step and one for ``1/r``.
 
 A central mass that moves
 -------------------------
@@ -75,6 +77,8 @@ CHUNKS = 64
 #: below this many rows the passes run in one chunk (starting threads costs more)
 SERIAL_BELOW = 2048
 
+
+_SIXTH = 1.0 / 6.0
 
 #: coefficients 1/(2k + 2)! and 1/(2k + 3)! of the series of c2 and c3 (k = 0 ... 9; the next term is below 1e-19)
 _C2 = np.array([1.0 / math.factorial(2 * k + 2) for k in range(10)])
@@ -136,19 +140,20 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
     r0 = math.sqrt(x * x + y * y + z * z)
     if r0 == 0.0 or mu <= 0.0 or dt == 0.0:
         return vx * dt, vy * dt, vz * dt, 0.0, 0.0, 0.0
+    inv_r0 = 1.0 / r0
     v2 = vx * vx + vy * vy + vz * vz
     eta0 = x * vx + y * vy + z * vz
-    beta = 2.0 * mu / r0 - v2
+    beta = 2.0 * mu * inv_r0 - v2
     zeta0 = mu - beta * r0
     t = dt
-    guess = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)  # the Taylor series of X(t)
+    guess = taylor_anomaly(t, inv_r0, eta0, zeta0)
     # a bracket [lo, hi] of X with F(lo) <= 0 <= F(hi); F is increasing (F' = r > 0)
     if beta > 0.0:
-        period = 2.0 * math.pi * mu / (beta * math.sqrt(beta))
-        if abs(t) >= period:
+        x_period = 2.0 * math.pi / math.sqrt(beta)
+        if abs(t) * beta >= mu * x_period:  # a step of a period or more (the period is mu x_period / beta)
+            period = mu * x_period / beta
             t = t - period * math.trunc(t / period)  # whole periods are the identity
             guess = t * beta / mu  # the mean motion
-        x_period = 2.0 * math.pi / math.sqrt(beta)
         lo, hi = (0.0, x_period) if t >= 0.0 else (-x_period, 0.0)
     else:
         # unbound: X grows like log(t) once the body recedes, so the bracket starts below exp overflow and doubles
@@ -187,8 +192,7 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
             hi = X
         fp = r0 + eta0 * g1 + zeta0 * g2
         fpp = eta0 * g0 + zeta0 * g1
-        step = f / fp
-        step = f / (fp - 0.5 * step * fpp)  # Halley
+        step = halley(f, fp, fpp)
         new = X - step
         if lo <= new <= hi and abs(step) <= 0.5 * last:
             if abs(step) <= 1e-7 * abs(new):
@@ -208,24 +212,45 @@ def kepler_increments(x, y, z, vx, vy, vz, mu, dt):
         c0, c1, c2, c3 = stumpff(beta * X * X)
         g1 = X * c1
         g2 = X * X * c2
-    return f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2)
+    return f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, inv_r0, eta0, zeta0, g1, g2)
+
+
+@njit(inline="always", cache=True)
+def taylor_anomaly(t, inv_r0, eta0, zeta0):
+    """The universal anomaly ``X`` of a step ``t`` [code time] from its Taylor series to third order in ``t``.
+
+    ``X = t/r0 - eta0 t^2/(2 r0^3) + (eta0^2/(2 r0^5) - zeta0/(6 r0^4)) t^3``,
+    the inverse of ``t = r0 X + eta0 X^2/2 + zeta0 X^3/6 + O(X^4)`` (``inv_r0
+    = 1/r0`` [1/code length], ``eta0``, ``zeta0`` as in the module's
+    docstring): the first Halley step from it meets the tolerance for steps
+    of up to a few thousandths of an orbit's radian.
+    """
+    a = t * inv_r0
+    return a * (1.0 + a * inv_r0 * (-0.5 * eta0 + a * (0.5 * eta0 * eta0 * inv_r0 - _SIXTH * zeta0)))
+
+
+@njit(inline="always", cache=True)
+def halley(f, fp, fpp):
+    """Halley's step ``f / (f' - f f''/(2 f'))`` of a root of ``F`` with ``F = f, F' = fp, F'' = fpp`` (one division)."""
+    return f * fp / (fp * fp - 0.5 * f * fpp)
 
 
 @njit(error_model="numpy", cache=True)
-def f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2):
+def f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, inv_r0, eta0, zeta0, g1, g2):
     """The increments of position and velocity from Gauss's f and g functions at the universal anomaly's ``G1, G2``.
 
     ``x .. vz`` the position [code length] and velocity [code velocity]
     relative to the centre, ``mu`` [code length^3 / code time^2], ``r0 =
-    |r|``, ``eta0 = r . v``, ``zeta0 = mu - beta r0`` of the start; ``g1``,
-    ``g2`` the functions ``G1, G2`` of the solved ``X`` (see the module's
-    docstring).
+    |r|``, ``inv_r0 = 1/r0``, ``eta0 = r . v``, ``zeta0 = mu - beta r0`` of
+    the start; ``g1``, ``g2`` the functions ``G1, G2`` of the solved ``X``
+    (see the module's docstring).
     """
     r = r0 + eta0 * g1 + zeta0 * g2
-    f_m1 = -mu * g2 / r0
+    inv_r = 1.0 / r
+    f_m1 = -mu * g2 * inv_r0
     g = r0 * g1 + eta0 * g2
-    fdot = -mu * g1 / (r0 * r)
-    gdot_m1 = -mu * g2 / r
+    fdot = -mu * g1 * inv_r0 * inv_r
+    gdot_m1 = -mu * g2 * inv_r
     return (f_m1 * x + g * vx, f_m1 * y + g * vy, f_m1 * z + g * vz,
             fdot * x + gdot_m1 * vx, fdot * y + gdot_m1 * vy, fdot * z + gdot_m1 * vz)
 
@@ -239,8 +264,11 @@ BLOCK = 64
 #: (long steps: the same results, without the short path's cost; a chunk's rows are neighbours in the tree order)
 SKIP_AFTER_MISS = 8
 
+#: the mark (row 13 of a block) of a column whose first Halley step missed the tolerance inside the bracket
+SECOND_TRY = 0.5
+
 # rows of a block's work array: the inputs (position, velocity, mu), the increments and whether each was found; the
-# moving centre's drift adds each body's mass and its velocity's scale (see _to_heliocentric)
+# moving centre's drift adds each body's mass and the inverse of its velocity's scale (see _load_heliocentric)
 _X, _Y, _Z, _VX, _VY, _VZ, _MU = range(7)
 _DX, _DVX, _SOLVED = 7, 10, 13
 _MASS, _SCALE = 14, 15
@@ -253,8 +281,8 @@ _C3_0, _C3_1, _C3_2, _C3_3, _C3_4 = (float(c) for c in _C3[:5])
 
 @njit(error_model="numpy", cache=True)
 def _short_orbit(work, k, dt):
-    # column k's orbit as kepler_increments begins it: (its position, velocity and mu, r0, eta0, zeta0, beta, the
-    # Taylor guess of X, the X of a period, whether kepler_increments would start its iterations from the guess: a
+    # column k's orbit as kepler_increments begins it: (its position, velocity and mu, r0, 1/r0, eta0, zeta0, beta,
+    # the Taylor guess of X, the X of a period, whether kepler_increments would start its iterations from the guess: a
     # bound orbit, no straight line, no whole periods to drop, the guess inside the bracket [0, X of a period])
     x = work[_X, k]
     y = work[_Y, k]
@@ -264,17 +292,16 @@ def _short_orbit(work, k, dt):
     vz = work[_VZ, k]
     mu = work[_MU, k]
     r0 = math.sqrt(x * x + y * y + z * z)
+    inv_r0 = 1.0 / r0
     v2 = vx * vx + vy * vy + vz * vz
     eta0 = x * vx + y * vy + z * vz
-    beta = 2.0 * mu / r0 - v2
+    beta = 2.0 * mu * inv_r0 - v2
     zeta0 = mu - beta * r0
     t = dt
-    X = t / r0 - 0.5 * eta0 * t * t / (r0 * r0 * r0)
-    root = math.sqrt(beta)
-    period = 2.0 * math.pi * mu / (beta * root)
-    x_period = 2.0 * math.pi / root
-    starts = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) < period) & (0.0 < X) & (X < x_period)
-    return (x, y, z, vx, vy, vz, mu), r0, eta0, zeta0, beta, X, x_period, starts
+    X = taylor_anomaly(t, inv_r0, eta0, zeta0)
+    x_period = 2.0 * math.pi / math.sqrt(beta)
+    starts = (r0 > 0.0) & (mu > 0.0) & (beta > 0.0) & (abs(t) * beta < mu * x_period) & (0.0 < X) & (X < x_period)
+    return (x, y, z, vx, vy, vz, mu), r0, inv_r0, eta0, zeta0, beta, X, x_period, starts
 
 
 @njit(error_model="numpy", cache=True)
@@ -299,18 +326,17 @@ def _halley_step(r0, eta0, zeta0, beta, t, X, lo, hi):
     hi = hi if f < 0.0 else X
     fp = r0 + eta0 * g1 + zeta0 * g2
     fpp = eta0 * g0 + zeta0 * g1
-    step = f / fp
-    step = f / (fp - 0.5 * step * fpp)
+    step = halley(f, fp, fpp)
     return X - step, step, lo, hi, g0, g1, g2, abs(s), f
 
 
 @njit(error_model="numpy", cache=True)
-def _converged_increments(body, r0, eta0, zeta0, beta, step, g0, g1, g2):
+def _converged_increments(body, r0, inv_r0, eta0, zeta0, beta, step, g0, g1, g2):
     # kepler_increments' end after its last Halley step: G1, G2 at the new X from their Taylor series, then the
     # increments of the body's position and velocity (body: as _short_orbit returns it) from the f and g functions
     x, y, z, vx, vy, vz, mu = body
     g1, g2 = (g1 - step * g0 - 0.5 * step * step * beta * g1, g2 - step * g1 + 0.5 * step * step * g0)
-    return f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, eta0, zeta0, g1, g2)
+    return f_and_g_increments(x, y, z, vx, vy, vz, mu, r0, inv_r0, eta0, zeta0, g1, g2)
 
 
 @njit(error_model="numpy", cache=True)
@@ -328,8 +354,10 @@ def short_step_increments(work, dt, count):
     body's position and velocity relative to the centre [code length, code
     velocity] and ``mu`` [code length^3 / code time^2]; ``dt`` > 0 [code
     time].  Rows 7-12 receive the increments of position and velocity, row 13
-    1.0 where they were found, 0.0 where the caller must solve with
-    kepler_increments.
+    1.0 where they were found, :data:`SECOND_TRY` where the Halley step stayed
+    inside the bracket but missed the tolerance (the second step of
+    :func:`second_iteration_increments` may meet it), 0.0 where the caller
+    must solve with kepler_increments.
 
     This is the path kepler_increments takes for a bound orbit and a step
     shorter than its period, whose Taylor guess of the universal anomaly is
@@ -340,16 +368,16 @@ def short_step_increments(work, dt, count):
     not used (and may be inf or nan: no error is raised).
     """
     for k in range(count):
-        body, r0, eta0, zeta0, beta, X0, x_period, starts = _short_orbit(work, k, dt)
+        body, r0, inv_r0, eta0, zeta0, beta, X0, x_period, starts = _short_orbit(work, k, dt)
         X1, step, lo, hi, g0, g1, g2, s0, _ = _halley_step(r0, eta0, zeta0, beta, dt, X0, 0.0, x_period)
         # kepler_increments' tests, in its order: the short series of the Stumpff functions, a Halley step that
         # stays in the bracket, at least halves it and meets the tolerance.  F(X) = 0 exactly, where
         # kepler_increments stops at X, gives a step of +0.0 here and the same G1, G2 (X > 0, so G1, G2 > 0 and
         # g - 0.0 is g)
-        found = starts & (s0 < 0.01) & (lo <= X1) & (X1 <= hi) & (abs(step) <= 0.5 * x_period) \
-            & (abs(step) <= 1e-7 * abs(X1))
-        _store_increments(work, k, _converged_increments(body, r0, eta0, zeta0, beta, step, g0, g1, g2), True)
-        work[_SOLVED, k] = 1.0 if found else 0.0
+        inside = starts & (s0 < 0.01) & (lo <= X1) & (X1 <= hi) & (abs(step) <= 0.5 * x_period)
+        found = inside & (abs(step) <= 1e-7 * abs(X1))
+        _store_increments(work, k, _converged_increments(body, r0, inv_r0, eta0, zeta0, beta, step, g0, g1, g2), True)
+        work[_SOLVED, k] = 1.0 if found else (SECOND_TRY if inside else 0.0)
 
 
 @njit(error_model="numpy", cache=True)
@@ -357,13 +385,15 @@ def second_iteration_increments(work, dt, count):
     """:func:`short_step_increments` for the columns it left, where kepler_increments' second Halley step converges.
 
     The same ``work`` rows; a column already solved is left as it is.  This
-    is the path of a step of up to about a tenth of an orbit's radian (the
-    Taylor guess then misses by more than the tolerance, and Halley's cubic
-    convergence meets it at the second step): the same operations as
+    is the path of the longer short steps of eccentric orbits (the Taylor
+    guess, to third order in the step, then misses by more than the
+    tolerance, and Halley's cubic convergence meets it at the second step; on
+    a near-circular orbit the first step meets it up to the Stumpff series'
+    limit, a tenth of the orbit's radian): the same operations as
     kepler_increments, in the same order, in a loop with no branch.
     """
     for k in range(count):
-        body, r0, eta0, zeta0, beta, X0, x_period, starts = _short_orbit(work, k, dt)
+        body, r0, inv_r0, eta0, zeta0, beta, X0, x_period, starts = _short_orbit(work, k, dt)
         X1, step1, lo, hi, _, _, _, s0, f0 = _halley_step(r0, eta0, zeta0, beta, dt, X0, 0.0, x_period)
         # the first iteration moved X inside the bracket, by at most half of it, and not yet within the tolerance
         # (nor within round-off, where kepler_increments stops without a second one)
@@ -375,19 +405,22 @@ def second_iteration_increments(work, dt, count):
         found = first & (s1 < 0.01) & (lo <= X2) & (X2 <= hi) & (abs(step2) <= 0.5 * last) \
             & (abs(step2) <= 1e-7 * abs(X2))
         take = found & (work[_SOLVED, k] != 1.0)
-        _store_increments(work, k, _converged_increments(body, r0, eta0, zeta0, beta, step2, g0, g1, g2), take)
+        _store_increments(work, k, _converged_increments(body, r0, inv_r0, eta0, zeta0, beta, step2, g0, g1, g2),
+                          take)
         work[_SOLVED, k] = 1.0 if take else work[_SOLVED, k]
 
 
 @njit(inline="always", cache=True)
 def solve_block(work, dt, count):
     """The short paths of a block: :func:`short_step_increments`, then :func:`second_iteration_increments` where
-    columns are left; returns how many columns they solved."""
+    columns are left that a second Halley step may solve; returns how many columns they solved."""
     short_step_increments(work, dt, count)
     solved = 0
+    retry = 0
     for k in range(count):
         solved += work[_SOLVED, k] == 1.0
-    if solved < count:
+        retry += work[_SOLVED, k] == SECOND_TRY
+    if retry:
         second_iteration_increments(work, dt, count)
         solved = 0
         for k in range(count):
@@ -409,37 +442,44 @@ def try_short_paths(work, dt, count, skip):
 
 
 @njit(error_model="numpy", cache=True)
-def _to_heliocentric(work, count, jump, half, m_c, G, reduced):
-    # rows X-Z hold x - x_c, VX-VZ u = v - V_cm and MASS m: the first jump(dt/2), then the Kepler problem of each
-    # body (Q, w, mu_b) in rows X-MU and the scale of w = u (1 + m/M_c) in SCALE (a vectorised loop)
+def _load_heliocentric(work, pos, vel, mass, centre, v_cm, jump, half, m_c, G, reduced, first, count):
+    # rows first ... first+count-1 into a block: Q = x - x_c moved by the first jump(dt/2), then the Kepler problem
+    # of each body (Q, w, mu_b) in rows X-MU, the inverse of the scale of w = u (1 + m/M_c), u = v - V_cm, in SCALE
+    # and the mass in MASS (a vectorised loop)
+    inv_m_c = 1.0 / m_c
+    jx, jy, jz = jump[0], jump[1], jump[2]
+    cx, cy, cz = centre[0], centre[1], centre[2]
+    wx, wy, wz = v_cm[0], v_cm[1], v_cm[2]
     for k in range(count):
-        own = work[_MASS, k] / m_c if reduced else 0.0  # the reduced-mass form leaves the body's own momentum out
-        ux = work[_VX, k]
-        uy = work[_VY, k]
-        uz = work[_VZ, k]
-        work[_X, k] = work[_X, k] + half * (jump[0] - own * ux)
-        work[_Y, k] = work[_Y, k] + half * (jump[1] - own * uy)
-        work[_Z, k] = work[_Z, k] + half * (jump[2] - own * uz)
+        i = first + k
+        m = mass[i]
+        own = m * inv_m_c if reduced else 0.0  # the reduced-mass form leaves the body's own momentum out
+        ux = vel[i, 0] - wx
+        uy = vel[i, 1] - wy
+        uz = vel[i, 2] - wz
+        work[_X, k] = (pos[i, 0] - cx) + half * (jx - own * ux)
+        work[_Y, k] = (pos[i, 1] - cy) + half * (jy - own * uy)
+        work[_Z, k] = (pos[i, 2] - cz) + half * (jz - own * uz)
         scale = 1.0 + own
         work[_VX, k] = ux * scale
         work[_VY, k] = uy * scale
         work[_VZ, k] = uz * scale
         work[_MU, k] = G * m_c * scale
-        work[_SCALE, k] = scale
+        work[_SCALE, k] = 1.0 / scale
+        work[_MASS, k] = m
 
 
 @njit(error_model="numpy", cache=True)
-def _after_short_steps(work, count):
-    # rows DX-DVZ of the bodies the short paths solved: their new Q and u (a vectorised loop; the others' values
-    # are not used)
+def _after_kepler_step(work, count):
+    # rows DX-DVZ, the increments of Q and w, become the new Q and u (a vectorised loop)
     for k in range(count):
-        scale = work[_SCALE, k]
+        inv_scale = work[_SCALE, k]
         work[_DX, k] = work[_X, k] + work[_DX, k]
         work[_DX + 1, k] = work[_Y, k] + work[_DX + 1, k]
         work[_DX + 2, k] = work[_Z, k] + work[_DX + 2, k]
-        work[_DVX, k] = (work[_VX, k] + work[_DVX, k]) / scale
-        work[_DVX + 1, k] = (work[_VY, k] + work[_DVX + 1, k]) / scale
-        work[_DVX + 2, k] = (work[_VZ, k] + work[_DVX + 2, k]) / scale
+        work[_DVX, k] = (work[_VX, k] + work[_DVX, k]) * inv_scale
+        work[_DVX + 1, k] = (work[_VY, k] + work[_DVX + 1, k]) * inv_scale
+        work[_DVX + 2, k] = (work[_VZ, k] + work[_DVX + 2, k]) * inv_scale
 
 
 @njit(inline="always", cache=True)
@@ -457,17 +497,18 @@ def _load_block(block, pos, vel, centre, frame_velocity, first, count):
 
 
 @njit(inline="always", cache=True)
-def block_increments(work, dt, short, k):
-    """The increments of column ``k`` of a block.
+def solve_the_rest(work, dt, short, count):
+    """Rows DX-DVZ of the columns of a block that the short paths did not solve, from :func:`kepler_increments`.
 
-    ``short``: whether :func:`solve_block` went through the block; where it
-    did not, or did not solve column ``k``, :func:`kepler_increments` solves it.
+    ``short``: whether :func:`solve_block` went through the block (where it
+    did not, every column is solved here).
     """
-    if short and work[_SOLVED, k] == 1.0:
-        return (work[_DX, k], work[_DX + 1, k], work[_DX + 2, k],
-                work[_DVX, k], work[_DVX + 1, k], work[_DVX + 2, k])
-    return kepler_increments(work[_X, k], work[_Y, k], work[_Z, k], work[_VX, k], work[_VY, k], work[_VZ, k],
-                             work[_MU, k], dt)
+    for k in range(count):
+        if not (short and work[_SOLVED, k] == 1.0):
+            increments = kepler_increments(work[_X, k], work[_Y, k], work[_Z, k], work[_VX, k], work[_VY, k],
+                                           work[_VZ, k], work[_MU, k], dt)
+            for row in range(6):
+                work[_DX + row, k] = increments[row]
 
 
 @njit(parallel=True, cache=True)
@@ -492,15 +533,12 @@ def drift_about_fixed(pos, vel, centre, mu, dt):
             _load_block(block, pos, vel, centre, at_rest, first, count)
             block[_MU, :count] = mu
             short, skip = try_short_paths(block, dt, count, skip)
+            solve_the_rest(block, dt, short, count)
             for k in range(count):
                 i = first + k
-                dx, dy, dz, dvx, dvy, dvz = block_increments(block, dt, short, k)
-                pos[i, 0] += dx
-                pos[i, 1] += dy
-                pos[i, 2] += dz
-                vel[i, 0] += dvx
-                vel[i, 1] += dvy
-                vel[i, 2] += dvz
+                for row in range(3):
+                    pos[i, row] += block[_DX + row, k]
+                    vel[i, row] += block[_DVX + row, k]
 
 
 def _chunks(n):
@@ -535,57 +573,55 @@ def _kepler_heliocentric(pos, vel, mass, centre, v_cm, jump, m_c, G, dt, reduced
         block = work[c]
         end = min(n, (c + 1) * per_chunk)
         skip = 0
+        s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = s8 = 0.0  # the chunk's sums, in the rows' order
         for first in range(c * per_chunk, end, BLOCK):
             count = min(BLOCK, end - first)
-            _load_block(block, pos, vel, centre, v_cm, first, count)
-            block[_MASS, :count] = mass[first:first + count]
-            _to_heliocentric(block, count, jump, half, m_c, G, reduced)
+            _load_heliocentric(block, pos, vel, mass, centre, v_cm, jump, half, m_c, G, reduced, first, count)
             short, skip = try_short_paths(block, dt, count, skip)
-            if short:
-                _after_short_steps(block, count)
+            solve_the_rest(block, dt, short, count)
+            _after_kepler_step(block, count)
             for k in range(count):
                 i = first + k
-                m = mass[i]
-                if short and block[_SOLVED, k] == 1.0:
-                    qx = block[_DX, k]
-                    qy = block[_DX + 1, k]
-                    qz = block[_DX + 2, k]
-                    ux = block[_DVX, k]
-                    uy = block[_DVX + 1, k]
-                    uz = block[_DVX + 2, k]
-                else:
-                    dx, dy, dz, dwx, dwy, dwz = kepler_increments(block[_X, k], block[_Y, k], block[_Z, k],
-                                                                  block[_VX, k], block[_VY, k], block[_VZ, k],
-                                                                  block[_MU, k], dt)
-                    qx = block[_X, k] + dx
-                    qy = block[_Y, k] + dy
-                    qz = block[_Z, k] + dz
-                    ux = (block[_VX, k] + dwx) / block[_SCALE, k]
-                    uy = (block[_VY, k] + dwy) / block[_SCALE, k]
-                    uz = (block[_VZ, k] + dwz) / block[_SCALE, k]
+                m = block[_MASS, k]
+                qx = block[_DX, k]
+                qy = block[_DX + 1, k]
+                qz = block[_DX + 2, k]
+                ux = block[_DVX, k]
+                uy = block[_DVX + 1, k]
+                uz = block[_DVX + 2, k]
                 pos[i, 0] = qx
                 pos[i, 1] = qy
                 pos[i, 2] = qz
                 vel[i, 0] = ux
                 vel[i, 1] = uy
                 vel[i, 2] = uz
-                partial[c, 0] += m * ux
-                partial[c, 1] += m * uy
-                partial[c, 2] += m * uz
-                partial[c, 3] += m * qx
-                partial[c, 4] += m * qy
-                partial[c, 5] += m * qz
-                partial[c, 6] += m * m * ux
-                partial[c, 7] += m * m * uy
-                partial[c, 8] += m * m * uz
+                s0 += m * ux
+                s1 += m * uy
+                s2 += m * uz
+                s3 += m * qx
+                s4 += m * qy
+                s5 += m * qz
+                s6 += m * m * ux
+                s7 += m * m * uy
+                s8 += m * m * uz
+        partial[c, 0] += s0
+        partial[c, 1] += s1
+        partial[c, 2] += s2
+        partial[c, 3] += s3
+        partial[c, 4] += s4
+        partial[c, 5] += s5
+        partial[c, 6] += s6
+        partial[c, 7] += s7
+        partial[c, 8] += s8
 
 
 @njit(parallel=True, cache=True)
 def _to_inertial(pos, vel, mass, centre, v_cm, jump, m_c, dt, reduced):
     # the second jump(dt/2), then (Q, u) -> inertial about the new centre
     half = 0.5 * dt
+    inv_m_c = 1.0 / m_c
     for i in prange(pos.shape[0]):
-        own = mass[i] / m_c if reduced else 0.0
+        own = mass[i] * inv_m_c if reduced else 0.0
         for k in range(3):
             pos[i, k] += half * (jump[k] - own * vel[i, k]) + centre[k]
             vel[i, k] += v_cm[k]
