@@ -60,12 +60,12 @@ def drift(pos, vel, dt, lower, period):
             pos[i, k] = x
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def count_outside(pos, centre, radius):
     """Number of positions farther than ``radius`` from ``centre`` (a scan without temporaries)."""
     r2 = radius * radius
     n = 0
-    for i in range(pos.shape[0]):
+    for i in prange(pos.shape[0]):
         dx = pos[i, 0] - centre[0]
         dy = pos[i, 1] - centre[1]
         dz = pos[i, 2] - centre[2]

@@ -167,7 +167,7 @@ def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius
             continue
         ra2 = ra * ra
         sx, sy, sz = sink_pos[s, 0], sink_pos[s, 1], sink_pos[s, 2]
-        for i in range(n):
+        for i in prange(n):  # a count: the same whatever the threads
             dx = pos[i, 0] - sx
             dy = pos[i, 1] - sy
             dz = pos[i, 2] - sz
