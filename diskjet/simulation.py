@@ -35,7 +35,7 @@ from .physics.base import ForceRequest, PhysicsPiece
 from .physics.boundary import OpenBoundary, PeriodicBox
 from .physics.hydro import Hydro
 from .profiling import PassTimer
-from .state import State, drop_rows
+from .state import LeadingRows, State, drop_rows
 from .timestepping import TimeStepping
 from .units import UnitSystem
 
@@ -146,7 +146,8 @@ class Simulation:
         self.sort_keys = None
         #: what the force evaluation in progress covers (:class:`diskjet.physics.base.ForceRequest`)
         self.evaluation = None
-        self._active = np.arange(self.n, dtype=np.int64)
+        self._every_row = LeadingRows(lambda size: np.arange(size, dtype=np.int64))
+        self._active = self._every_row(self.n)
         self._active_mask = None
         self._stepping = False  # inside a step of the integrator (pieces' hooks run)
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
@@ -321,7 +322,7 @@ class Simulation:
         Pieces that take particles away (accretion onto a sink, escape) call
         this after doing their bookkeeping; ids of the others are unchanged.
         The others keep their order, in place: each array becomes a view of
-        its first rows (nothing is allocated).  A state that :meth:`reorder`
+        the rows kept (:func:`diskjet.state.drop_rows`; nothing is allocated).  A state that :meth:`reorder`
         sorted keeps the last sort's keys of the survivors (``sort_keys``), and
         ``tree`` the particles left (:meth:`Tree.drop_rows
         <diskjet.core.tree.Tree.drop_rows>`; None where a leaf would be
@@ -340,11 +341,11 @@ class Simulation:
             if values.size and m > 0:  # not (N, 0), a column per sink with no sink, and not every row removed
                 if not values.flags.c_contiguous:
                     values = np.ascontiguousarray(values)
-                drop_rows(values, removed)
-            s[name] = values[:m]
+                s[name] = drop_rows(values, removed)
+            else:
+                s[name] = values[:m]
         if keys is not None and keys.size == remove.size and m > 0:
-            drop_rows(keys, removed)
-            self.sort_keys = keys[:m]
+            self.sort_keys = drop_rows(keys, removed)
         else:
             self.sort_keys = None
         tree = self.tree
@@ -422,7 +423,7 @@ class Simulation:
     def _resized(self):
         # work arrays and the active set follow the number of particles
         self.n = self._state.n
-        self._active = np.arange(self.n, dtype=np.int64)
+        self._active = self._every_row(self.n)
         self._active_mask = None
         self.tree = None
         for piece in self._pieces:

@@ -150,25 +150,74 @@ class State(dict):
         return "\n".join(lines)
 
 
-def drop_rows(values, removed):
-    """Move the rows of the C-contiguous ``values`` (N, ...) that follow each of ``removed`` up, in place.
+class LeadingRows:
+    """The first ``n`` rows of an array made for the largest ``n`` asked so far (a view).
 
-    ``removed``: sorted int64 row indices, at least one.  The first
-    ``N - removed.size`` rows then hold the rows kept, in their order, bit for
-    bit (any dtype and units; nothing is allocated).  At most
-    :data:`FEW_ROWS` removed rows: one overlapping numpy copy per run between
-    them; more: the compiled loop :func:`diskjet.core.integrate.drop_rows`.
+    For work arrays that follow the number of particles: particles are
+    removed far more often than added (accretion events), and a removal then
+    makes no new array.  ``make(size)`` makes the array; what a caller writes
+    into a view stays in the array, the rows beyond ``n`` included (an array
+    kept at a fill value between uses stays at it).
     """
-    width = values.size // values.shape[0]
+
+    def __init__(self, make):
+        self._make = make
+        self._values = make(0)
+
+    def __call__(self, n):
+        """The first ``n`` rows (a view of the array, made anew only for a larger ``n``)."""
+        if self._values.shape[0] < n:
+            self._values = self._make(n)
+        return self._values[:n]
+
+
+def drop_rows(values, removed):
+    """Take the rows ``removed`` out of the C-contiguous ``values`` (N, ...) in place; returns the rows kept (a view).
+
+    ``removed``: sorted int64 row indices, at least one.  The view returned
+    holds the ``N - removed.size`` rows kept, in their order, bit for bit
+    (any dtype and units; nothing is allocated).  At most :data:`FEW_ROWS`
+    removed rows: one overlapping numpy copy per run between them, the runs
+    before a split moved down and those after it up, the split where the
+    fewest rows move (:func:`cheapest_split`: the view then starts at the
+    split's count of removed rows); more: the compiled loop
+    :func:`diskjet.core.integrate.drop_rows`, every run moved up.
+    """
+    n = values.shape[0]
+    width = values.size // n
     flat = values.reshape(-1)
     if removed.size > FEW_ROWS and values.itemsize == 8:
         core_integrate.drop_rows(flat.view(np.int64), removed, width)
-        return
+        return values[:n - removed.size]
     # a sink accretes a few particles at a time: each run between them is one overlapping copy, a memmove that
     # outruns any compiled row loop (docs/performance/phantom_disc.md, "Accretion events without a sort")
-    write = int(removed[0])
-    bounds = removed.tolist() + [values.shape[0]]
-    for row, stop in zip(bounds[:-1], bounds[1:]):
+    rows = removed.tolist()
+    split = cheapest_split(rows, n)
+    # the runs after the split's removed rows move up over them, the lowest first ...
+    write = rows[split] if split < len(rows) else n
+    for row, stop in zip(rows[split:], rows[split + 1:] + [n]):
         start = row + 1
         flat[write * width:(write + stop - start) * width] = flat[start * width:stop * width]
         write += stop - start
+    # ... and the runs before them down, the highest first, each by the removed rows above it up to the split
+    for t in range(split - 1, -1, -1):
+        start = rows[t - 1] + 1 if t else 0
+        shift = split - t
+        flat[(start + shift) * width:(rows[t] + shift) * width] = flat[start * width:rows[t] * width]
+    return values[split:split + n - len(rows)]
+
+
+def cheapest_split(rows, n):
+    """How many of the removed ``rows`` (sorted list) to close by moving the rows before them down, not up.
+
+    Moving the kept rows before the first ``split`` removed ones down and
+    those after the others up moves about ``rows[split - 1] + n -
+    rows[split]`` rows; the split returned moves the fewest (ties: fewer
+    moved down).
+    """
+    best, best_moved = 0, n - rows[0]
+    for split in range(1, len(rows) + 1):
+        moved = rows[split - 1] + (n - rows[split] if split < len(rows) else 0)
+        if moved < best_moved:
+            best, best_moved = split, moved
+    return best

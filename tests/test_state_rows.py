@@ -2,7 +2,8 @@
 
 The Morton reorder permutes whole rows through an (N, 3) work array in
 small runs, and a column at a time through N values (a third of the memory)
-in large ones; removal moves the runs between the removed rows up, in place.
+in large ones; removal moves the runs between the removed rows, in place
+(those after a split up, those before it down: the fewer rows).
 Either way every state array after the operation must equal numpy's indexing
 of the array before, to the bit.  Block steps build the tree after a removal
 on the survivors' last sort: the forces must be those of a sorted state.
@@ -12,6 +13,7 @@ import pytest
 
 import diskjet
 import diskjet.simulation
+import diskjet.state
 from diskjet.core import integrate as core_integrate
 from diskjet.core.tree import Tree, morton_order, sort_order
 from diskjet.physics.base import PhysicsPiece
@@ -66,6 +68,27 @@ def test_removed_particles_leave_every_state_array(n_removed):
     sim.step()  # the next step runs on the smaller state
 
 
+def test_drop_rows_equals_deleting_them_and_moves_the_fewer_rows():
+    # any rows of any width and dtype, through the runs moved either way (up to FEW_ROWS) and the compiled loop
+    rng = np.random.default_rng(4)
+    for trial in range(400):
+        n = int(rng.integers(2, 120))
+        removed = np.sort(rng.choice(n, int(rng.integers(1, min(n, 2 * diskjet.state.FEW_ROWS))),
+                                     replace=False)).astype(np.int64)
+        for values in (rng.standard_normal((n, 3)), rng.standard_normal(n), rng.integers(0, 9, (n, 2))):
+            expected = np.delete(values, removed, axis=0)
+            kept = diskjet.state.drop_rows(values, removed)
+            assert kept.flags.c_contiguous and np.shares_memory(kept, values)
+            assert np.array_equal(kept, expected)
+    # one row near either end: one row moves, up over it or down over it (the view then starts a row on)
+    for row, first in ((97, 0), (2, 1)):
+        values = np.arange(100.0)
+        kept = diskjet.state.drop_rows(values, np.array([row]))
+        assert np.array_equal(kept, np.delete(np.arange(100.0), row))
+        assert kept.__array_interface__["data"][0] == values.__array_interface__["data"][0] + 8 * first
+        assert np.count_nonzero(values != np.arange(100.0)) == 2  # two rows rewritten, the rest untouched
+
+
 @pytest.mark.parametrize("n_removed", [1, 5, 200])
 def test_removal_from_a_sorted_state_keeps_the_order_and_the_survivors_keys(n_removed):
     sim = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.3"]).build()
@@ -78,19 +101,19 @@ def test_removal_from_a_sorted_state_keeps_the_order_and_the_survivors_keys(n_re
     remove[np.random.default_rng(n_removed).choice(sim.n, n_removed, replace=False)] = True
     before = {name: s[name][~remove].copy() for name in s}
     keys_before = sim.sort_keys[~remove]
-    memory = {name: s[name].__array_interface__["data"][0] for name in s}
+    arrays = dict(s)
     sim.remove_particles(remove)
     assert sim.n == remove.size - remove.sum()
     for name, values in before.items():
         assert s[name].flags.c_contiguous and np.array_equal(s[name], values), name
-        assert s[name].__array_interface__["data"][0] == memory[name], name  # in place: no new array
+        assert np.shares_memory(s[name], arrays[name]), name  # in place: a view of the array
     assert np.array_equal(sim.sort_keys, keys_before)
     order, keys = sort_order(before["position"])
     assert not np.array_equal(order, np.arange(order.size))
     assert np.array_equal(sim.reorder(), keys)  # the next sort: as if the survivors were sorted afresh
     for name, values in before.items():
         assert np.array_equal(s[name], values[order]), name
-    sim.step()  # the next step runs on the smaller state (its arrays views of the first rows)
+    sim.step()  # the next step runs on the smaller state (its arrays views of the old ones)
 
 
 def test_a_tree_without_rows_holds_the_particles_left_in_each_node():

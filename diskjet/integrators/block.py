@@ -64,6 +64,7 @@ from ..core import timebins as core_timebins
 from ..core.tree import Tree
 from ..errors import SimulationError
 from ..physics.base import ForceRequest, PhysicsPiece
+from ..state import LeadingRows
 from .base import Integrator, after_drift, take_over_kick
 
 #: the tree is rebuilt (sort and topology) when the particle updates since the last rebuild reach this
@@ -139,15 +140,15 @@ class BlockSteps(Integrator):
         self.clipped = 0
         self._rebuild = True
         self._periodic = sim.periodic
-        self._woken_end = np.empty(0, dtype=np.int64)
+        self._woken_end = LeadingRows(lambda size: np.full(size, -1, dtype=np.int64))  # kept at -1 between uses
         self._no_flags = np.zeros(0, dtype=np.bool_)
         self._no_leaves = np.zeros(0, dtype=np.int64)
         self._active_leaves = None  # the leaves that hold the current substep's active particles
         self._read_flags = None  # the leaves the current substep read, while they cover the limiter's reach
         self._threads = self._threads_now = 1  # the caller's Numba threads, and those in use
         self._kicks_each = False  # every piece's half kicks take one half step per particle
-        self._everyone = np.empty(0, dtype=np.int64)
-        self._dt_out = np.empty(0)
+        self._everyone = LeadingRows(lambda size: np.arange(size, dtype=np.int64))
+        self._dt_out = LeadingRows(np.empty)
         self._added = False  # particles were added in the current substep
         for name in BLOCK_ARRAYS:
             sim.state.declare(name)
@@ -195,14 +196,10 @@ class BlockSteps(Integrator):
             self.light()
 
     def _all(self, n):
-        if self._everyone.size != n:
-            self._everyone = np.arange(n, dtype=np.int64)
-        return self._everyone
+        return self._everyone(n)
 
     def _dt_buffer(self):
-        if self._dt_out.size != self.sim.n:
-            self._dt_out = np.empty(self.sim.n)
-        return self._dt_out
+        return self._dt_out(self.sim.n)
 
     def _limiter_on(self):
         sim = self.sim
@@ -299,20 +296,19 @@ class BlockSteps(Integrator):
         sim = self.sim
         s = sim.state
         tree = sim.tree
-        if self._woken_end.size != sim.n:
-            self._woken_end = np.full(sim.n, -1, dtype=np.int64)  # kept at -1 between calls
+        woken_end = self._woken_end(sim.n)
         flags = self._no_flags if within_reach is None else within_reach
         n_woken = core_timebins.limiter(tree.leaves, mask, now, self.levels, self.apart, s["position"],
                                         s["support_radius"], tree.arrays, s["time_bin"], s["tick_start"],
-                                        s["tick_end"], self._woken_end, flags,
+                                        s["tick_end"], woken_end, flags,
                                         sources if sources is not None and sources.size <= LIMITER_LIST_MAX
                                         else self._no_leaves)
         if n_woken == 0:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
         self.woken += int(n_woken)
-        woken = np.flatnonzero(self._woken_end >= 0)
-        ends = self._woken_end[woken]
-        self._woken_end[woken] = -1
+        woken = np.flatnonzero(woken_end >= 0)
+        ends = woken_end[woken]
+        woken_end[woken] = -1
         return woken, ends
 
     def _pause(self, on_pause):
