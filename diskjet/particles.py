@@ -30,6 +30,26 @@ def _default_units(position, mass):
     return UnitSystem(length=position.unit, mass=mass.unit)
 
 
+def _sharing_a_hash(pos):
+    """Rows (ascending) of the positions (N, 3) whose hash another position shares: all rows of equal positions.
+
+    The hash mixes the bits of the three coordinates (``-0.0`` counted as
+    ``0.0``, which compares equal to it); equal positions have equal hashes,
+    so they are among the rows returned, with the rare unequal ones whose
+    hashes collide.
+    """
+    bits = (pos + 0.0).view(np.uint64)
+    key = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
+    key ^= bits[:, 1]
+    key *= np.uint64(0xC2B2AE3D27D4EB4F)
+    key ^= bits[:, 2]
+    ordered = np.sort(key)
+    repeated = ordered[1:][ordered[1:] == ordered[:-1]]
+    if repeated.size == 0:
+        return np.empty(0, dtype=np.int64)
+    return np.flatnonzero(np.isin(key, repeated))
+
+
 def _indices(mask):
     found = np.nonzero(mask)[0]
     text = ", ".join(str(i) for i in found[:10])
@@ -141,13 +161,15 @@ class Particles:
             raise ValueError(f"smoothing_length must be positive; particle(s) {_indices(bad)} are not")
         pos = arrays["position"]
         if pos.shape[0] > 1:
-            order = np.lexsort(pos.T[::-1])
-            same = np.all(pos[order[1:]] == pos[order[:-1]], axis=1)
-            if same.any():
-                k = np.nonzero(same)[0][0]
-                a, b = sorted((int(order[k]), int(order[k + 1])))
-                raise ValueError(f"particles {a} and {b} (and {int(same.sum()) - 1} more pairs) share the "
-                                 f"position {pos[a]} (code units); SPH needs distinct positions")
+            rows = _sharing_a_hash(pos)
+            if rows.size:  # the exact test on them (a lexsort of every position takes 0.6 s at N = 1e6)
+                order = rows[np.lexsort(pos[rows].T[::-1])]
+                same = np.all(pos[order[1:]] == pos[order[:-1]], axis=1)
+                if same.any():
+                    k = np.nonzero(same)[0][0]
+                    a, b = sorted((int(order[k]), int(order[k + 1])))
+                    raise ValueError(f"particles {a} and {b} (and {int(same.sum()) - 1} more pairs) share the "
+                                     f"position {pos[a]} (code units); SPH needs distinct positions")
 
     @classmethod
     def view(cls, arrays, units):

@@ -268,6 +268,16 @@ def small_particles(**given):
     return diskjet.Particles(**values, units=CGS)
 
 
+def twins(*pairs):
+    """small_particles' positions [cm] with the rows of each pair at one position (signed zeros: -0.0 == 0.0)."""
+    pos = np.random.default_rng(0).random((100, 3))
+    for a, b in pairs:
+        pos[b] = pos[a]
+    pos[40] = pos[41] = (0.5, 0.0, 0.25)
+    pos[41, 1] = -0.0
+    return pos * u.cm
+
+
 def isothermal():
     return diskjet.Hydro(eos=diskjet.Isothermal(sound_speed=1 * u.cm / u.s))
 
@@ -284,6 +294,10 @@ API = {
                                ["position is not finite"]),
     "particles-negative-mass": (lambda: small_particles(mass=-1 * u.g), ValueError, ["mass must be positive"]),
     "particles-zero-mass": (lambda: small_particles(mass=0 * u.g), ValueError, ["mass must be positive"]),
+    "particles-shared-position": (lambda: small_particles(position=twins((70, 3), (12, 90))), ValueError,
+                                  ["particles 3 and 70 (and 2 more pairs) share the position", "distinct positions"]),
+    "particles-signed-zero-twins": (lambda: small_particles(position=twins()), ValueError,
+                                    ["particles 40 and 41 (and 0 more pairs) share the position"]),
     "particles-mass-shape": (lambda: small_particles(mass=np.ones(7) * u.g), ValueError, ["mass", "(100,)"]),
     "simulation-not-particles": (lambda: diskjet.Simulation({"position": 1}), TypeError, ["diskjet.Particles"]),
     "simulation-hydro-type": (lambda: diskjet.Simulation(small_particles(), hydro="sph"), TypeError,
