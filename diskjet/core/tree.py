@@ -241,21 +241,25 @@ def node_bounds(pos, support_radius, start, count, nxt):
     for node in range(n_nodes - 1, -1, -1):
         if nxt[node] == node + 1:
             continue
+        # the children's extremes in locals too: through the output rows each child cost a load and a store per
+        # axis (the rows may alias for the compiler), six times the time of the leaves' scan at 1e6
         c = node + 1
-        for k in range(3):
-            lower[node, k] = lower[c, k]
-            upper[node, k] = upper[c, k]
+        lx, ly, lz = lower[c, 0], lower[c, 1], lower[c, 2]
+        ux, uy, uz = upper[c, 0], upper[c, 1], upper[c, 2]
         r = rmax[c]
         c = nxt[c]
-        while c < nxt[node]:
-            for k in range(3):
-                if lower[c, k] < lower[node, k]:
-                    lower[node, k] = lower[c, k]
-                if upper[c, k] > upper[node, k]:
-                    upper[node, k] = upper[c, k]
-            if rmax[c] > r:
-                r = rmax[c]
+        end = nxt[node]
+        while c < end:
+            lx = lower[c, 0] if lower[c, 0] < lx else lx
+            ly = lower[c, 1] if lower[c, 1] < ly else ly
+            lz = lower[c, 2] if lower[c, 2] < lz else lz
+            ux = upper[c, 0] if upper[c, 0] > ux else ux
+            uy = upper[c, 1] if upper[c, 1] > uy else uy
+            uz = upper[c, 2] if upper[c, 2] > uz else uz
+            r = rmax[c] if rmax[c] > r else r
             c = nxt[c]
+        lower[node, 0], lower[node, 1], lower[node, 2] = lx, ly, lz
+        upper[node, 0], upper[node, 1], upper[node, 2] = ux, uy, uz
         rmax[node] = r
     return lower, upper, rmax
 
