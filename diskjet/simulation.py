@@ -322,19 +322,26 @@ class Simulation:
         Pieces that take particles away (accretion onto a sink, escape) call
         this after doing their bookkeeping; ids of the others are unchanged.
         The others keep their order, in place: each array becomes a view of
-        the rows kept (:func:`diskjet.state.drop_rows`; nothing is allocated).  A state that :meth:`reorder`
-        sorted keeps the last sort's keys of the survivors (``sort_keys``), and
+        the rows kept (:func:`diskjet.state.drop_rows`; nothing is
+        allocated).  A state that :meth:`reorder` sorted keeps the last sort's keys of the survivors (``sort_keys``), and
         ``tree`` the particles left (:meth:`Tree.drop_rows
         <diskjet.core.tree.Tree.drop_rows>`; None where a leaf would be
         left empty): block steps go on with that order and tree, or build a
         tree on those keys, without sorting again.
         """
-        remove = np.asarray(remove, dtype=bool)
-        removed = np.flatnonzero(remove)
+        self.remove_rows(np.flatnonzero(np.asarray(remove, dtype=bool)))
+
+    def remove_rows(self, removed):
+        """Drop the particles of the rows ``removed`` (int64, ascending, each once) from every state array.
+
+        As :meth:`remove_particles`, for a piece that knows the few rows it takes
+        (no mask of N to make and scan).
+        """
         if removed.size == 0:
             return
         s = self._state
-        m = self.n - removed.size
+        n = self.n
+        m = n - removed.size
         keys = self.sort_keys
         for name in list(s):
             values = s[name]
@@ -344,7 +351,7 @@ class Simulation:
                 s[name] = drop_rows(values, removed)
             else:
                 s[name] = values[:m]
-        if keys is not None and keys.size == remove.size and m > 0:
+        if keys is not None and keys.size == n and m > 0:
             self.sort_keys = drop_rows(keys, removed)
         else:
             self.sort_keys = None

@@ -88,6 +88,35 @@ def test_unbound_particles_inside_the_accretion_radius_are_not_accreted(one_thre
     assert sim.n == 1 and sink.sinks.accreted_number[0] == 0
 
 
+@pytest.mark.parametrize("n", [500, 20000])  # one chunk of rows, and the chunks of a large state
+def test_accretion_targets_are_the_bound_rows_inside_a_radius_each_to_its_most_bound_sink(n):
+    from diskjet.core.sinks import accretion_targets
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-10.0, 10.0, (n, 3))
+    vel = rng.normal(size=(n, 3)) * 0.3
+    mass = np.full(n, 1e-6)
+    sink_pos = np.array([[0.0, 0.0, 0.0], [0.8, 0.0, 0.0], [5.0, 5.0, 5.0]])
+    sink_vel = np.array([[0.0, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, 0.0]])
+    sink_mass = np.array([1.0, 0.5, 2.0])
+    radius = np.array([1.0, 1.0, 0.0])  # the radii of the first two overlap; the third does not accrete
+    pos[[7, 8, 9]] = [[0.4, 0.0, 0.0], [0.1, 0.1, 0.0], [5.0, 5.0, 5.1]]  # in both radii; near the third
+    vel[[7, 8, 9]] = 0.0
+    vel[10], pos[10] = [30.0, 0.0, 0.0], [0.2, 0.0, 0.0]  # inside, unbound
+    rows, sinks = accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, radius, 1.0)
+    # the same by numpy: each particle's specific two-body energy about each accreting sink it is inside
+    offset = pos[:, None, :] - sink_pos[None]
+    r = np.linalg.norm(offset, axis=2)
+    energy = 0.5 * np.sum((vel[:, None, :] - sink_vel[None]) ** 2, axis=2) - (sink_mass[None] + mass[:, None]) / r
+    energy[(r >= radius[None]) | (radius[None] <= 0.0)] = np.inf
+    bound = np.min(energy, axis=1) < 0.0
+    assert np.array_equal(rows, np.flatnonzero(bound)) and rows.dtype == np.int64
+    assert np.array_equal(sinks, np.argmin(energy, axis=1)[bound])
+    assert {7, 8} <= set(rows.tolist()) and not {9, 10} & set(rows.tolist())
+    nothing = accretion_targets(pos + 100.0, vel, mass, sink_pos, sink_vel, sink_mass, radius, 1.0)
+    assert nothing[0].size == nothing[1].size == 0
+
+
 def test_fixed_sink_stays_put_and_keeps_accreted_mass(one_thread):
     sink = diskjet.CentralMass(mass=1 * u.M_sun, accretion_radius=0.2 * u.AU, fixed=True)
     # one particle on a circular orbit, one (light, so the orbit stays circular) falling in radially

@@ -147,57 +147,82 @@ def sink_sink_gravity(sink_pos, sink_mass, sink_h, sink_moving, mode, G, sink_ac
     return energy
 
 
-@njit(parallel=True, cache=True)
-def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius, G, target):
-    """The sink each particle is accreted by (-1: none).
+#: the particles are scanned for accretion in this many chunks of rows (fixed: the rows found, in order, do not
+#: depend on the threads)
+ACCRETION_CHUNKS = 64
 
-    A particle is accreted by sink ``s`` when it is inside ``sink_radius[s]``
-    and bound to it, ``|v - v_s|^2 / 2 - G (M_s + m) / r < 0``; if several sinks
-    qualify, the most bound one (lowest specific two-body energy) takes it.
-    Writes ``target`` (int64) and returns the number of accreted particles;
-    when it returns 0, ``target`` is left as it was (nothing to read).
-    """
-    n = pos.shape[0]
-    n_sinks = sink_mass.size
-    # almost always no particle is inside a sink's radius: a branch-free count finds that first
+
+@njit(inline="always", cache=True)
+def _inside_count(pos, first, last, sink_pos, sink_radius):
+    # how many of the rows first ... last-1 are inside an accretion radius (each counted once per sink)
     inside = 0
-    for s in range(n_sinks):
+    for s in range(sink_radius.size):
         ra = sink_radius[s]
         if ra <= 0.0:
             continue
         ra2 = ra * ra
         sx, sy, sz = sink_pos[s, 0], sink_pos[s, 1], sink_pos[s, 2]
-        for i in prange(n):  # a count: the same whatever the threads
+        for i in range(first, last):  # no branch: vectorised
             dx = pos[i, 0] - sx
             dy = pos[i, 1] - sy
             dz = pos[i, 2] - sz
             inside += dx * dx + dy * dy + dz * dz < ra2
-    if inside == 0:
-        return 0
-    found = 0
-    for i in prange(n):
-        best = -1
-        best_e = 0.0
-        for s in range(n_sinks):
-            ra = sink_radius[s]
-            if ra <= 0.0:
-                continue
-            dx, dy, dz, r2 = _offset(pos, i, sink_pos, s)
-            if r2 >= ra * ra:
-                continue
-            dvx = vel[i, 0] - sink_vel[s, 0]
-            dvy = vel[i, 1] - sink_vel[s, 1]
-            dvz = vel[i, 2] - sink_vel[s, 2]
-            r = math.sqrt(r2)
-            e = 0.5 * (dvx * dvx + dvy * dvy + dvz * dvz) - (G * (sink_mass[s] + mass[i]) / r if r > 0.0
-                                                             else np.inf)
-            if e < best_e:
-                best_e = e
-                best = s
-        target[i] = best
-        if best >= 0:
-            found += 1
-    return found
+    return inside
+
+
+@njit(parallel=True, cache=True)
+def accretion_targets(pos, vel, mass, sink_pos, sink_vel, sink_mass, sink_radius, G):
+    """The particles accreted: ``(rows, sinks)``, their rows (int64, ascending) and the sink that takes each.
+
+    A particle is accreted by sink ``s`` when it is inside ``sink_radius[s]``
+    and bound to it, ``|v - v_s|^2 / 2 - G (M_s + m) / r < 0``; if several sinks
+    qualify, the most bound one (lowest specific two-body energy) takes it.
+    Almost always no particle is inside a radius: a branch-free count per
+    chunk of rows finds that first; then only the chunks with particles
+    inside are read again, and nothing of size N is written.
+    """
+    n = pos.shape[0]
+    n_chunks = ACCRETION_CHUNKS if n >= SERIAL_BELOW else 1
+    per_chunk = (n + n_chunks - 1) // n_chunks
+    counts = np.zeros(n_chunks, dtype=np.int64)
+    for c in prange(n_chunks):
+        counts[c] = _inside_count(pos, c * per_chunk, min(n, (c + 1) * per_chunk), sink_pos, sink_radius)
+    offsets = np.zeros(n_chunks + 1, dtype=np.int64)
+    for c in range(n_chunks):
+        offsets[c + 1] = offsets[c] + counts[c]
+    rows = np.empty(offsets[n_chunks], dtype=np.int64)
+    sinks = np.full(offsets[n_chunks], -1, dtype=np.int64)
+    for c in prange(n_chunks):
+        if counts[c] == 0:
+            continue
+        k = offsets[c]
+        for i in range(c * per_chunk, min(n, (c + 1) * per_chunk)):
+            best = -1
+            best_e = 0.0
+            inside = False
+            for s in range(sink_radius.size):
+                ra = sink_radius[s]
+                if ra <= 0.0:
+                    continue
+                dx, dy, dz, r2 = _offset(pos, i, sink_pos, s)
+                if r2 >= ra * ra:
+                    continue
+                inside = True
+                dvx = vel[i, 0] - sink_vel[s, 0]
+                dvy = vel[i, 1] - sink_vel[s, 1]
+                dvz = vel[i, 2] - sink_vel[s, 2]
+                r = math.sqrt(r2)
+                e = 0.5 * (dvx * dvx + dvy * dvy + dvz * dvz) - (G * (sink_mass[s] + mass[i]) / r if r > 0.0
+                                                                 else np.inf)
+                if e < best_e:
+                    best_e = e
+                    best = s
+            if inside:  # (a row inside two radii was counted twice: the slots left over keep the sink -1)
+                rows[k] = i
+                sinks[k] = best
+                k += 1
+    taken = sinks >= 0
+    return rows[taken], sinks[taken]
 
 
 @njit(inline="always", cache=True)

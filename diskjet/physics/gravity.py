@@ -284,7 +284,6 @@ class CentralMass(PhysicsPiece):
         self._accreted_momentum = np.zeros((n_sinks, 3))
         self._accreted_angular_momentum = np.zeros((n_sinks, 3))
         self._accreting = bool(np.any(self._racc > 0.0))
-        self._target = np.empty(0, dtype=np.int64)
         self._energy = 0.0
         self._acc_bodies = np.zeros((n_sinks, 3))
         self._nobody = np.zeros(0, dtype=np.bool_)
@@ -381,14 +380,11 @@ class CentralMass(PhysicsPiece):
         if not self._accreting or sim.n == 0:
             return
         s = sim.state
-        if self._target.size != sim.n:
-            self._target = np.empty(sim.n, dtype=np.int64)
-        found = core_sinks.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos, self._vel,
-                                             self._mass, self._racc, self._G, self._target)
-        if found == 0:
+        # a few rows: the sums below run on them, not on N
+        accreted, target = core_sinks.accretion_targets(s["position"], s["velocity"], s["mass"], self._pos,
+                                                        self._vel, self._mass, self._racc, self._G)
+        if accreted.size == 0:
             return
-        accreted = np.flatnonzero(self._target >= 0)  # a few rows: the sums below run on them, not on N
-        target = self._target[accreted]
         for k in np.unique(target):
             chosen = accreted[target == k]
             m = s["mass"][chosen]
@@ -415,7 +411,7 @@ class CentralMass(PhysicsPiece):
             self._accreted_number[k] += chosen.size
             self._accreted_momentum[k] += dp
             self._accreted_angular_momentum[k] += dl
-        sim.remove_particles(self._target >= 0)
+        sim.remove_rows(accreted)
 
     def timestep(self, sim):
         """Fraction of the shortest orbital period about the sinks, and the softened sinks' force criterion."""
