@@ -268,9 +268,10 @@ def output_reference():
              + "checkpoints (`checkpoint.npz`) hold every value as the run has it, float64, so that a restart "
              "continues bit for bit. `diskjet.read_snapshot` and `diskjet.io.snapshots.quantity` give float64 "
              f"Quantities. Each variable is written in chunks of one snapshot and at most {CHUNK_PARTICLES} "
-             "particles; the per-particle values (density, smoothing length, ids ...) are zlib-compressed, the "
-             "vectors (position, velocity) stored as they are (compression saved a sixth of their bytes at "
-             "thirty times the cost of writing them).", "",
+             "particles; the values that repeat from particle to particle (ids, masses, charge-to-mass "
+             "ratios) are zlib-compressed, the others (position, velocity, density, smoothing length ...) "
+             "stored as they are (compression saved a fifth or a sixth of their bytes at thirty times the cost "
+             "of writing them).", "",
              "### Coordinates", ""]
     rows = []
     for name, (dims, units, meaning) in SNAPSHOT_COORDINATES.items():

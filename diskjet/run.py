@@ -100,13 +100,19 @@ def snapshot_state(sim):
     return arrays
 
 
+#: the snapshot variables that repeat their values from particle to particle (zlib takes them to a hundredth); the
+#: others are stored as they are (a density or a smoothing length shrank by a fifth, at thirty times the cost of
+#: writing it: 0.06 s a variable at 1e6)
+COMPRESSED_VARIABLES = frozenset({"id", "mass", "charge_to_mass"})
+
+
 def _variables(sim, scene):
     arrays = snapshot_state(sim)
-    variables = {"id": dict(kind=SCALAR, units="", long_name="stable particle id", dtype="i8")}
+    variables = {"id": dict(kind=SCALAR, units="", long_name="stable particle id", dtype="i8", compress=True)}
     for name in arrays:
         kind, physical, long_name = SNAPSHOT_VARIABLES[name]
         variables[name] = dict(kind=kind, units=unit_string(output_unit(scene, physical, sim.units)),
-                               long_name=long_name, dtype=SNAPSHOT_FLOAT)
+                               long_name=long_name, dtype=SNAPSHOT_FLOAT, compress=name in COMPRESSED_VARIABLES)
     return variables
 
 

@@ -134,12 +134,27 @@ def test_file_compression_and_chunking(tmp_path):
         for name, spec in VARIABLES.items():
             var = nc.variables[name]
             filters = var.filters()
-            if spec["kind"] == VECTOR:  # stored as they are
+            if not spec.get("compress", spec["kind"] == SCALAR):  # stored as they are (vectors by default)
                 assert not filters["zlib"]
             else:
                 assert filters["zlib"] and filters["complevel"] == 1 and filters["shuffle"]
             expected = [1, N, 3] if spec["kind"] == VECTOR else [1, N]
             assert var.chunking() == expected
+
+
+def test_a_variable_says_whether_it_is_compressed(tmp_path):
+    # a scalar may be stored as it is and a vector compressed; the values read back are the same either way
+    variables = {name: dict(spec, compress=spec["kind"] == VECTOR) for name, spec in VARIABLES.items()}
+    path = tmp_path / "snapshots.nc"
+    with SnapshotWriter(path, N, variables, "yr", ATTRS) as w:
+        w.write(0.0, np.arange(N), snapshot_data(0))
+    with netCDF4.Dataset(path) as nc:
+        for name, spec in variables.items():
+            assert nc.variables[name].filters()["zlib"] == spec["compress"], name
+    assert np.array_equal(read_snapshot(path, 0)["density"].value, snapshot_data(0)["density"])
+    with pytest.raises(TypeError, match="variable 'density': compress must be True or False, got 'yes'"):
+        SnapshotWriter(tmp_path / "bad.nc", N, {"density": dict(VARIABLES["density"], compress="yes")}, "yr", ATTRS)
+    assert not (tmp_path / "bad.nc").exists()
 
 
 def test_missing_particle_leaves_fill_values(tmp_path):

@@ -20,8 +20,8 @@ int64 (``"i8"``). Each has ``units`` (an astropy-parsable string)
 and ``long_name`` (and ``coordinates = "time"``, so that xarray shows
 ``time`` as a coordinate along ``snapshot``). Float variables use ``_FillValue = NaN``, integer variables
 ``_FillValue = -1``; a particle absent from a snapshot (e.g. accreted) keeps
-fill values in its column. SCALAR variables are zlib-compressed (level 1), VECTOR
-ones stored as they are; all are chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
+fill values in its column. A variable whose spec says ``compress`` (the default
+for SCALAR ones) is zlib-compressed (level 1), the others stored as they are; all are chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
 
 Writing
 -------
@@ -92,14 +92,15 @@ def _small_chunk_caches(ds):
     """Give every variable of an open netCDF file a chunk cache of :data:`CHUNK_CACHE_BYTES`."""
     for var in ds.variables.values():
         var.set_var_chunk_cache(size=CHUNK_CACHE_BYTES, nelems=61, preemption=1.0)
-_SPEC_KEYS = frozenset({"kind", "units", "long_name", "dtype"})
+_SPEC_KEYS = frozenset({"kind", "units", "long_name", "dtype", "compress"})
 
-#: filters of each kind: zlib shrank position and velocity by a sixth at thirty times the cost of writing them
-_COMPRESSION = {SCALAR: dict(zlib=True, complevel=1, shuffle=True), VECTOR: dict(zlib=False)}
+#: the filters of a variable that asks for compression (zlib shrank position and velocity by a sixth, a density
+#: or a smoothing length by a fifth, at thirty times the cost of writing them; repeated values such as equal masses
+#: or ids to a hundredth), and of one that does not
+_COMPRESSION = {True: dict(zlib=True, complevel=1, shuffle=True), False: dict(zlib=False)}
 
-# Default netCDF fill value of a float64 variable without its own _FillValue
-# (the time coordinate); a trailing snapshot whose time still holds it was
-# never completed.
+# Default netCDF fill value of a float64 variable without its own _FillValue (the time coordinate); a trailing
+# snapshot whose time still holds it was never completed.
 _DEFAULT_F8_FILL = netCDF4.default_fillvals["f8"]
 
 
@@ -113,9 +114,7 @@ def _parse_unit(units: Any, what: str) -> u.UnitBase:
     try:
         return u.Unit(units, parse_strict="raise")
     except (ValueError, TypeError) as exc:
-        raise ValueError(
-            f"units {units!r} of {what} cannot be parsed by astropy.units.Unit: {exc}"
-        ) from None
+        raise ValueError(f"units {units!r} of {what} cannot be parsed by astropy.units.Unit: {exc}") from None
 
 
 def _dtype_code(dtype: Any, name: str) -> str:
@@ -126,9 +125,7 @@ def _dtype_code(dtype: Any, name: str) -> str:
     for code, ref in _DTYPES.items():
         if dt == ref:
             return code
-    raise ValueError(
-        f"variable {name!r}: dtype must be 'f8', 'f4' or 'i8', got {dtype!r}"
-    )
+    raise ValueError(f"variable {name!r}: dtype must be 'f8', 'f4' or 'i8', got {dtype!r}")
 
 
 def _normalise_spec(name: Any, spec: Any) -> dict:
@@ -161,7 +158,10 @@ def _normalise_spec(name: Any, spec: Any) -> dict:
     if not isinstance(long_name, str):
         raise TypeError(f"variable {name!r}: long_name must be a string")
     dtype = _dtype_code(spec.get("dtype", "f8"), name)
-    return {"kind": kind, "units": units, "long_name": long_name, "dtype": dtype}
+    compress = spec.get("compress", kind == SCALAR)
+    if not isinstance(compress, (bool, np.bool_)):
+        raise TypeError(f"variable {name!r}: compress must be True or False, got {compress!r}")
+    return {"kind": kind, "units": units, "long_name": long_name, "dtype": dtype, "compress": bool(compress)}
 
 
 def _check_global_attrs(attrs: Mapping | None) -> dict:
@@ -314,7 +314,7 @@ class SnapshotWriter:
                 dims,
                 fill_value=_FILL_VALUES[spec["dtype"]],
                 chunksizes=chunks,
-                **_COMPRESSION[spec["kind"]],
+                **_COMPRESSION[spec.get("compress", spec["kind"] == SCALAR)],
             )
             # CF auxiliary coordinate: makes ``time`` a coordinate in xarray
             var.setncatts(
