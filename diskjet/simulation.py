@@ -323,11 +323,11 @@ class Simulation:
         this after doing their bookkeeping; ids of the others are unchanged.
         The others keep their order, in place: each array becomes a view of
         the rows kept (:func:`diskjet.state.drop_rows`; nothing is
-        allocated).  A state that :meth:`reorder` sorted keeps the last sort's keys of the survivors (``sort_keys``), and
-        ``tree`` the particles left (:meth:`Tree.drop_rows
-        <diskjet.core.tree.Tree.drop_rows>`; None where a leaf would be
-        left empty): block steps go on with that order and tree, or build a
-        tree on those keys, without sorting again.
+        allocated).  A state that :meth:`reorder` sorted keeps the last sort's
+        keys of the survivors (``sort_keys``), and ``tree`` the particles left
+        (:meth:`Tree.drop_rows <diskjet.core.tree.Tree.drop_rows>`; None where
+        a leaf would be left empty): block steps go on with that order and
+        tree, or build a tree on those keys, without sorting again.
         """
         self.remove_rows(np.flatnonzero(np.asarray(remove, dtype=bool)))
 

@@ -78,6 +78,7 @@ CHUNKS = 64
 SERIAL_BELOW = 2048
 
 
+#: 1/6 as a constant of the compiled code (a division by 6.0 would stay a division: it is not exact)
 _SIXTH = 1.0 / 6.0
 
 #: coefficients 1/(2k + 2)! and 1/(2k + 3)! of the series of c2 and c3 (k = 0 ... 9; the next term is below 1e-19)
@@ -222,8 +223,9 @@ def taylor_anomaly(t, inv_r0, eta0, zeta0):
     ``X = t/r0 - eta0 t^2/(2 r0^3) + (eta0^2/(2 r0^5) - zeta0/(6 r0^4)) t^3``,
     the inverse of ``t = r0 X + eta0 X^2/2 + zeta0 X^3/6 + O(X^4)`` (``inv_r0
     = 1/r0`` [1/code length], ``eta0``, ``zeta0`` as in the module's
-    docstring): the first Halley step from it meets the tolerance for steps
-    of up to a few thousandths of an orbit's radian.
+    docstring): on a near-circular orbit the first Halley step from it meets
+    the tolerance for steps up to a tenth of the orbit's radian (the short
+    Stumpff series' limit); an eccentric orbit's longer steps take a second.
     """
     a = t * inv_r0
     return a * (1.0 + a * inv_r0 * (-0.5 * eta0 + a * (0.5 * eta0 * eta0 * inv_r0 - _SIXTH * zeta0)))
@@ -231,7 +233,7 @@ def taylor_anomaly(t, inv_r0, eta0, zeta0):
 
 @njit(inline="always", cache=True)
 def halley(f, fp, fpp):
-    """Halley's step ``f / (f' - f f''/(2 f'))`` of a root of ``F`` with ``F = f, F' = fp, F'' = fpp`` (one division)."""
+    """Halley's step ``f / (f' - f f''/(2 f'))`` to a root of ``F`` (``F = f, F' = fp, F'' = fpp``; one division)."""
     return f * fp / (fp * fp - 0.5 * f * fpp)
 
 

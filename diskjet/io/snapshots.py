@@ -19,9 +19,9 @@ Data variables: SCALAR variables are ``(snapshot, particle)``, VECTOR variables
 int64 (``"i8"``). Each has ``units`` (an astropy-parsable string)
 and ``long_name`` (and ``coordinates = "time"``, so that xarray shows
 ``time`` as a coordinate along ``snapshot``). Float variables use ``_FillValue = NaN``, integer variables
-``_FillValue = -1``; a particle absent from a snapshot (e.g. accreted) keeps
-fill values in its column. A variable whose spec says ``compress`` (the default
-for SCALAR ones) is zlib-compressed (level 1), the others stored as they are; all are chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
+``_FillValue = -1``; a particle absent from a snapshot (e.g. accreted) keeps fill values in its column. A
+variable whose spec says ``compress`` (the default for SCALAR ones) is zlib-compressed (level 1), the others
+stored as they are; all are chunked by one snapshot and at most :data:`CHUNK_PARTICLES` particles.
 
 Writing
 -------
