@@ -341,6 +341,9 @@ class Simulation:
             return
         s = self._state
         n = self.n
+        if removed[0] < 0 or removed[-1] >= n or (removed.size > 1 and np.any(removed[1:] <= removed[:-1])):
+            raise ValueError(f"remove_rows needs rows in 0 .. {n - 1}, ascending and each once; got "
+                             f"{removed[:5].tolist()}{' ...' if removed.size > 5 else ''} ({removed.size} rows)")
         m = n - removed.size
         keys = self.sort_keys
         for name in list(s):

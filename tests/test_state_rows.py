@@ -89,6 +89,15 @@ def test_drop_rows_equals_deleting_them_and_moves_the_fewer_rows():
         assert np.count_nonzero(values != np.arange(100.0)) == 2  # two rows rewritten, the rest untouched
 
 
+@pytest.mark.parametrize("rows", [[3, 3], [5, 2], [-1], [512]])
+def test_remove_rows_refuses_rows_out_of_order_or_range_and_changes_nothing(rows):
+    sim = load_scene("uniform_box", overrides=["n_side=8"]).build()  # 512 particles
+    before = {name: values.copy() for name, values in sim.state.items()}
+    with pytest.raises(ValueError, match=r"remove_rows needs rows in 0 \.\. 511, ascending and each once"):
+        sim.remove_rows(np.array(rows, dtype=np.int64))
+    assert sim.n == 512 and all(np.array_equal(sim.state[name], values) for name, values in before.items())
+
+
 @pytest.mark.parametrize("n_removed", [1, 5, 200])
 def test_removal_from_a_sorted_state_keeps_the_order_and_the_survivors_keys(n_removed):
     sim = load_scene("uniform_box", overrides=["n_side=8", "jitter=0.3"]).build()
