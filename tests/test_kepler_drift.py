@@ -220,6 +220,26 @@ def test_short_steps_are_solved_as_kepler_increments_solves_them():
     assert np.array_equal(work[7:13, found].T, expected)
 
 
+def test_one_halley_step_solves_a_near_circular_step_up_to_the_stumpff_series_limit():
+    # the third-order Taylor guess of the universal anomaly: a circular orbit's step of up to 0.09 of its radian
+    # (the short series ends at 0.1) is solved by the first Halley step (with the second-order guess a step of 0.05
+    # of a radian took two, and its block a second pass)
+    from diskjet.core.kepler import BLOCK, SECOND_TRY, kepler_increments, short_step_increments
+
+    radius = np.linspace(1.0, 2.0, BLOCK)
+    phi = np.linspace(0.0, 2.0 * math.pi, BLOCK, endpoint=False)
+    work = np.zeros((14, BLOCK))
+    work[0], work[1] = radius * np.cos(phi), radius * np.sin(phi)
+    work[3], work[4] = -np.sin(phi) / np.sqrt(radius), np.cos(phi) / np.sqrt(radius)
+    work[6] = 1.0
+    short_step_increments(work, 0.09, BLOCK)  # 0.09 rad at radius 1, 0.032 at 2
+    assert np.all(work[13] == 1.0)
+    expected = np.array([kepler_increments(*work[0:6, k], 1.0, 0.09) for k in range(BLOCK)])
+    assert np.array_equal(work[7:13].T, expected)
+    short_step_increments(work, 0.2, BLOCK)  # beyond the series' limit at the inner edge: the full solve there
+    assert work[13, 0] == 0.0 and work[13, -1] == 1.0 and not np.any(work[13] == SECOND_TRY)
+
+
 @pytest.mark.parametrize("dt", [1e-3, 0.05, 2.0])
 def test_moving_centre_kepler_step_is_each_bodys_kepler_increments(dt):
     # the moving centre's Kepler step (the first jump, the orbit of mu_b, back to u) of every body, whichever path
