@@ -8,9 +8,10 @@ particle: four (N, 3) float64, eleven float64 and seven int64 columns) loses
 particles lie all along the Morton curve).  Timed, median of ``--repeats``, in
 milliseconds:
 
-- ``runs moved``: each run between the removed rows moved up by one
-  overlapping numpy copy, as ``diskjet.state.drop_rows`` (called by
-  ``Simulation.remove_particles``) does for a few rows;
+- ``runs moved``: ``diskjet.state.drop_rows`` (called by
+  ``Simulation.remove_particles``) for a few rows: each run between the
+  removed rows moved by one overlapping numpy copy, those before a split down
+  and those after it up, whichever are fewer;
 - ``compiled loop``: ``core.integrate.drop_rows``, its way for many rows;
 - ``permutation``: every array permuted in place into a new order through
   an N-value work array (``core.integrate.permute_scalar``, ``permute_columns``),
@@ -61,8 +62,10 @@ def main(argv=None):
         for name, way in ways.items():
             n = arrays[0].shape[0]
             removed = np.sort(rng.choice(np.arange(n // 20, n), args.removed, replace=False)).astype(np.int64)
-            elapsed = _timed(arrays, lambda values: way(values, removed))
-            arrays = [values[:n - args.removed] for values in arrays]
+            kept = []
+            elapsed = _timed(arrays, lambda values: kept.append(way(values, removed)))
+            # the rows kept: drop_rows' view, the compiled loop's first rows
+            arrays = [view if view is not None else values[:n - args.removed] for view, values in zip(kept, arrays)]
             if repeat:
                 times[name].append(elapsed)
         m = arrays[0].shape[0]

@@ -162,7 +162,7 @@ class Particles:
         pos = arrays["position"]
         if pos.shape[0] > 1:
             rows = _sharing_a_hash(pos)
-            if rows.size:  # the exact test on them (a lexsort of every position takes 0.6 s at N = 1e6)
+            if rows.size:  # the exact test on them only: a lexsort of every position is slow at large N
                 order = rows[np.lexsort(pos[rows].T[::-1])]
                 same = np.all(pos[order[1:]] == pos[order[:-1]], axis=1)
                 if same.any():

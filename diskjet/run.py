@@ -101,8 +101,8 @@ def snapshot_state(sim):
 
 
 #: the snapshot variables that repeat their values from particle to particle (zlib takes them to a hundredth); the
-#: others are stored as they are (a density or a smoothing length shrank by a fifth, at thirty times the cost of
-#: writing it: 0.06 s a variable at 1e6)
+#: others are stored as they are: zlib takes only a fifth off a density or a smoothing length, at many times the cost
+#: of writing it (docs/performance/phantom_disc.md)
 COMPRESSED_VARIABLES = frozenset({"id", "mass", "charge_to_mass"})
 
 

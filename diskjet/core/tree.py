@@ -241,8 +241,8 @@ def node_bounds(pos, support_radius, start, count, nxt):
     for node in range(n_nodes - 1, -1, -1):
         if nxt[node] == node + 1:
             continue
-        # the children's extremes in locals too: through the output rows each child cost a load and a store per
-        # axis (the rows may alias for the compiler), six times the time of the leaves' scan at 1e6
+        # the children's extremes in locals too: through the output rows each child costs a load and a store per
+        # axis, since the compiler cannot tell that the rows do not alias
         c = node + 1
         lx, ly, lz = lower[c, 0], lower[c, 1], lower[c, 2]
         ux, uy, uz = upper[c, 0], upper[c, 1], upper[c, 2]
