@@ -150,6 +150,7 @@ class Simulation:
         self._active = self._every_row(self.n)
         self._active_mask = None
         self._stepping = False  # inside a step of the integrator (pieces' hooks run)
+        self._schedule = None  # (rows, t_end) of the evolve in progress, code time
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
 
@@ -573,7 +574,12 @@ class Simulation:
             land on a row or run one cycle across several evenly spaced ones,
             where the particles' steps allow: the cycle is then a power of two
             times the rows' spacing and the rows fall on ticks of it, where it
-            pauses.  At such a row :attr:`synchronised` is False and
+            pauses.  A block-step cycle is planned at the end of the one before,
+            fitted to the rows (:meth:`fit_step`): where the particles' desired
+            steps allow, it is longer than the cycle their shortest step
+            proposes, to land on a row or run across several (the first cycle of
+            a call was planned before its rows were known and goes as far as
+            the proposal).  At a row inside a cycle :attr:`synchronised` is False and
             ``state["velocity"]`` (and ``state["internal_energy"]``) hold each
             particle's value predicted to the row's time, to first order in its
             own step; ``on_row`` must not change the state.  Where the
@@ -585,6 +591,13 @@ class Simulation:
         target = self.units.to_code(t_end, "time", "t_end")
         fixed = None if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
         marks = self._row_times(rows, on_row, target)
+        self._schedule = (marks, target) if fixed is None else None
+        try:
+            self._evolve(target, fixed, marks, progress, callback, on_row)
+        finally:
+            self._schedule = None
+
+    def _evolve(self, target, fixed, marks, progress, callback, on_row):
         self.initialise()
         bar = _progress_bar(progress, self, target)
         started = wallclock.perf_counter()
@@ -593,20 +606,19 @@ class Simulation:
         try:
             while True:
                 goal = marks[row] if row < len(marks) else target
-                if not (self._time < goal * (1 - 1e-14) and goal - self._time > 1e-300):
+                if self._reached(goal):
                     if row == len(marks):
                         break
                     on_row(self)  # landed on it
                     row += 1
                     continue
                 step_start = wallclock.perf_counter()
-                step = fixed if fixed is not None else self.integrator.next_step()
-                pauses, goal = self._rows_within(step, marks[row:], target) if fixed is None else (0, goal)
-                remaining = goal - self._time
-                if step >= remaining * (1 - 1e-12):
-                    step = remaining
-                elif step > 0.5 * remaining and fixed is None:
-                    step = 0.5 * remaining  # avoid a tiny last step
+                if fixed is None:
+                    step = self.integrator.next_step()
+                    step, pauses, goal = self._fit(step, step, marks[row:], target)
+                else:
+                    pauses, remaining = 0, goal - self._time
+                    step = remaining if fixed >= remaining * (1 - 1e-12) else fixed
                 if pauses:
                     clock = [step_start]
                     paused = iter(marks[row:row + pauses])
@@ -655,6 +667,41 @@ class Simulation:
             raise ValueError(f"evolve: rows must increase from the current time (t = {self.time}) to before "
                              f"t_end = {target * self.units.unit('time')}, got {rows}")
         return marks
+
+    def fit_step(self, step, longest):
+        """The step to take next toward the rows and the end of the :meth:`evolve` in progress [code time].
+
+        For an integrator that plans its next step at the end of the last one
+        (block steps: a cycle's bins): ``step`` is the step its criteria propose
+        and ``longest`` (at least ``step``) the longest they allow.  Returns the
+        step ``evolve`` will take from the Simulation's time: one that lands on
+        the next row, runs across several evenly spaced rows or lands on
+        ``t_end`` where ``longest`` reaches them, else ``step`` (or half the way
+        to the next row, to avoid a tiny last step).  Outside ``evolve``, or at
+        its end, ``step``.
+        """
+        if self._schedule is None:
+            return step
+        marks, target = self._schedule
+        ahead = [mark for mark in marks if not self._reached(mark)]
+        if not ahead and self._reached(target):
+            return step
+        return self._fit(step, longest, ahead, target)[0]
+
+    def _reached(self, mark):
+        # the test of evolve's loop: a row or end this close to the time is landed on
+        return not (self._time < mark * (1 - 1e-14) and mark - self._time > 1e-300)
+
+    def _fit(self, step, longest, ahead, target):
+        """A proposed ``step`` (allowed up to ``longest``) toward the rows ``ahead`` and ``target``: the step,
+        the rows it pauses at inside it and where it ends (code time)."""
+        pauses, goal = self._rows_within(longest, ahead, target)
+        remaining = goal - self._time
+        if longest >= remaining * (1 - 1e-12):
+            step = remaining
+        elif step > 0.5 * remaining:
+            step = 0.5 * remaining  # avoid a tiny last step
+        return step, pauses, goal
 
     def _rows_within(self, step, ahead, target):
         """How many rows of ``ahead`` one step may pause at, and where it then ends (code time).

@@ -46,10 +46,23 @@ def test_bins_are_the_longest_power_of_two_fraction_within_the_criterion(levels)
     timebins.start_cycle(desired, dt_top, levels, bins, start, end)
     step = dt_top / 2.0 ** bins
     inside = bins < levels - 1
-    # never longer than the criterion (unless the shortest bin is reached), and not halved needlessly
-    assert np.all((step <= desired) | ~inside)
+    # never longer than the criterion (but for round-off, unless the shortest bin is reached), and not halved
+    # needlessly
+    assert np.all((step <= desired * (1 + timebins.STEP_TOLERANCE)) | ~inside)
     assert np.all((2.0 * step > desired) | (bins == 0))
     assert np.all(end == (1 << (levels - 1)) >> bins) and np.all(start == 0)
+
+
+def test_a_step_a_rounding_below_its_bin_takes_it():
+    # a cycle that lands on a row is a difference of row times; a step doubled by the growth limit may miss its
+    # length by an ulp, and would take half of it without the tolerance
+    dt_top = 0.3184
+    desired = np.array([np.nextafter(dt_top, 0.0), dt_top * (1 - 1e-13), 0.5 * dt_top * (1 - 3e-16),
+                        dt_top * (1 - 1e-9), 0.5 * dt_top * (1 - 1e-9)])
+    bins = np.empty(desired.size, dtype=np.int64)
+    timebins.start_cycle(desired, dt_top, 12, bins, np.empty_like(bins), np.empty_like(bins))
+    assert bins.tolist() == [0, 0, 1, 1, 2]
+    assert np.all(dt_top / 2.0 ** bins <= desired * (1 + timebins.STEP_TOLERANCE))
 
 
 def test_a_longer_step_starts_only_on_its_own_boundary():

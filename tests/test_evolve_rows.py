@@ -44,6 +44,29 @@ def test_a_long_cycle_pauses_at_the_rows_it_spans():
     assert sim.synchronised
 
 
+def test_a_cycle_grows_across_rows_where_the_steps_allow_more_than_the_proposal():
+    # after a cycle of one row spacing (1 yr) the growth limit allows a cycle of 2 yr, and after that one 4 yr.
+    # The cycle the steps propose (the shortest desired step times a power of two) stops short of two spacings,
+    # and a cycle that went only as far as it would end at every row; the cycle fitted to the rows, and the bins
+    # made for it, run across them with the longest steps whole.  The first cycle of an evolve was planned
+    # before its rows were known, and ends at the first row.
+    sim = disc()
+    year = float(u.yr.to(sim.units.unit("time")))
+    sim.evolve(1 * u.yr)
+    assert year < sim.integrator.next_step() < 2 * year  # the premise
+    updates = sim.particle_updates
+    seen, cycles = rows_seen(sim, 8 * u.yr, np.arange(2, 8) * u.yr)
+    assert np.allclose(cycles, np.array([2, 4, 8]) * year, rtol=1e-12, atol=0)
+    assert [synchronised for _, synchronised, _, _ in seen] == [True, False, True, False, False, False]
+    # cycles that end at each row (separate evolve calls) update the outer disc at every row
+    landed = disc()
+    landed.evolve(1 * u.yr)
+    for t in range(2, 9):
+        landed.evolve(t * u.yr)
+    fitted, separate = sim.particle_updates - updates, landed.particle_updates - updates
+    assert fitted < 0.9 * separate, (fitted, separate)  # measured 37,441 against 47,162 (0.79)
+
+
 def test_the_rows_state_is_the_synchronised_one_to_first_order():
     # the velocities at a row inside a cycle against those of a run that ends a cycle there: the difference is the
     # prediction's first-order error over each particle's step (the SPH and viscous accelerations of the disc,

@@ -4,10 +4,10 @@ A *cycle* of length ``dt_top`` (code time) is cut into ``T = 2**(L - 1)``
 ticks, ``L`` the number of levels.  A particle in bin ``b`` (0 <= b < L) takes
 steps of ``T >> b`` ticks, i.e. ``dt_top / 2**b``; each particle's current
 step runs from ``tick_start`` to ``tick_end`` (int64).  The bin of a desired
-step ``dt`` is the smallest ``b`` with ``dt_top / 2**b <= dt``, so a step is
-never longer than the particle's criteria allow and ``dt_j <= 2**D dt_i``
-implies ``b_j >= b_i - D`` for any ``dt_top``: the limiter keeps holding when
-the next cycle is shortened to land on an output time.
+step ``dt`` is the smallest ``b`` with ``dt_top / 2**b <= dt (1 + STEP_TOLERANCE)``,
+so a step is never longer than the particle's criteria allow (but for round-off)
+and ``dt_j <= 2**D dt_i`` implies ``b_j >= b_i - D`` for any ``dt_top``: the
+limiter keeps holding when the next cycle is shortened to land on an output time.
 
 The limiter (Saitoh & Makino 2009) asks every particle to be in a bin at most
 ``D`` (default 2) levels above the largest bin among the particles whose
@@ -34,10 +34,17 @@ from .tree import axis_period, box_box_distance2, box_distance2, box_node_distan
 #: largest number of levels (ticks are int64 and the cycle has 2**(L-1) of them)
 MAX_LEVELS = 40
 
+#: a desired step this close below a bin's length (relative) takes that bin: a cycle that lands on a row is the
+#: difference of two row times, which rounds differently from a step doubled by the growth limit, and a step
+#: that misses its bin by one ulp would take half of it
+STEP_TOLERANCE = 1e-12
+
 
 @njit(inline="always", cache=True)
 def bin_of(dt, dt_top, n_levels):
-    """Smallest bin ``b`` in ``[0, n_levels)`` with ``dt_top / 2**b <= dt`` (``n_levels - 1`` if none)."""
+    """Smallest bin ``b`` in ``[0, n_levels)`` with ``dt_top / 2**b <= dt (1 + STEP_TOLERANCE)`` (``n_levels - 1``
+    if none)."""
+    dt = dt * (1.0 + STEP_TOLERANCE)
     if not dt < dt_top:  # also catches inf
         return 0
     if not dt > 0.0:

@@ -2,8 +2,9 @@
 
 An integrator is made by the Simulation for itself (``make_integrator``) and
 drives it through its public state only: ``sim.state``, ``sim.set_active``,
-``sim.pieces``, ``sim.compute_forces``, ``sim.set_time``, ``sim.check_finite``
-and the step counters.  The protocol, in the order the Simulation calls it:
+``sim.pieces``, ``sim.compute_forces``, ``sim.set_time``, ``sim.check_finite``,
+``sim.fit_step`` (the next step fitted to the rows of an ``evolve``) and the
+step counters.  The protocol, in the order the Simulation calls it:
 
 ``__init__(sim)``
     create: read the settings of ``sim.timestepping``, declare its state arrays;

@@ -46,9 +46,14 @@ fixed bin, symplectic.  At every tick where some step ends (a *substep*):
 6. the sinks' closing half kick from each other.
 
 The last substep of a cycle ends every step; the desired steps of all
-particles (limited) then give the next cycle, as the global step is chosen
-after a global step.  With one bin (``max_levels=1``) this is the global
-leapfrog.
+particles then give the next cycle, as the global step is chosen after a
+global step: the shortest desired step times the largest power of two within
+the longest (and the growth limit), fitted to the rows and end of the
+``evolve`` in progress (:meth:`diskjet.Simulation.fit_step`: a cycle that
+lands on a row, or runs across several, may be as long as the longest desired
+step, since its bins are then those of the rows' spacing whatever the
+proposal), and the limiter sets the bins of the cycle so fitted.  With one bin
+(``max_levels=1``) this is the global leapfrog.
 """
 import contextlib
 import math
@@ -360,7 +365,11 @@ class BlockSteps(Integrator):
             s.update(kept)
 
     def _plan_next(self, previous):
-        """Length of the next cycle from the desired steps of every particle (all synchronised now)."""
+        """Length of the next cycle from the desired steps of every particle (all synchronised now).
+
+        The cycle the steps propose, fitted to the rows and end of the ``evolve`` in progress
+        (:meth:`diskjet.Simulation.fit_step`), so that the limiter works in the bins the cycle will have.
+        """
         sim = self.sim
         s = sim.state
         ts = sim.timestep_code
@@ -368,24 +377,31 @@ class BlockSteps(Integrator):
         body = min([piece.body_timestep(sim) for piece in sim.pieces], default=np.inf)
         dt_next = min(ts["max"], body * self.top)
         limit = ts["growth"] * previous if previous is not None else np.inf
+        longest = dt_next
         if sim.n:
             # the shortest desired step times the largest power of two that stays within the longest desired
             # step (and the bins, and the growth limit): the shortest step is then taken exactly, as the global
             # step would be, and every other particle steps a power-of-two multiple of it
             margin = ALIGN_MARGIN if self.levels > 1 else 1.0  # one bin has no halving to avoid
-            shortest, longest = margin * float(dt.min()), float(dt.max())
-            cap = min(dt_next, longest, limit)
+            shortest = margin * float(dt.min())
+            cap = min(dt_next, float(dt.max()), limit)
             if shortest <= cap:
                 m = min(self.levels - 1, int(math.floor(math.log2(cap / shortest))))
                 while m > 0 and math.ldexp(shortest, m) > cap:
                     m -= 1
                 dt_next = math.ldexp(shortest, m)
+                # a longer cycle whose shortest bin still reaches the shortest step (a cycle that lands on a
+                # row has the bins of the rows' spacing anyway, whatever the proposal)
+                longest = min(cap, math.ldexp(shortest, self.levels - 1))
             else:
-                dt_next = cap
+                dt_next = longest = cap
         dt_next = min(dt_next, limit)
+        longest = max(min(longest, limit), dt_next)
         if not np.isfinite(dt_next) and sim.n > 0:
             raise SimulationError("no time-step criterion applies (no hydro and no max_step): set "
                                   "TimeStepping(max_step=...) or fixed_step")
+        if np.isfinite(dt_next):
+            dt_next = sim.fit_step(dt_next, longest)
         if self._limiter_on() and np.isfinite(dt_next):
             # limit in the bins of the next cycle; the capped desired steps keep the limit for any shorter cycle
             core_timebins.start_cycle(dt, dt_next, self.levels, s["time_bin"], s["tick_start"], s["tick_end"])
