@@ -24,6 +24,7 @@ import numpy as np
 
 _Z_MAX = 4.0  # vertical cut in units of H (the mass beyond is below 1e-4)
 _FEW = 16  # up to this many indices the radical inverse loops in Python: faster than array passes
+_BLOCK = 1 << 15  # indices per block of the radical inverse's array passes
 
 
 def radical_inverse(indices, base):
@@ -40,12 +41,22 @@ def radical_inverse(indices, base):
                 scale /= base
             out.flat[k] = value
         return out
-    result = np.zeros(indices.shape)
-    scale = 1.0 / base
-    while np.any(indices > 0):
-        result += (indices % base) * scale
-        indices //= base
-        scale /= base
+    # the same sums digit by digit, a block of indices at a time (its passes stay in the cache; the digits a
+    # block runs out of would add zeros)
+    result = np.empty(indices.shape)
+    flat, out = indices.reshape(-1), result.reshape(-1)
+    digits = np.empty(min(_BLOCK, flat.size), dtype=np.int64)
+    for first in range(0, flat.size, _BLOCK):
+        block = flat[first:first + _BLOCK]
+        value = np.zeros(block.size)
+        digit = digits[:block.size]
+        scale = 1.0 / base
+        while block.max(initial=0) > 0:
+            np.remainder(block, base, out=digit)
+            value += digit * scale
+            block //= base
+            scale /= base
+        out[first:first + block.size] = value
     return result
 
 
@@ -58,8 +69,13 @@ def halton_points(index, seed=0):
     """The points ``index`` (int, from 1) of the shifted 3D Halton sequence of :func:`halton`, in [0, 1)^3."""
     rng = np.random.default_rng(seed)
     shift = rng.random(3)
-    points = np.column_stack([radical_inverse(index, base) for base in (2, 3, 5)])
-    return (points + shift) % 1.0
+    index = np.asarray(index)
+    points = np.empty(index.shape + (3,))
+    for k, base in enumerate((2, 3, 5)):
+        np.add(radical_inverse(index, base), shift[k], out=points[..., k])
+    # (x + shift) % 1 for x + shift in [0, 2): subtracting 1 from those past 1 is exact
+    np.subtract(points, 1.0, out=points, where=points >= 1.0)
+    return points
 
 
 def inverse_normal(u):
