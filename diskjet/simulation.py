@@ -150,7 +150,7 @@ class Simulation:
         self._active = self._every_row(self.n)
         self._active_mask = None
         self._stepping = False  # inside a step of the integrator (pieces' hooks run)
-        self._schedule = None  # (rows, t_end) of the evolve in progress, code time
+        self._schedule = None  # [rows, t_end, index of the step's first row] of the evolve in progress, code time
         #: seconds spent in each pass (:class:`diskjet.profiling.PassTimer`)
         self.profile = PassTimer()
 
@@ -591,7 +591,7 @@ class Simulation:
         target = self.units.to_code(t_end, "time", "t_end")
         fixed = None if dt is None else _positive_step(self.units.to_code(dt, "time", "dt"), dt)
         marks = self._row_times(rows, on_row, target)
-        self._schedule = (marks, target) if fixed is None else None
+        self._schedule = [marks, target, 0] if fixed is None else None
         try:
             self._evolve(target, fixed, marks, progress, callback, on_row)
         finally:
@@ -614,6 +614,7 @@ class Simulation:
                     continue
                 step_start = wallclock.perf_counter()
                 if fixed is None:
+                    self._schedule[2] = row
                     step = self.integrator.next_step()
                     step, pauses, goal = self._fit(step, step, marks[row:], target)
                 else:
@@ -682,11 +683,12 @@ class Simulation:
         """
         if self._schedule is None:
             return step
-        marks, target = self._schedule
-        ahead = [mark for mark in marks if not self._reached(mark)]
-        if not ahead and self._reached(target):
+        marks, target, row = self._schedule
+        while row < len(marks) and self._reached(marks[row]):  # the rows this step paused at or lands on
+            row += 1
+        if row == len(marks) and self._reached(target):
             return step
-        return self._fit(step, longest, ahead, target)[0]
+        return self._fit(step, longest, marks[row:], target)[0]
 
     def _reached(self, mark):
         # the test of evolve's loop: a row or end this close to the time is landed on
