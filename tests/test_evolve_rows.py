@@ -61,9 +61,10 @@ def test_a_cycle_grows_across_rows_where_the_steps_allow_more_than_the_proposal(
     # cycles that end at each row (separate evolve calls) update the outer disc at every row
     landed = disc()
     landed.evolve(1 * u.yr)
+    before = landed.particle_updates
     for t in range(2, 9):
         landed.evolve(t * u.yr)
-    fitted, separate = sim.particle_updates - updates, landed.particle_updates - updates
+    fitted, separate = sim.particle_updates - updates, landed.particle_updates - before
     assert fitted < 0.9 * separate, (fitted, separate)  # measured 37,441 against 47,162 (0.79)
 
 
