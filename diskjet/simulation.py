@@ -583,8 +583,8 @@ class Simulation:
             ``state["velocity"]`` (and ``state["internal_energy"]``) hold each
             particle's value predicted to the row's time, to first order in its
             own step; ``on_row`` must not change the state.  Where the
-            particles' steps are shorter than the rows' spacing, the steps are
-            those of separate ``evolve`` calls to each row.
+            particles' steps are shorter than the rows' spacing, the cycles
+            land on each row.
         on_row : callable, optional
             Called as ``on_row(sim)`` at each of ``rows`` (required with them).
         """
