@@ -615,6 +615,8 @@ class Simulation:
                 step_start = wallclock.perf_counter()
                 if fixed is None:
                     self._schedule[2] = row
+                    # a step planned inside this evolve is fitted already (fit_step), and fits to itself here;
+                    # one planned before it (the first) goes as far as it proposes
                     step = self.integrator.next_step()
                     step, pauses, goal = self._fit(step, step, marks[row:], target)
                 else:
